@@ -1,0 +1,1 @@
+//! skylit bake stage (to be built).

@@ -1,0 +1,2 @@
+//! The `skylit` command line.
+fn main() {}

@@ -1,0 +1,1 @@
+//! skylit geom stage (to be built).

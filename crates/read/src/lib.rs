@@ -1,0 +1,94 @@
+//! Reads CityGML (1.0, 2.0, 3.0) and CityJSON (1.0, 1.1, 2.0, CityJSONSeq)
+//! into a stream of [`CityObject`]s with surfaces, polygons and appearances,
+//! all coordinates f64 in the source CRS.
+//!
+//! In: a path (`.gml`, `.xml`, `.json`, `.jsonl`, any of them `.gz`, or a
+//! `.zip` holding the model and its textures). Out: calls on a
+//! [`ModelSink`], plus a [`ReadReport`] with [`Diagnostics`]. Readers stream:
+//! one city object at a time is in memory, never the document tree.
+
+pub mod crs;
+pub mod diagnostics;
+pub mod model;
+
+pub use crs::{Crs, CrsKind};
+pub use diagnostics::{Diagnostic, Diagnostics, Level};
+pub use model::*;
+
+use std::path::{Path, PathBuf};
+
+/// What the caller wants from a read.
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// Which LoD to keep per object.
+    pub lod: LodChoice,
+    /// Appearance theme to apply; `None` takes the first theme the file uses.
+    pub theme: Option<String>,
+}
+
+/// What a successful read reports besides the model.
+#[derive(Debug, Clone, Default)]
+pub struct ReadReport {
+    /// Everything the reader skipped, repaired or could not use.
+    pub diagnostics: Diagnostics,
+    /// Bytes of model text read (after decompression).
+    pub bytes: u64,
+    /// Appearance themes seen in the file.
+    pub themes: Vec<String>,
+}
+
+/// Why a file could not be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be opened or read.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The format is not one skylit reads.
+    #[error("{file}: not a CityGML or CityJSON file ({reason})")]
+    UnknownFormat {
+        /// The file.
+        file: PathBuf,
+        /// What was found instead.
+        reason: String,
+    },
+    /// A CityJSON version before 1.0.
+    #[error("{file}: CityJSON version {version} is not supported; {hint}")]
+    UnsupportedVersion {
+        /// The file.
+        file: PathBuf,
+        /// The version found.
+        version: String,
+        /// How to upgrade the file.
+        hint: String,
+    },
+    /// The document is broken before any object could be read.
+    #[error("{file}:{line}:{column}: {message}")]
+    Malformed {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: u32,
+        /// 1-based column.
+        column: u32,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Reads one model file into `sink`.
+pub fn read_path(
+    path: &Path,
+    options: &ReadOptions,
+    sink: &mut dyn ModelSink,
+) -> Result<ReadReport, ReadError> {
+    let _ = (options, sink);
+    Err(ReadError::UnknownFormat {
+        file: path.to_path_buf(),
+        reason: "reader not built yet".into(),
+    })
+}

@@ -1,0 +1,1 @@
+//! skylit scene stage (to be built).

@@ -1,0 +1,1 @@
+//! skylit sky stage (to be built).

@@ -1,0 +1,1 @@
+//! The skylit library: typed options in, pipeline runs, summaries out.

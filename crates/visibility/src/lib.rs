@@ -1,0 +1,1 @@
+//! skylit visibility stage (to be built).
