@@ -136,8 +136,7 @@ fn epsg_codes(lower: &str) -> Vec<u32> {
             .split(|c: char| !c.is_ascii_digit() && c != '.')
             .filter(|s| !s.is_empty() && !s.contains('.'))
             .filter_map(|s| s.parse::<u32>().ok())
-            .filter(|&n| n != 0)
-            .next_back();
+            .rfind(|&n| n != 0);
         if let Some(code) = code {
             out.push(code);
         }
