@@ -1,0 +1,1 @@
+//! skylit atlas stage (to be built).

@@ -1,0 +1,1 @@
+//! skylit export stage (to be built).
