@@ -9,6 +9,7 @@
 
 pub mod crs;
 pub mod diagnostics;
+pub mod input;
 pub mod model;
 
 pub use crs::{Crs, CrsKind};

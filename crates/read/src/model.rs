@@ -265,6 +265,38 @@ pub struct CityObject {
     pub line: u32,
 }
 
+impl CityObject {
+    /// Keeps only the surfaces of the chosen LoD and records which LoDs were
+    /// present. `Highest` keeps the highest LoD that has polygons; `Exact(l)`
+    /// keeps `l` (for a whole-number `l`, the object's best `l.x`). An object
+    /// without the asked LoD ends up with no surfaces.
+    pub fn select_lod(&mut self, choice: LodChoice) {
+        let mut present: Vec<Lod> = self
+            .surfaces
+            .iter()
+            .filter(|s| !s.polygons.is_empty())
+            .map(|s| s.lod)
+            .collect();
+        present.sort();
+        present.dedup();
+        let keep = match choice {
+            LodChoice::Highest => present.last().copied(),
+            LodChoice::Exact(l) if l.minor == 0 => {
+                present.iter().rev().find(|p| p.major == l.major).copied()
+            }
+            LodChoice::Exact(l) => present.iter().find(|p| **p == l).copied(),
+        };
+        self.surfaces
+            .retain(|s| Some(s.lod) == keep && !s.polygons.is_empty());
+        for l in present {
+            if !self.lods_present.contains(&l) {
+                self.lods_present.push(l);
+            }
+        }
+        self.lods_present.sort();
+    }
+}
+
 /// An X3DMaterial or CityJSON material.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Material {

@@ -1,0 +1,159 @@
+//! Where a model comes from, and the one place texture URIs are checked.
+//!
+//! A texture URI from a file is never trusted: it resolves relative to the
+//! input's folder (or inside the input's zip archive), and anything that
+//! would leave that folder — an absolute path, a drive letter, a `..` that
+//! climbs above the folder, a URL with a scheme — is refused and never read.
+
+use std::path::{Component, Path, PathBuf};
+
+use crate::model::{TextureLocation, TextureStatus};
+
+/// The input a reader works on: its name for messages, and where its
+/// textures may be.
+#[derive(Debug, Clone)]
+pub struct InputContext {
+    /// The file name as given by the user, for diagnostics.
+    pub file: String,
+    /// The folder that holds the input; textures must lie below it.
+    pub base_dir: PathBuf,
+    /// When the model came from a zip archive: the archive, and the folder of
+    /// the model inside it (textures are archive members relative to it).
+    pub zip: Option<(PathBuf, String)>,
+    /// Names of all members of the zip archive, to tell found from missing.
+    pub zip_members: Vec<String>,
+}
+
+impl InputContext {
+    /// The context of a plain file on disk.
+    pub fn for_file(path: &Path) -> InputContext {
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        InputContext {
+            file: path.display().to_string(),
+            base_dir,
+            zip: None,
+            zip_members: Vec::new(),
+        }
+    }
+
+    /// Resolves a texture URI as written in the model. Refused URIs get no
+    /// location; allowed ones are `Found` or `Missing`.
+    pub fn resolve_texture(&self, uri: &str) -> (Option<TextureLocation>, TextureStatus) {
+        let Some(relative) = safe_relative_path(uri) else {
+            return (None, TextureStatus::Refused);
+        };
+        match &self.zip {
+            Some((archive, model_dir)) => {
+                let member = if model_dir.is_empty() {
+                    relative
+                } else {
+                    format!("{model_dir}/{relative}")
+                };
+                let found = self.zip_members.iter().any(|m| m == &member);
+                let location = TextureLocation::ZipMember {
+                    archive: archive.clone(),
+                    member,
+                };
+                let status = if found {
+                    TextureStatus::Found
+                } else {
+                    TextureStatus::Missing
+                };
+                (Some(location), status)
+            }
+            None => {
+                let path = self.base_dir.join(&relative);
+                let status = if path.is_file() {
+                    TextureStatus::Found
+                } else {
+                    TextureStatus::Missing
+                };
+                (Some(TextureLocation::File(path)), status)
+            }
+        }
+    }
+}
+
+/// Turns a URI into a normalised relative path below its base folder, or
+/// `None` when it could leave the folder. Percent-escapes (`%2e%2e`) are
+/// decoded before the check, and `\` counts as a separator.
+pub fn safe_relative_path(uri: &str) -> Option<String> {
+    let decoded = percent_decode(uri.trim())?;
+    let lower = decoded.to_ascii_lowercase();
+    // A scheme such as http:, file:, data: or a drive letter C: is refused.
+    if lower.contains(':') {
+        return None;
+    }
+    let unified = decoded.replace('\\', "/");
+    if unified.starts_with('/') {
+        return None;
+    }
+    let mut parts: Vec<&str> = Vec::new();
+    for component in Path::new(&unified).components() {
+        match component {
+            Component::Normal(s) => parts.push(s.to_str()?),
+            Component::CurDir => {}
+            // Any `..` is refused, even one that would stay inside: a path
+            // that climbs at all is not what a model's own texture folder needs.
+            Component::ParentDir | Component::RootDir | Component::Prefix(_) => return None,
+        }
+    }
+    if parts.is_empty() {
+        return None;
+    }
+    Some(parts.join("/"))
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = s.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    let decoded = String::from_utf8(out).ok()?;
+    // Nul bytes never belong in a file name.
+    (!decoded.contains('\0')).then_some(decoded)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn texture_paths_never_leave_the_input_folder() {
+        assert_eq!(
+            safe_relative_path("tex/a.jpg").as_deref(),
+            Some("tex/a.jpg")
+        );
+        assert_eq!(
+            safe_relative_path("./tex/./a.jpg").as_deref(),
+            Some("tex/a.jpg")
+        );
+        assert_eq!(
+            safe_relative_path("tex\\a.jpg").as_deref(),
+            Some("tex/a.jpg")
+        );
+        for bad in [
+            "../a.jpg",
+            "tex/../../a.jpg",
+            "/etc/passwd",
+            "C:\\x.jpg",
+            "file:///etc/passwd",
+            "http://example.org/a.jpg",
+            "%2e%2e/a.jpg",
+            "tex/%2E%2E/%2e%2e/a.jpg",
+            "",
+            "a%00.jpg",
+        ] {
+            assert_eq!(safe_relative_path(bad), None, "{bad} must be refused");
+        }
+    }
+}
