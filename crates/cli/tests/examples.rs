@@ -1,0 +1,214 @@
+//! The example city in `examples/` is valid by the formats' own validators,
+//! and it is exactly what `scripts/make_example_city.py` writes.
+//!
+//! The validators are external programs that `scripts/test` installs:
+//! `xmllint` (Debian package libxml2-utils) with the offline schemas in
+//! `<repo>/../shared/schemas`, and `cjval` (`cargo install cjval --locked
+//! --features build-binary`). A missing program fails the test with the
+//! install step; a missing `shared/schemas` folder skips the CityGML check
+//! with a printed note, as for all shared data.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn example(name: &str) -> PathBuf {
+    repo().join("examples").join(name)
+}
+
+/// `<repo>/../shared/schemas`, or `None` (with a note) when it is missing.
+fn schemas() -> Option<PathBuf> {
+    let dir = repo().join("../shared/schemas");
+    if dir.join("catalog.xml").is_file() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "note: {} is missing; skipping the CityGML schema check",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// A scratch folder for one test, emptied first.
+fn scratch(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch folder");
+    dir
+}
+
+/// Runs a program, failing with the install step when it is not there.
+fn run(cmd: &mut Command, install: &str) -> Output {
+    let program = cmd.get_program().to_string_lossy().into_owned();
+    match cmd.output() {
+        Ok(out) => out,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            panic!("`{program}` is not installed; run scripts/test (it installs it) or: {install}")
+        }
+        Err(e) => panic!("could not run `{program}`: {e}"),
+    }
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+mod citygml {
+    use super::*;
+
+    const INSTALL: &str = "apt-get install libxml2-utils";
+
+    /// xmllint against every CityGML 2.0 module, offline, through the catalog.
+    fn xmllint(schemas: &Path, file: &Path) -> Output {
+        run(
+            Command::new("xmllint")
+                .current_dir(schemas)
+                .env("XML_CATALOG_FILES", schemas.join("catalog.xml"))
+                .args(["--nonet", "--noout", "--schema"])
+                .arg(schemas.join("wrappers/citygml-2.0-all.xsd"))
+                .arg(file),
+            INSTALL,
+        )
+    }
+
+    #[test]
+    fn district_gml_validates_against_citygml_2_0_schemas() {
+        let Some(schemas) = schemas() else { return };
+        let out = xmllint(&schemas, &example("district.gml"));
+        assert!(
+            out.status.success(),
+            "examples/district.gml does not validate (xmllint exit {:?}):\n{}",
+            out.status.code(),
+            text(&out)
+        );
+    }
+
+    /// Guards the check above: a schema that failed to load, or a validator
+    /// that accepts anything, would let every file through.
+    #[test]
+    fn schema_check_rejects_an_unknown_building_element() {
+        let Some(schemas) = schemas() else { return };
+        let original = std::fs::read_to_string(example("district.gml")).expect("read district.gml");
+        let broken = original.replacen(
+            "<bldg:measuredHeight",
+            "<bldg:bogusHeight>1</bldg:bogusHeight><bldg:measuredHeight",
+            1,
+        );
+        assert_ne!(original, broken, "district.gml has no bldg:measuredHeight");
+        let file = scratch("schema_check_rejects").join("broken.gml");
+        std::fs::write(&file, broken).expect("write broken.gml");
+
+        let out = xmllint(&schemas, &file);
+        // Exit 3 is "validation errors"; 5 would mean the schema did not compile.
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "xmllint should report a validation error:\n{}",
+            text(&out)
+        );
+        assert!(text(&out).contains("bogusHeight"), "{}", text(&out));
+    }
+}
+
+mod cityjson {
+    use super::*;
+
+    const INSTALL: &str = "cargo install cjval --locked --features build-binary";
+
+    /// `cjval --report`, read as (valid, has_warnings). cjval exits 0 even
+    /// for invalid files, so the verdict comes from the JSON report.
+    fn cjval(file: &Path) -> (bool, bool, String) {
+        let out = run(Command::new("cjval").arg("--report").arg(file), INSTALL);
+        let report = text(&out);
+        assert!(out.status.success(), "cjval failed:\n{report}");
+        (
+            flag(&report, "valid"),
+            flag(&report, "has_warnings"),
+            report,
+        )
+    }
+
+    /// The first `"key": true|false` of the report; the report's top-level
+    /// verdicts come before its per-check details.
+    fn flag(report: &str, key: &str) -> bool {
+        let needle = format!("\"{key}\":");
+        let at = report
+            .find(&needle)
+            .unwrap_or_else(|| panic!("no {needle} in the cjval report:\n{report}"));
+        let rest = report[at + needle.len()..].trim_start();
+        if rest.starts_with("true") {
+            true
+        } else if rest.starts_with("false") {
+            false
+        } else {
+            panic!("{needle} is neither true nor false in:\n{report}")
+        }
+    }
+
+    #[test]
+    fn district_city_json_is_valid_without_warnings() {
+        let (valid, warnings, report) = cjval(&example("district.city.json"));
+        assert!(valid, "examples/district.city.json is invalid:\n{report}");
+        assert!(
+            !warnings,
+            "examples/district.city.json has warnings:\n{report}"
+        );
+    }
+
+    /// Guards the check above: cjval must see a vertex index out of range.
+    #[test]
+    fn cjval_check_rejects_a_wrong_vertex_index() {
+        let original = std::fs::read_to_string(example("district.city.json"))
+            .expect("read district.city.json");
+        let broken = original.replacen("\"boundaries\":[[[[", "\"boundaries\":[[[[999999,", 1);
+        assert_ne!(
+            original, broken,
+            "district.city.json has no Solid boundaries"
+        );
+        let file = scratch("cjval_check_rejects").join("broken.city.json");
+        std::fs::write(&file, broken).expect("write broken.city.json");
+
+        let (valid, _, report) = cjval(&file);
+        assert!(
+            !valid,
+            "cjval accepted a vertex index out of range:\n{report}"
+        );
+    }
+}
+
+mod generator {
+    use super::*;
+
+    /// Someone edited the examples by hand, or changed the script without
+    /// regenerating: run `python3 scripts/make_example_city.py` and commit.
+    #[test]
+    fn examples_are_what_the_generator_writes() {
+        let dir = scratch("examples_are_what_the_generator_writes");
+        let out = run(
+            Command::new("python3")
+                .arg(repo().join("scripts/make_example_city.py"))
+                .arg("--out")
+                .arg(&dir),
+            "apt-get install python3",
+        );
+        assert!(out.status.success(), "generator failed:\n{}", text(&out));
+        for name in ["district.gml", "district.city.json"] {
+            let fresh = std::fs::read(dir.join(name)).expect("read generated file");
+            let committed = std::fs::read(example(name)).expect("read committed example");
+            assert!(
+                fresh == committed,
+                "examples/{name} differs from what scripts/make_example_city.py writes; \
+                 regenerate with `python3 scripts/make_example_city.py` and commit"
+            );
+        }
+    }
+}
