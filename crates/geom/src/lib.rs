@@ -1,1 +1,22 @@
-//! skylit geom stage (to be built).
+//! Geometry beneath every stage: polygon triangulation and geodesy, all f64.
+//!
+//! In: polygon rings as `DVec3` (any plane, any offset), geodetic coordinates.
+//! Out: [`Triangulation`] (index triples into the original ring vertices,
+//! plus the Newell normal and the repairs made) and ECEF / ENU positions.
+//!
+//! - [`triangulate`]: Newell normal → projection onto the polygon's plane →
+//!   hole bridging + ear clipping ([`earcut`]), checked, with a simple
+//!   bridging ear-clipper as the fallback ([`fallback`]). No Steiner points:
+//!   every triangle corner is an original ring vertex.
+//! - [`plane`]: Newell vectors and 2D bases of a plane.
+//! - [`geodesy`]: GRS80/WGS84 geodetic ↔ ECEF, and the east-north-up frame.
+
+pub mod earcut;
+pub mod fallback;
+pub mod geodesy;
+pub mod plane;
+mod triangulate;
+
+pub use geodesy::{ecef_to_geodetic, geodetic_to_ecef, Enu};
+pub use plane::{newell, PlaneBasis};
+pub use triangulate::{triangulate, GeomError, Repair, Triangulation};
