@@ -1,1 +1,43 @@
-//! skylit visibility stage (to be built).
+//! Visibility stage: "is anything in the way?" for rays in the local frame.
+//!
+//! In: f32 triangles of the scene's local frame (`[[Vec3; 3]]`). Out: a
+//! [`Bvh`] that answers [`Bvh::occluded`] (any hit before `t_max`, stops at
+//! the first — all the bake asks) and [`Bvh::intersect`] (nearest [`Hit`],
+//! for the renderer), one ray or a batch at a time, counting its work in
+//! [`TraceStats`]. [`offset_ray_origin`] moves a surface point off its own
+//! surface before it becomes a ray origin. [`oracle`] is the brute-force
+//! reference the tests compare with.
+//!
+//! # Why our own BVH
+//!
+//! The bake traces billions of short, incoherent shadow rays and nothing
+//! else; the layout of that one loop decides the speed. A crate such as
+//! `obvhs` (0.4) is a good general CWBVH/BVH2 library, but it has its own
+//! ray and triangle types and traversal callbacks, and its speed comes from
+//! layouts we could not tune to any-hit sky rays nor make SIMD-friendly
+//! without `unsafe`. Ours is about 800 lines and fully safe:
+//!
+//! - built as a binary BVH with binned SAH (16 bins, all three axes), then
+//!   collapsed into a 4-wide BVH whose nodes hold the 4 child boxes in SoA
+//!   layout (`[[f32; 4]; 6]`, 112 bytes, two cache lines with the child
+//!   links) so that one node visit is one 4-lane slab test the compiler
+//!   vectorises (SSE on baseline x86-64);
+//! - leaves are packs of up to 4 triangles, also SoA (`v0, e1, e2` as
+//!   `[[f32; 4]; 3]` each), tested with a 4-lane Möller–Trumbore;
+//! - both faces occlude (no backface culling); degenerate triangles and
+//!   padding lanes never hit (determinant exactly 0);
+//! - box tests are conservative (Ize, "Robust BVH Ray Traversal": the exit
+//!   distance is scaled by 1 + 2γ₃), so the BVH never loses a hit that the
+//!   per-triangle test finds: it agrees exactly with [`oracle`].
+//!
+//! [`Bvh::assert_well_formed`] validates the structure (tests and debug
+//! builds call it).
+
+mod bvh;
+mod offset;
+pub mod oracle;
+mod stats;
+
+pub use bvh::{Bvh, Hit, Ray};
+pub use offset::{offset_ray_origin, OFFSET_FLOOR_M};
+pub use stats::TraceStats;
