@@ -1,0 +1,397 @@
+//! Charts: groups of baked triangles that share one orthographic projection.
+//!
+//! Grouping works on facets. A facet of a building surface (roof, wall, door,
+//! …) is one whole polygon, so a polygon is never cut by a chart seam. A facet
+//! of a relief-like surface (terrain, traffic, water, vegetation) is one
+//! triangle, because a TIN may arrive as one polygon of thousands of
+//! triangles. Facets join a chart by region growing over shared edges when
+//! they belong to the same surface and
+//! - building surfaces: are coplanar (normals within [`PLANAR_MAX_DEG`], plane
+//!   offset within [`PLANAR_MAX_OFFSET_M`]) — projection without distortion;
+//! - relief surfaces: have normals within [`RELIEF_MAX_DEG`] of the seed's
+//!   and are projected onto the chart's area-weighted mean plane; the area
+//!   distortion is at most `1 - cos(10°)` = 1.5 %;
+//!
+//! and the chart stays compact: extent at most a quarter page at the estimated
+//! texel size, and triangle area at least [`MIN_FILL`] of its bounding box
+//! (so terrain around building footprints becomes strips, not big rectangles
+//! with holes). Walls (|n.z| < [`WALL_MAX_NZ`]) get u horizontal and v up; other
+//! charts the sides of their minimal-area bounding rectangle, long side as u.
+
+use std::collections::VecDeque;
+
+use glam::{Vec2, Vec3};
+use skylit_read::SurfaceType;
+use skylit_scene::Scene;
+
+use crate::geom2::min_area_rect_axis;
+use crate::{AtlasOptions, AtlasWarning};
+
+/// Building facets join a chart only when their normals differ by at most this (degrees).
+pub const PLANAR_MAX_DEG: f32 = 1.0;
+/// … and their vertices lie at most this far from the seed's plane (metres).
+pub const PLANAR_MAX_OFFSET_M: f32 = 0.02;
+/// Relief triangles join a chart when their normal is within this of the seed's (degrees).
+pub const RELIEF_MAX_DEG: f32 = 10.0;
+/// Least fraction of a chart's bounding box its triangles must cover when it grows.
+pub const MIN_FILL: f32 = 0.8;
+/// Charts whose normal has |z| below this are walls: u horizontal, v up.
+pub const WALL_MAX_NZ: f32 = 0.5;
+
+/// One chart: triangles of one surface, projected onto one plane, placed on a page.
+///
+/// Plane coordinates of a point p are `a = (p - origin)·axis_u`,
+/// `b = (p - origin)·axis_v` (metres, both ≥ 0 on the chart); chart texel
+/// coordinates are `a / texel_size_m + 0.5` (same for b), so every texel the
+/// chart's triangles touch lies in `0..size`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    /// Index into `Scene::objects`.
+    pub object: u32,
+    /// Index into `Scene::surfaces`.
+    pub surface: u32,
+    /// Indices into `Scene::triangles`, ascending.
+    pub triangles: Vec<u32>,
+    /// A point of the projection plane where a = b = 0 (local metres).
+    pub origin: Vec3,
+    /// Unit u axis in the local frame.
+    pub axis_u: Vec3,
+    /// Unit v axis in the local frame.
+    pub axis_v: Vec3,
+    /// Unit normal of the projection plane (`axis_u × axis_v`).
+    pub normal: Vec3,
+    /// Largest a and b of the chart's triangles (metres).
+    pub extent_m: [f32; 2],
+    /// Texel size of this chart (metres); the atlas's, or coarser for a giant chart.
+    pub texel_size_m: f32,
+    /// Texels the chart may touch, along u and v.
+    pub size: [u32; 2],
+    /// Page index.
+    pub page: u32,
+    /// Page texel of the chart's texel (0, 0).
+    pub offset: [u32; 2],
+    /// The slot reserved on the page: x, y, width, height in texels, all
+    /// multiples of [`crate::BLOCK_TEXELS`]; the chart plus its gutter.
+    pub slot: [u32; 4],
+    /// Texels whose footprint touches one of the chart's triangles.
+    pub covered_texels: u32,
+}
+
+impl Chart {
+    /// Plane coordinates (metres) of a local point.
+    pub fn plane_coords(&self, p_local: Vec3) -> Vec2 {
+        let d = p_local - self.origin;
+        Vec2::new(d.dot(self.axis_u), d.dot(self.axis_v))
+    }
+
+    /// Chart texel coordinates (texel i spans i..i+1) of a local point.
+    pub fn chart_texel_coords(&self, p_local: Vec3) -> Vec2 {
+        self.plane_coords(p_local) / self.texel_size_m + Vec2::splat(0.5)
+    }
+
+    /// Page texel coordinates (texel i spans i..i+1) of a local point.
+    pub fn page_texel_coords(&self, p_local: Vec3) -> [f32; 2] {
+        let c = self.chart_texel_coords(p_local);
+        [c.x + self.offset[0] as f32, c.y + self.offset[1] as f32]
+    }
+
+    /// Texels along u and v the chart touches at texel size `t`.
+    pub(crate) fn size_at(extent_m: [f32; 2], t: f32) -> [u32; 2] {
+        extent_m.map(|e| (e / t + 0.5).floor() as u32 + 1)
+    }
+}
+
+/// Surfaces that are grouped triangle by triangle with bounded normal deviation.
+fn is_relief(kind: SurfaceType) -> bool {
+    matches!(
+        kind,
+        SurfaceType::Terrain | SurfaceType::Traffic | SurfaceType::Water | SurfaceType::Vegetation
+    )
+}
+
+/// A unit of grouping: a polygon's triangles, or one triangle of a relief surface.
+struct Facet {
+    triangles: Vec<u32>,
+    normal: Vec3,
+    surface: u32,
+    relief: bool,
+    area: f32,
+}
+
+/// Groups the baked triangles of `scene` into charts with plane frames and
+/// extents (texel size and placement are filled in later).
+pub(crate) fn build_charts(
+    scene: &Scene,
+    options: &AtlasOptions,
+    texel_estimate_m: f32,
+    warnings: &mut Vec<AtlasWarning>,
+) -> Vec<Chart> {
+    let facets = collect_facets(scene, warnings);
+    let adjacency = facet_adjacency(scene, &facets);
+    let max_extent_m = (options.page_size / 4) as f32 * texel_estimate_m;
+    let groups = grow_regions(scene, &facets, &adjacency, max_extent_m);
+    groups
+        .into_iter()
+        .map(|g| make_chart(scene, &facets, &g))
+        .collect()
+}
+
+/// Collect facets: whole polygons of building surfaces, single triangles of relief.
+fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet> {
+    let mut facets = Vec::new();
+    for (pi, poly) in scene.polygons.iter().enumerate() {
+        let Some(surface) = scene.surfaces.get(poly.surface as usize) else {
+            continue;
+        };
+        if !surface.kind.is_baked() {
+            continue;
+        }
+        if poly.triangles.end as usize > scene.triangles.len() {
+            warnings.push(AtlasWarning::BadTriangleRange { polygon: pi as u32 });
+            continue;
+        }
+        let relief = is_relief(surface.kind);
+        let tri_normal = |t: u32| {
+            let p = scene.triangles[t as usize].p;
+            (p[1] - p[0]).cross(p[2] - p[0])
+        };
+        let fallback = if poly.normal.is_finite() && poly.normal.length_squared() > 0.5 {
+            poly.normal.normalize()
+        } else {
+            let n: Vec3 = poly.triangles.clone().map(tri_normal).sum();
+            n.try_normalize().unwrap_or(Vec3::Z)
+        };
+        if relief {
+            for t in poly.triangles.clone() {
+                let n2 = tri_normal(t);
+                facets.push(Facet {
+                    triangles: vec![t],
+                    normal: n2.try_normalize().unwrap_or(fallback),
+                    surface: poly.surface,
+                    relief,
+                    area: n2.length() * 0.5,
+                });
+            }
+        } else if !poly.triangles.is_empty() {
+            let area = poly.triangles.clone().map(|t| tri_normal(t).length() * 0.5).sum();
+            facets.push(Facet {
+                triangles: poly.triangles.clone().collect(),
+                normal: fallback,
+                surface: poly.surface,
+                relief,
+                area,
+            });
+        }
+    }
+    facets
+}
+
+/// Vertex key for edge matching: millimetres (i64 so big local extents fit).
+fn vkey(p: Vec3) -> [i64; 3] {
+    [p.x, p.y, p.z].map(|c| (c as f64 * 1000.0).round() as i64)
+}
+
+/// Facets sharing an edge (in either direction), deduplicated, ascending.
+fn facet_adjacency(scene: &Scene, facets: &[Facet]) -> Vec<Vec<u32>> {
+    let mut edges: Vec<([i64; 3], [i64; 3], u32)> = Vec::new();
+    for (fi, f) in facets.iter().enumerate() {
+        for &t in &f.triangles {
+            let k = scene.triangles[t as usize].p.map(vkey);
+            for i in 0..3 {
+                let (a, b) = (k[i], k[(i + 1) % 3]);
+                if a != b {
+                    edges.push((a.min(b), a.max(b), fi as u32));
+                }
+            }
+        }
+    }
+    edges.sort_unstable();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); facets.len()];
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+            j += 1;
+        }
+        // an edge shared by many facets (a fan, bad data) links them all
+        for a in i..j {
+            for b in i..j {
+                if edges[a].2 != edges[b].2 {
+                    adj[edges[a].2 as usize].push(edges[b].2);
+                }
+            }
+        }
+        i = j;
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    adj
+}
+
+/// The seed frame used while growing: wall axes or east-based axes.
+fn seed_axes(n: Vec3) -> (Vec3, Vec3) {
+    let u = if n.z.abs() < WALL_MAX_NZ {
+        Vec3::Z.cross(n).try_normalize()
+    } else {
+        (Vec3::X - n * n.x).try_normalize()
+    }
+    .unwrap_or_else(|| n.any_orthonormal_vector());
+    (u, n.cross(u))
+}
+
+/// Region growing over facets; returns groups of facet indices.
+fn grow_regions(
+    scene: &Scene,
+    facets: &[Facet],
+    adjacency: &[Vec<u32>],
+    max_extent_m: f32,
+) -> Vec<Vec<u32>> {
+    let cos_planar = PLANAR_MAX_DEG.to_radians().cos();
+    let cos_relief = RELIEF_MAX_DEG.to_radians().cos();
+    let mut assigned = vec![false; facets.len()];
+    let mut groups = Vec::new();
+    let mut queue = VecDeque::new();
+    for seed in 0..facets.len() {
+        if assigned[seed] {
+            continue;
+        }
+        assigned[seed] = true;
+        let sf = &facets[seed];
+        let n0 = sf.normal;
+        let (u0, v0) = seed_axes(n0);
+        let p0 = scene.triangles[sf.triangles[0] as usize].p[0];
+        let project = |f: &Facet| {
+            let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
+            let mut off = 0.0f32;
+            let mut area = 0.0f32;
+            for &t in &f.triangles {
+                let p = scene.triangles[t as usize].p;
+                let q = p.map(|x| Vec2::new((x - p0).dot(u0), (x - p0).dot(v0)));
+                for (x, qq) in p.iter().zip(q) {
+                    lo = lo.min(qq);
+                    hi = hi.max(qq);
+                    off = off.max((*x - p0).dot(n0).abs());
+                }
+                area += crate::geom2::cross2(q[0], q[1], q[2]).abs() * 0.5;
+            }
+            (lo, hi, off, area)
+        };
+        let (mut lo, mut hi, _, mut area) = project(sf);
+        let mut group = vec![seed as u32];
+        queue.clear();
+        queue.extend(adjacency[seed].iter().copied());
+        while let Some(fi) = queue.pop_front() {
+            let f = &facets[fi as usize];
+            if assigned[fi as usize] || f.surface != sf.surface || f.relief != sf.relief {
+                continue;
+            }
+            let cos = f.normal.dot(n0);
+            let (flo, fhi, off, farea) = project(f);
+            let ok_plane = if sf.relief {
+                cos >= cos_relief
+            } else {
+                cos >= cos_planar && off <= PLANAR_MAX_OFFSET_M
+            };
+            if !ok_plane {
+                continue;
+            }
+            let (nlo, nhi) = (lo.min(flo), hi.max(fhi));
+            let ext = nhi - nlo;
+            if ext.x > max_extent_m || ext.y > max_extent_m {
+                continue;
+            }
+            let box_area = (ext.x * ext.y).max(1e-12);
+            let old_box = ((hi - lo).x * (hi - lo).y).max(1e-12);
+            if (area + farea) / box_area < MIN_FILL && box_area > old_box * 1.0001 {
+                continue;
+            }
+            assigned[fi as usize] = true;
+            group.push(fi);
+            lo = nlo;
+            hi = nhi;
+            area += farea;
+            queue.extend(adjacency[fi as usize].iter().copied());
+        }
+        groups.push(group);
+    }
+    groups
+}
+
+/// Builds a chart's frame and extent from its facets.
+fn make_chart(scene: &Scene, facets: &[Facet], group: &[u32]) -> Chart {
+    // projection plane: area-weighted mean normal (exact for coplanar facets)
+    let first = &facets[group[0] as usize];
+    let n_sum: Vec3 = group
+        .iter()
+        .map(|&f| facets[f as usize].normal * facets[f as usize].area.max(1e-9))
+        .sum();
+    let normal = n_sum.try_normalize().unwrap_or(first.normal);
+    let mut triangles: Vec<u32> = group
+        .iter()
+        .flat_map(|&f| facets[f as usize].triangles.iter().copied())
+        .collect();
+    triangles.sort_unstable();
+    let (mut u, mut v) = seed_axes(normal);
+    let pts = |u: Vec3, v: Vec3| -> Vec<Vec2> {
+        triangles
+            .iter()
+            .flat_map(|&t| scene.triangles[t as usize].p)
+            .map(|p| Vec2::new(p.dot(u), p.dot(v)))
+            .collect()
+    };
+
+    // orientation: walls keep u horizontal; others the minimal-area rectangle
+    if normal.z.abs() >= WALL_MAX_NZ {
+        let axis = min_area_rect_axis(&pts(u, v));
+        let (nu, nv) = (u * axis.x + v * axis.y, u * -axis.y + v * axis.x);
+        u = nu.normalize();
+        v = nv.normalize();
+    }
+    let q = pts(u, v);
+    let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
+    for p in &q {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    if normal.z.abs() >= WALL_MAX_NZ && (hi - lo).y > (hi - lo).x {
+        // long side along u: rotate the frame by 90° (keeps u × v = n)
+        let (nu, nv) = (v, -u);
+        u = nu;
+        v = nv;
+        lo = Vec2::MAX;
+        hi = Vec2::MIN;
+        for p in pts(u, v) {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    let offset_n: f32 = {
+        let (mut s, mut w) = (0.0f32, 0.0f32);
+        for &t in &triangles {
+            let p = scene.triangles[t as usize].p;
+            let a = (p[1] - p[0]).cross(p[2] - p[0]).length().max(1e-9);
+            s += ((p[0] + p[1] + p[2]) / 3.0).dot(normal) * a;
+            w += a;
+        }
+        s / w
+    };
+    let surface = first.surface;
+    Chart {
+        object: scene.surfaces[surface as usize].object,
+        surface,
+        triangles,
+        origin: u * lo.x + v * lo.y + normal * offset_n,
+        axis_u: u,
+        axis_v: v,
+        normal,
+        extent_m: [(hi - lo).x.max(0.0), (hi - lo).y.max(0.0)],
+        texel_size_m: 0.0,
+        size: [0, 0],
+        page: 0,
+        offset: [0, 0],
+        slot: [0; 4],
+        covered_texels: 0,
+    }
+}

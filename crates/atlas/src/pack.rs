@@ -1,0 +1,359 @@
+//! Packing chart slots onto square pages.
+//!
+//! Slots are packed in units of [`BLOCK_TEXELS`]-texel blocks, so every slot
+//! is block aligned. Order: buildings (root objects, with their parts) along a
+//! Morton curve of their centroids, their charts after them, so neighbouring
+//! buildings share a page. Consecutive charts form clusters of about an
+//! eighth of a page, cut at building boundaries; each cluster is sorted by
+//! height and packed with a skyline bottom-left packer. A cluster that does
+//! not fit the current page starts a new one (so a building is split over
+//! two pages only when it alone does not fit). The last page is repacked into
+//! the smallest power-of-two square that holds it.
+
+use glam::Vec2;
+use skylit_scene::Scene;
+
+use crate::chart::Chart;
+use crate::texel_size::slot_side;
+use crate::{AtlasOptions, Page, BLOCK_TEXELS};
+
+/// A skyline: the top edge of the packed area, as segments left to right.
+#[derive(Debug, Clone)]
+pub(crate) struct Skyline {
+    size: u32,
+    /// (x, y, width) in blocks; contiguous, covering 0..size.
+    segs: Vec<(u32, u32, u32)>,
+}
+
+impl Skyline {
+    pub(crate) fn new(size: u32) -> Skyline {
+        Skyline {
+            size,
+            segs: vec![(0, 0, size)],
+        }
+    }
+
+    /// Bottom-left position for a w × h rectangle: lowest top, then leftmost.
+    pub(crate) fn find(&self, w: u32, h: u32) -> Option<(u32, u32)> {
+        if w > self.size || h > self.size {
+            return None;
+        }
+        let mut best: Option<(u32, u32, u32)> = None; // (top, x, y)
+        for i in 0..self.segs.len() {
+            let x = self.segs[i].0;
+            if x + w > self.size {
+                break;
+            }
+            let mut y = 0;
+            let mut j = i;
+            while j < self.segs.len() && self.segs[j].0 < x + w {
+                y = y.max(self.segs[j].1);
+                j += 1;
+            }
+            if y + h > self.size {
+                continue;
+            }
+            if best.is_none_or(|b| (y + h, x) < (b.0, b.1)) {
+                best = Some((y + h, x, y));
+            }
+        }
+        best.map(|(_, x, y)| (x, y))
+    }
+
+    /// Raises the skyline over `x..x + w` to `y + h`.
+    pub(crate) fn place(&mut self, x: u32, y: u32, w: u32, h: u32) {
+        let end = x + w;
+        let mut out = Vec::with_capacity(self.segs.len() + 2);
+        let mut right = Vec::new();
+        for &(sx, sy, sw) in &self.segs {
+            let se = sx + sw;
+            if se <= x {
+                out.push((sx, sy, sw));
+            } else if sx >= end {
+                right.push((sx, sy, sw));
+            } else {
+                if sx < x {
+                    out.push((sx, sy, x - sx));
+                }
+                if se > end {
+                    right.push((end, sy, se - end));
+                }
+            }
+        }
+        out.push((x, y + h, w));
+        out.extend(right);
+        // merge neighbours of equal height
+        let mut merged: Vec<(u32, u32, u32)> = Vec::with_capacity(out.len());
+        for s in out {
+            match merged.last_mut() {
+                Some(l) if l.1 == s.1 => l.2 += s.2,
+                _ => merged.push(s),
+            }
+        }
+        self.segs = merged;
+    }
+}
+
+/// Slot size of a chart in blocks.
+fn slot_blocks(c: &Chart, gutter: u32) -> (u32, u32) {
+    (
+        slot_side(c.size[0], gutter) / BLOCK_TEXELS,
+        slot_side(c.size[1], gutter) / BLOCK_TEXELS,
+    )
+}
+
+/// Spreads the 16 low bits of `v` to the even bits.
+fn spread(v: u32) -> u64 {
+    let mut x = v as u64 & 0xffff;
+    x = (x | (x << 8)) & 0x00ff_00ff;
+    x = (x | (x << 4)) & 0x0f0f_0f0f;
+    x = (x | (x << 2)) & 0x3333_3333;
+    x = (x | (x << 1)) & 0x5555_5555;
+    x
+}
+
+/// Morton codes of points, quantised over their bounding box.
+fn morton(points: &[Vec2]) -> Vec<u64> {
+    let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
+    for p in points {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let span = (hi - lo).max(Vec2::splat(1e-6));
+    points
+        .iter()
+        .map(|p| {
+            let q = ((*p - lo) / span * 65535.0).clamp(Vec2::ZERO, Vec2::splat(65535.0));
+            spread(q.x as u32) | (spread(q.y as u32) << 1)
+        })
+        .collect()
+}
+
+/// The top-most ancestor of an object (cycles in bad data stop after 64 steps).
+fn root_object(scene: &Scene, mut o: u32) -> u32 {
+    for _ in 0..64 {
+        match scene.objects.get(o as usize).and_then(|x| x.parent) {
+            Some(p) if (p as usize) < scene.objects.len() => o = p,
+            _ => break,
+        }
+    }
+    o
+}
+
+/// Packs all charts: sets page, slot and offset; returns the charts in page
+/// order, the pages, and for each new chart index its old index.
+pub(crate) fn pack(
+    scene: &Scene,
+    charts: Vec<Chart>,
+    options: &AtlasOptions,
+) -> (Vec<Chart>, Vec<Page>, Vec<u32>) {
+    let g = options.gutter_texels;
+    let page_blocks = options.page_size / BLOCK_TEXELS;
+
+    // order charts along the Morton curve of their building, then their own
+    let centre = |c: &Chart| {
+        let m = c.origin
+            + c.axis_u * (c.extent_m[0] * 0.5)
+            + c.axis_v * (c.extent_m[1] * 0.5);
+        Vec2::new(m.x, m.y)
+    };
+    let roots: Vec<u32> = charts.iter().map(|c| root_object(scene, c.object)).collect();
+    let mut root_sum: std::collections::BTreeMap<u32, (Vec2, f32)> = Default::default();
+    for (c, r) in charts.iter().zip(&roots) {
+        let (bw, bh) = slot_blocks(c, g);
+        let w = (bw * bh) as f32;
+        let e = root_sum.entry(*r).or_insert((Vec2::ZERO, 0.0));
+        e.0 += centre(c) * w;
+        e.1 += w;
+    }
+    let root_ids: Vec<u32> = root_sum.keys().copied().collect();
+    let root_pts: Vec<Vec2> = root_sum.values().map(|(s, w)| *s / w.max(1e-9)).collect();
+    let root_codes = morton(&root_pts);
+    let chart_codes = morton(&charts.iter().map(centre).collect::<Vec<_>>());
+    let root_code = |r: u32| root_codes[root_ids.binary_search(&r).unwrap_or(0)];
+    let mut order: Vec<u32> = (0..charts.len() as u32).collect();
+    order.sort_by_key(|&i| {
+        let r = roots[i as usize];
+        (root_code(r), r, chart_codes[i as usize], i)
+    });
+
+    // clusters of about an eighth of a page, cut at building boundaries
+    let limit = (page_blocks as u64 * page_blocks as u64) / 8;
+    let mut clusters: Vec<Vec<u32>> = Vec::new();
+    let mut cur: Vec<u32> = Vec::new();
+    let mut acc = 0u64;
+    for (k, &i) in order.iter().enumerate() {
+        let (bw, bh) = slot_blocks(&charts[i as usize], g);
+        cur.push(i);
+        acc += bw as u64 * bh as u64;
+        let next_root = order.get(k + 1).map(|&n| roots[n as usize]);
+        let boundary = next_root != Some(roots[i as usize]);
+        if (acc >= limit && boundary) || acc >= 2 * limit {
+            clusters.push(std::mem::take(&mut cur));
+            acc = 0;
+        }
+    }
+    if !cur.is_empty() {
+        clusters.push(cur);
+    }
+    for cl in &mut clusters {
+        cl.sort_by_key(|&i| {
+            let (bw, bh) = slot_blocks(&charts[i as usize], g);
+            (std::cmp::Reverse(bh), std::cmp::Reverse(bw), i)
+        });
+    }
+
+    // skyline packing, cluster by cluster
+    let mut placed: Vec<(u32, u32, u32)> = vec![(0, 0, 0); charts.len()]; // page, bx, by
+    let mut page_charts: Vec<Vec<u32>> = vec![Vec::new()];
+    let mut sky = Skyline::new(page_blocks);
+    let try_cluster = |sky: &mut Skyline, cl: &[u32], out: &mut Vec<(u32, u32, u32)>| {
+        out.clear();
+        for &i in cl {
+            let (bw, bh) = slot_blocks(&charts[i as usize], g);
+            match sky.find(bw, bh) {
+                Some((x, y)) => {
+                    sky.place(x, y, bw, bh);
+                    out.push((i, x, y));
+                }
+                None => return false,
+            }
+        }
+        true
+    };
+    let mut tmp = Vec::new();
+    for cl in &clusters {
+        let snapshot = sky.clone();
+        let mut fits = try_cluster(&mut sky, cl, &mut tmp);
+        if !fits {
+            sky = snapshot;
+            if page_charts.last().is_some_and(|p| !p.is_empty()) {
+                sky = Skyline::new(page_blocks);
+                page_charts.push(Vec::new());
+                fits = try_cluster(&mut sky, cl, &mut tmp);
+                if !fits {
+                    sky = Skyline::new(page_blocks);
+                }
+            }
+        }
+        if !fits {
+            // the cluster alone is larger than a page: chart by chart
+            tmp.clear();
+            for &i in cl {
+                let (bw, bh) = slot_blocks(&charts[i as usize], g);
+                let pos = match sky.find(bw, bh) {
+                    Some(p) => p,
+                    None => {
+                        // every chart fits an empty page (texel_size::apply)
+                        let page = page_charts.len() as u32 - 1;
+                        for &(i, x, y) in &tmp {
+                            placed[i as usize] = (page, x, y);
+                        }
+                        page_charts.last_mut().into_iter().for_each(|p| {
+                            p.extend(tmp.iter().map(|t| t.0));
+                        });
+                        tmp.clear();
+                        sky = Skyline::new(page_blocks);
+                        page_charts.push(Vec::new());
+                        sky.find(bw, bh).unwrap_or((0, 0))
+                    }
+                };
+                sky.place(pos.0, pos.1, bw, bh);
+                tmp.push((i, pos.0, pos.1));
+            }
+        }
+        let page = page_charts.len() as u32 - 1;
+        for &(i, x, y) in &tmp {
+            placed[i as usize] = (page, x, y);
+        }
+        page_charts.last_mut().into_iter().for_each(|p| {
+            p.extend(tmp.iter().map(|t| t.0));
+        });
+    }
+    if page_charts.last().is_some_and(|p| p.is_empty()) && page_charts.len() > 1 {
+        page_charts.pop();
+    }
+
+    // shrink the last page to the smallest power of two that holds it
+    let mut pages: Vec<Page> = page_charts
+        .iter()
+        .map(|_| Page {
+            size: options.page_size,
+        })
+        .collect();
+    if let Some(last) = page_charts.last() {
+        let mut size = 64u32;
+        while size < options.page_size {
+            let mut s = Skyline::new(size / BLOCK_TEXELS);
+            let mut pos = Vec::with_capacity(last.len());
+            let ok = last.iter().all(|&i| {
+                let (bw, bh) = slot_blocks(&charts[i as usize], g);
+                match s.find(bw, bh) {
+                    Some((x, y)) => {
+                        s.place(x, y, bw, bh);
+                        pos.push((i, x, y));
+                        true
+                    }
+                    None => false,
+                }
+            });
+            if ok {
+                let page = pages.len() as u32 - 1;
+                for (i, x, y) in pos {
+                    placed[i as usize] = (page, x, y);
+                }
+                pages.last_mut().map(|p| p.size = size);
+                break;
+            }
+            size *= 2;
+        }
+    }
+
+    // write placements; charts in page order, then packing order
+    let mut old_of_new = Vec::with_capacity(charts.len());
+    for p in &page_charts {
+        old_of_new.extend(p.iter().copied());
+    }
+    let mut slots: Vec<Option<Chart>> = charts.into_iter().map(Some).collect();
+    let mut out = Vec::with_capacity(slots.len());
+    for &i in &old_of_new {
+        let mut c = slots[i as usize].take().expect("each chart placed once");
+        let (page, bx, by) = placed[i as usize];
+        let (bw, bh) = slot_blocks(&c, g);
+        c.page = page;
+        c.slot = [
+            bx * BLOCK_TEXELS,
+            by * BLOCK_TEXELS,
+            bw * BLOCK_TEXELS,
+            bh * BLOCK_TEXELS,
+        ];
+        c.offset = [c.slot[0] + g / 2, c.slot[1] + g / 2];
+        out.push(c);
+    }
+    (out, pages, old_of_new)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skyline_packs_equal_squares_without_gaps() {
+        let mut s = Skyline::new(8);
+        let mut n = 0;
+        while let Some((x, y)) = s.find(2, 2) {
+            s.place(x, y, 2, 2);
+            n += 1;
+        }
+        assert_eq!(n, 16);
+    }
+
+    #[test]
+    fn skyline_fills_the_low_side_first() {
+        let mut s = Skyline::new(10);
+        s.place(0, 0, 6, 5);
+        assert_eq!(s.find(4, 3), Some((6, 0)));
+        s.place(6, 0, 4, 3);
+        assert_eq!(s.find(4, 2), Some((6, 3)));
+    }
+}

@@ -1,0 +1,219 @@
+//! Texel → surface points.
+//!
+//! A texel is covered when its square footprint touches one of its chart's
+//! triangles (a conservative raster: texels on polygon edges are covered, so
+//! bilinear filtering at an edge never reads an unbaked texel). Each covered
+//! texel gets `samples_per_texel` points: the texel centre for one sample,
+//! else stratified jittered points (seed from page and texel coordinates).
+//! Points outside the chart's polygons move to the nearest point of the
+//! triangles touching the texel. Points are generated chart by chart, on
+//! demand: nothing per texel is stored in the atlas.
+
+use glam::{Vec2, Vec3};
+use skylit_scene::Scene;
+
+use crate::geom2::{barycentric, closest_on_triangle, triangle_touches_box};
+use crate::Atlas;
+
+/// A texel of a page.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TexelRef {
+    /// Page index.
+    pub page: u32,
+    /// Column (0 = left).
+    pub x: u32,
+    /// Row (0 = first row of the image).
+    pub y: u32,
+}
+
+/// A point a texel stands for, on one of its chart's triangles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Point in local metres, on the triangle.
+    pub p: Vec3,
+    /// Unit normal of the triangle (the side it faces).
+    pub n: Vec3,
+    /// Index into `Scene::triangles`.
+    pub triangle: u32,
+}
+
+/// A chart's triangle in chart texel coordinates, with its 3D corners.
+struct Tri {
+    index: u32,
+    t2: [Vec2; 3],
+    p: [Vec3; 3],
+    n: Vec3,
+    lo: Vec2,
+    hi: Vec2,
+}
+
+/// A hash of texel coordinates and sample number to two numbers in [0, 1).
+fn jitter(page: u32, x: u32, y: u32, k: u32) -> Vec2 {
+    let mut h = (page as u64) << 48 ^ (x as u64) << 32 ^ (y as u64) << 8 ^ k as u64;
+    // splitmix64 finaliser
+    h = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    h ^= h >> 31;
+    let a = (h >> 40) as f32 / (1u64 << 24) as f32;
+    let b = ((h >> 16) & 0xff_ffff) as f32 / (1u64 << 24) as f32;
+    Vec2::new(a, b)
+}
+
+impl Atlas {
+    /// Calls `f` once per covered texel of `chart`, row by row, with the
+    /// texel's sample points. Memory: one row of candidate lists; callers run
+    /// charts in parallel.
+    pub fn for_each_texel<F: FnMut(TexelRef, &[Sample])>(&self, scene: &Scene, chart: u32, mut f: F) {
+        let n = self.options.samples_per_texel;
+        let mut samples = Vec::with_capacity(n as usize);
+        let page = self.charts[chart as usize].page;
+        let off = self.charts[chart as usize].offset;
+        self.visit(scene, chart, |x, y, tris, cands| {
+            let t = TexelRef {
+                page,
+                x: off[0] + x,
+                y: off[1] + y,
+            };
+            samples.clear();
+            let s = (n as f32).sqrt().ceil() as u32;
+            for k in 0..n {
+                let q = if n == 1 {
+                    Vec2::new(x as f32 + 0.5, y as f32 + 0.5)
+                } else {
+                    let j = jitter(page, t.x, t.y, k);
+                    let cell = Vec2::new((k % s) as f32, (k / s) as f32);
+                    Vec2::new(x as f32, y as f32) + (cell + j) / s as f32
+                };
+                samples.push(sample_at(tris, cands, q));
+            }
+            f(t, &samples);
+        });
+    }
+
+    /// Calls `f` once per covered texel of `chart` (page coordinates), without samples.
+    pub fn for_each_covered_texel<F: FnMut(TexelRef)>(&self, scene: &Scene, chart: u32, mut f: F) {
+        let c = &self.charts[chart as usize];
+        let (page, off) = (c.page, c.offset);
+        self.visit(scene, chart, |x, y, _, _| {
+            f(TexelRef {
+                page,
+                x: off[0] + x,
+                y: off[1] + y,
+            })
+        });
+    }
+
+    /// The covered texels of a page, row-major (`size × size`).
+    pub fn coverage(&self, scene: &Scene, page: u32) -> Vec<bool> {
+        let size = self.pages[page as usize].size;
+        let mut mask = vec![false; size as usize * size as usize];
+        for c in self.charts_on_page(page) {
+            self.for_each_covered_texel(scene, c, |t| {
+                mask[t.y as usize * size as usize + t.x as usize] = true;
+            });
+        }
+        mask
+    }
+
+    pub(crate) fn count_covered(&self, scene: &Scene, chart: u32) -> u32 {
+        let mut n = 0;
+        self.visit(scene, chart, |_, _, _, _| n += 1);
+        n
+    }
+
+    /// Row-by-row raster of a chart: calls `f(x, y, tris, candidates)` per
+    /// covered chart texel, candidates being the triangles touching it.
+    fn visit<F: FnMut(u32, u32, &[Tri], &[u32])>(&self, scene: &Scene, chart: u32, mut f: F) {
+        let c = &self.charts[chart as usize];
+        // prepare the triangles in chart texel coordinates, sorted by lowest row
+        let mut tris: Vec<Tri> = c
+            .triangles
+            .iter()
+            .map(|&i| {
+                let tri = &scene.triangles[i as usize];
+                let t2 = tri.p.map(|p| c.chart_texel_coords(p));
+                let poly_n = scene.polygons[tri.polygon as usize].normal;
+                let g = (tri.p[1] - tri.p[0]).cross(tri.p[2] - tri.p[0]);
+                let n = match g.try_normalize() {
+                    Some(g) if g.dot(poly_n) >= 0.0 || !poly_n.is_finite() => g,
+                    _ => poly_n.try_normalize().unwrap_or(c.normal),
+                };
+                Tri {
+                    index: i,
+                    lo: t2[0].min(t2[1]).min(t2[2]),
+                    hi: t2[0].max(t2[1]).max(t2[2]),
+                    t2,
+                    p: tri.p,
+                    n,
+                }
+            })
+            .collect();
+        tris.sort_by(|a, b| a.lo.y.total_cmp(&b.lo.y).then(a.index.cmp(&b.index)));
+        let (w, h) = (c.size[0], c.size[1]);
+        let mut next = 0;
+        let mut active: Vec<u32> = Vec::new();
+        let mut hits: Vec<(u32, u32)> = Vec::new();
+        let mut cands: Vec<u32> = Vec::new();
+        for y in 0..h {
+            let (ylo, yhi) = (y as f32, y as f32 + 1.0);
+            while next < tris.len() && tris[next].lo.y <= yhi {
+                active.push(next as u32);
+                next += 1;
+            }
+            active.retain(|&t| tris[t as usize].hi.y >= ylo);
+            // touched texels of this row, per triangle
+            hits.clear();
+            for &ti in &active {
+                let t = &tris[ti as usize];
+                let x0 = (t.lo.x.floor().max(1.0) as u32 - 1).min(w - 1);
+                let x1 = (t.hi.x.floor().max(0.0) as u32).min(w - 1);
+                for x in x0..=x1 {
+                    let lo = Vec2::new(x as f32, ylo);
+                    if triangle_touches_box(&t.t2, lo, lo + Vec2::ONE) {
+                        hits.push((x, ti));
+                    }
+                }
+            }
+            hits.sort_unstable();
+            let mut k = 0;
+            while k < hits.len() {
+                let x = hits[k].0;
+                cands.clear();
+                while k < hits.len() && hits[k].0 == x {
+                    cands.push(hits[k].1);
+                    k += 1;
+                }
+                f(x, y, &tris, &cands);
+            }
+        }
+    }
+}
+
+/// The sample for chart texel point `q`: on the candidate containing it, else
+/// the nearest point of the candidates.
+fn sample_at(tris: &[Tri], cands: &[u32], q: Vec2) -> Sample {
+    let lift = |t: &Tri, w: [f32; 3]| Sample {
+        p: t.p[0] * w[0] + t.p[1] * w[1] + t.p[2] * w[2],
+        n: t.n,
+        triangle: t.index,
+    };
+    for &ci in cands {
+        let t = &tris[ci as usize];
+        if let Some(w) = barycentric(&t.t2, q) {
+            if w.iter().all(|&x| x >= -1e-6) {
+                return lift(t, w.map(|x| x.max(0.0)));
+            }
+        }
+    }
+    let mut best: Option<(f32, &Tri, [f32; 3])> = None;
+    for &ci in cands {
+        let t = &tris[ci as usize];
+        let (w, d2) = closest_on_triangle(&t.t2, q);
+        if best.is_none_or(|b| d2 < b.0) {
+            best = Some((d2, t, w));
+        }
+    }
+    let (_, t, w) = best.expect("a covered texel has a candidate");
+    lift(t, w)
+}
