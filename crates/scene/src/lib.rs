@@ -9,15 +9,73 @@
 //! Only surfaces that occlude are kept (ClosureSurface and interior surfaces
 //! are counted and dropped); `SurfaceType::is_baked` tells which of the kept
 //! ones get light.
+//!
+//! - [`load`]: files → [`Scene`] in one call (reader + builder).
+//! - [`SceneBuilder`]: the [`skylit_read::ModelSink`] that triangulates
+//!   polygons as they stream in (`builder.rs`).
+//! - [`LocalFrame`]: origin and CRS; the only f64 → f32 step (`frame.rs`,
+//!   `docs/adr/0001-local-frame.md`).
+//! - [`synthetic`]: analytic test scenes (open ground, wall, street canyon,
+//!   well, courtyard) with their reference probe points.
 
+mod builder;
 mod frame;
+pub mod synthetic;
 
-pub use frame::LocalFrame;
+pub use builder::SceneBuilder;
+pub use frame::{FrameTransform, LocalFrame};
 
 use std::ops::Range;
+use std::path::PathBuf;
 
 use glam::Vec3;
-use skylit_read::{Diagnostics, Lod, Material, SurfaceType, Texture};
+use skylit_read::{
+    Diagnostics, Lod, Material, ReadError, ReadOptions, ReadReport, SurfaceType, Texture,
+};
+
+/// Why a scene could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// A file could not be read at all (not one broken object: those are
+    /// diagnostics).
+    #[error("{}: {source}", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// What the reader found.
+        source: ReadError,
+    },
+    /// No input file was given.
+    #[error("no input files")]
+    NoInputs,
+}
+
+/// Reads every file into one scene: the first file's header fixes the
+/// frame, later files join it (or are skipped with an Error diagnostic when
+/// their CRS differs). The scene's diagnostics hold the readers' and the
+/// triangulation's; the reports are returned too, one per file.
+pub fn load(
+    paths: &[PathBuf],
+    options: &ReadOptions,
+) -> Result<(Scene, Vec<ReadReport>), SceneError> {
+    if paths.is_empty() {
+        return Err(SceneError::NoInputs);
+    }
+    let mut builder = SceneBuilder::new();
+    let mut reports = Vec::with_capacity(paths.len());
+    for path in paths {
+        builder.begin_input(path);
+        let report = skylit_read::read_path(path, options, &mut builder).map_err(|source| {
+            SceneError::Read {
+                file: path.clone(),
+                source,
+            }
+        })?;
+        builder.merge_diagnostics(report.diagnostics.clone());
+        reports.push(report);
+    }
+    Ok((builder.build(), reports))
+}
 
 /// A city object of the scene.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,5 +165,87 @@ impl Scene {
     /// True when the triangle gets light-map texels (not GroundSurface).
     pub fn is_baked(&self, triangle: &Triangle) -> bool {
         self.surface_of(triangle).kind.is_baked()
+    }
+
+    /// The object a triangle belongs to.
+    pub fn object_of(&self, triangle: &Triangle) -> &SceneObject {
+        &self.objects[self.surface_of(triangle).object as usize]
+    }
+
+    /// Smallest and largest corner of all triangles in local metres;
+    /// `None` for an empty scene.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut it = self.triangles.iter().flat_map(|t| t.p);
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
+    }
+
+    /// Checks the table invariants (every index in range, each polygon's
+    /// triangle range inside the table and pointing back at it, `uvs`
+    /// parallel to `triangles`) and panics with the first broken one. For
+    /// tests and debug builds.
+    pub fn assert_well_formed(&self) {
+        assert_eq!(
+            self.uvs.len(),
+            self.triangles.len(),
+            "uvs parallel to triangles"
+        );
+        for (i, o) in self.objects.iter().enumerate() {
+            assert!(
+                (o.input as usize) < self.inputs.len().max(1),
+                "object {i}: input out of range"
+            );
+            if let Some(p) = o.parent {
+                assert!(
+                    (p as usize) < self.objects.len(),
+                    "object {i}: parent out of range"
+                );
+            }
+        }
+        for (i, s) in self.surfaces.iter().enumerate() {
+            assert!(
+                (s.object as usize) < self.objects.len(),
+                "surface {i}: object out of range"
+            );
+            assert!(s.kind.occludes(), "surface {i}: {} kept", s.kind.name());
+        }
+        for (i, p) in self.polygons.iter().enumerate() {
+            assert!(
+                (p.surface as usize) < self.surfaces.len(),
+                "polygon {i}: surface out of range"
+            );
+            assert!(
+                p.triangles.end as usize <= self.triangles.len(),
+                "polygon {i}: triangles out of range"
+            );
+            for t in p.triangles.clone() {
+                assert_eq!(
+                    self.triangles[t as usize].polygon as usize, i,
+                    "triangle {t}: wrong polygon"
+                );
+            }
+            if let Some(m) = p.material {
+                assert!(
+                    (m as usize) < self.materials.len(),
+                    "polygon {i}: material out of range"
+                );
+            }
+            if let Some(t) = p.texture {
+                assert!(
+                    (t as usize) < self.textures.len(),
+                    "polygon {i}: texture out of range"
+                );
+            }
+        }
+        for (i, t) in self.triangles.iter().enumerate() {
+            assert!(
+                (t.polygon as usize) < self.polygons.len(),
+                "triangle {i}: polygon out of range"
+            );
+            assert!(
+                t.p.iter().all(|p| p.is_finite()),
+                "triangle {i}: not finite"
+            );
+        }
     }
 }
