@@ -304,8 +304,21 @@ fn grow_regions(
             }
             let box_area = (ext.x * ext.y).max(1e-12);
             let old_box = ((hi - lo).x * (hi - lo).y).max(1e-12);
-            if (area + farea) / box_area < MIN_FILL && box_area > old_box * 1.0001 {
-                continue;
+            if box_area > old_box * 1.0001 && (area + farea) / box_area < MIN_FILL {
+                // one step of lookahead: free neighbours of f that fit in the
+                // new box come along (the second triangle of a quad)
+                let extra: f32 = adjacency[fi as usize]
+                    .iter()
+                    .filter(|&&g| !assigned[g as usize] && g != fi)
+                    .map(|&g| &facets[g as usize])
+                    .filter(|g| g.surface == sf.surface && g.relief == sf.relief)
+                    .map(|g| project(g))
+                    .filter(|(glo, ghi, _, _)| glo.cmpge(nlo).all() && ghi.cmple(nhi).all())
+                    .map(|(_, _, _, a)| a)
+                    .sum();
+                if (area + farea + extra) / box_area < MIN_FILL {
+                    continue;
+                }
             }
             assigned[fi as usize] = true;
             group.push(fi);

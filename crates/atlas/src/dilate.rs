@@ -1,65 +1,137 @@
-//! Gutter filling: texels that no chart covers take the mean of their covered
-//! (or already filled) 8-neighbours, one ring per pass, so each gutter texel
-//! copies the chart nearest to it; what is left after the passes gets the
-//! mean of the covered texels. Mip levels a viewer builds then never pull in
-//! black.
+//! Gutter filling. [`dilate`] gives every uncovered texel the mean of its
+//! covered (or already filled) 8-neighbours, one ring per pass, so each gutter
+//! texel copies the chart nearest to it; what is left after the passes gets
+//! the mean of the covered texels. [`Atlas::dilate_page`] first fills every
+//! chart slot from its own chart only, so no block of a slot (and no texel of
+//! mip levels 1 and 2) ever mixes two charts.
+
+use skylit_scene::Scene;
+
+use crate::Atlas;
 
 /// Fills the uncovered texels of a `size × size` row-major page in place.
 /// `passes` rings are grown from the covered texels (use at least the gutter
 /// width); the rest gets the mean of the covered values (0 if none).
+///
+/// Panics when `values` or `covered` do not hold `size × size` entries.
 pub fn dilate(values: &mut [f32], covered: &[bool], size: u32, passes: u32) {
-    let s = size as usize;
-    assert_eq!(values.len(), s * s, "dilate: values must be size × size");
-    assert_eq!(covered.len(), s * s, "dilate: coverage must be size × size");
+    let filled = dilate_rect(values, covered, size as usize, size as usize, passes);
+    fill_rest(values, covered, &filled);
+}
+
+/// Ring-by-ring fill of a `w × h` image, at most `passes` rings; returns
+/// which texels hold a value (covered or filled).
+fn dilate_rect(values: &mut [f32], covered: &[bool], w: usize, h: usize, passes: u32) -> Vec<bool> {
+    assert_eq!(values.len(), w * h, "dilate: values must be width × height");
+    assert_eq!(covered.len(), w * h, "dilate: coverage must be width × height");
     let mut filled = covered.to_vec();
-    let mut frontier: Vec<(usize, f32)> = Vec::new();
-    for _ in 0..passes {
-        frontier.clear();
-        for y in 0..s {
-            for x in 0..s {
-                let i = y * s + x;
-                if filled[i] {
-                    continue;
-                }
-                let (mut sum, mut n) = (0.0f32, 0u32);
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
-                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
-                        if (dx, dy) == (0, 0) || nx < 0 || ny < 0 || nx >= s as i64 || ny >= s as i64
-                        {
-                            continue;
-                        }
-                        let j = ny as usize * s + nx as usize;
-                        if filled[j] {
-                            sum += values[j];
-                            n += 1;
-                        }
-                    }
-                }
-                if n > 0 {
-                    frontier.push((i, sum / n as f32));
+    let neighbours = |i: usize| {
+        let (x, y) = ((i % w) as i64, (i / w) as i64);
+        (-1i64..=1)
+            .flat_map(move |dy| (-1i64..=1).map(move |dx| (x + dx, y + dy)))
+            .filter(move |&(nx, ny)| {
+                (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64
+            })
+            .map(move |(nx, ny)| ny as usize * w + nx as usize)
+    };
+    // the first ring: unfilled neighbours of covered texels
+    let mut ring: Vec<usize> = Vec::new();
+    let mut queued = filled.clone();
+    for i in 0..w * h {
+        if filled[i] {
+            for j in neighbours(i) {
+                if !queued[j] {
+                    queued[j] = true;
+                    ring.push(j);
                 }
             }
         }
-        if frontier.is_empty() {
+    }
+    let mut new_values = Vec::new();
+    for _ in 0..passes {
+        if ring.is_empty() {
             break;
         }
-        for &(i, v) in &frontier {
+        ring.sort_unstable();
+        new_values.clear();
+        for &i in &ring {
+            let (mut sum, mut n) = (0.0f32, 0u32);
+            for j in neighbours(i) {
+                if filled[j] {
+                    sum += values[j];
+                    n += 1;
+                }
+            }
+            new_values.push(sum / n.max(1) as f32);
+        }
+        for (&i, &v) in ring.iter().zip(&new_values) {
             values[i] = v;
             filled[i] = true;
         }
+        let mut next = Vec::new();
+        for &i in &ring {
+            for j in neighbours(i) {
+                if !queued[j] {
+                    queued[j] = true;
+                    next.push(j);
+                }
+            }
+        }
+        ring = next;
     }
-    // the rest: the mean of the covered texels
+    filled
+}
+
+/// Texels not `filled` get the mean of the `covered` ones (0 if none).
+fn fill_rest(values: &mut [f32], covered: &[bool], filled: &[bool]) {
     let (sum, n) = values
         .iter()
         .zip(covered)
         .filter(|(_, &c)| c)
         .fold((0.0f64, 0u64), |(s, n), (v, _)| (s + *v as f64, n + 1));
     let mean = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
-    for (v, f) in values.iter_mut().zip(&filled) {
+    for (v, f) in values.iter_mut().zip(filled) {
         if !f {
             *v = mean;
         }
+    }
+}
+
+impl Atlas {
+    /// Fills a page's uncovered texels: each chart slot from its own chart
+    /// (nearest covered texel), then the texels outside every slot from the
+    /// nearest slot, the rest with the page mean. `values` is row-major,
+    /// `size × size` of the page.
+    pub fn dilate_page(&self, scene: &Scene, page: u32, values: &mut [f32]) {
+        let size = self.pages[page as usize].size as usize;
+        assert_eq!(values.len(), size * size, "dilate_page: values must be size × size");
+        let mut covered = vec![false; size * size];
+        let mut in_slot = vec![false; size * size];
+        for c in self.charts_on_page(page) {
+            let [sx, sy, sw, sh] = self.charts[c as usize].slot.map(|v| v as usize);
+            let mut sub = vec![0.0f32; sw * sh];
+            let mut mask = vec![false; sw * sh];
+            self.for_each_covered_texel(scene, c, |t| {
+                let (x, y) = (t.x as usize, t.y as usize);
+                mask[(y - sy) * sw + (x - sx)] = true;
+                covered[y * size + x] = true;
+            });
+            for y in 0..sh {
+                for x in 0..sw {
+                    sub[y * sw + x] = values[(sy + y) * size + sx + x];
+                }
+            }
+            let filled = dilate_rect(&mut sub, &mask, sw, sh, u32::MAX);
+            fill_rest(&mut sub, &mask, &filled);
+            for y in 0..sh {
+                for x in 0..sw {
+                    values[(sy + y) * size + sx + x] = sub[y * sw + x];
+                    in_slot[(sy + y) * size + sx + x] = true;
+                }
+            }
+        }
+        let filled = dilate_rect(values, &in_slot, size, size, self.options.gutter_texels);
+        fill_rest(values, &covered, &filled);
     }
 }
 
@@ -83,5 +155,18 @@ mod tests {
         for y in 0..s {
             assert_eq!(&v[y * s..y * s + 8], &[1.0, 1.0, 1.0, 1.0, 5.0, 5.0, 5.0, 5.0]);
         }
+    }
+
+    #[test]
+    fn texels_beyond_the_passes_get_the_mean() {
+        let mut v = vec![0.0; 64];
+        let mut c = vec![false; 64];
+        v[0] = 2.0;
+        c[0] = true;
+        v[1] = 4.0;
+        c[1] = true;
+        dilate(&mut v, &c, 8, 1);
+        assert_eq!(v[63], 3.0);
+        assert_eq!(v[8], 3.0);
     }
 }

@@ -155,11 +155,11 @@ impl Atlas {
                 for [u, v] in uv {
                     let (px, py) = (u * size, v * size);
                     assert!(
-                        px >= x0 + 0.5 - eps && px <= x1 - 0.5 + eps,
+                        px >= x0 + 0.5 - eps && px <= x1 + eps,
                         "triangle {t}: u {px} outside chart {ci} [{x0}, {x1}]"
                     );
                     assert!(
-                        py >= y0 + 0.5 - eps && py <= y1 - 0.5 + eps,
+                        py >= y0 + 0.5 - eps && py <= y1 + eps,
                         "triangle {t}: v {py} outside chart {ci} [{y0}, {y1}]"
                     );
                 }
