@@ -18,7 +18,8 @@
 //! with holes). Walls (|n.z| < [`WALL_MAX_NZ`]) get u horizontal and v up; other
 //! charts the sides of their minimal-area bounding rectangle, long side as u.
 
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 use glam::{Vec2, Vec3};
 use skylit_read::SurfaceType;
@@ -241,6 +242,46 @@ fn seed_axes(n: Vec3) -> (Vec3, Vec3) {
     (u, n.cross(u))
 }
 
+/// Facets by the ground-plan cell of their centroid, for "which free facets
+/// lie in this box" while growing.
+struct FacetGrid {
+    cell_m: f32,
+    cells: std::collections::HashMap<(i32, i32), Vec<u32>>,
+}
+
+impl FacetGrid {
+    fn new(scene: &Scene, facets: &[Facet]) -> FacetGrid {
+        let cell_m = 8.0;
+        let mut cells: std::collections::HashMap<(i32, i32), Vec<u32>> = Default::default();
+        for (i, f) in facets.iter().enumerate() {
+            let c = Self::centroid(scene, f);
+            let key = ((c.x / cell_m).floor() as i32, (c.y / cell_m).floor() as i32);
+            cells.entry(key).or_default().push(i as u32);
+        }
+        FacetGrid { cell_m, cells }
+    }
+
+    fn centroid(scene: &Scene, f: &Facet) -> Vec3 {
+        let p = scene.triangles[f.triangles[0] as usize].p;
+        (p[0] + p[1] + p[2]) / 3.0
+    }
+
+    /// Calls `f` for every facet whose first triangle's centroid lies in the
+    /// ground-plan cells over `lo..hi`, in a fixed order (cells row by row,
+    /// facets ascending), so sums over them are deterministic.
+    fn for_each_in(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
+        let (x0, x1) = ((lo.x / self.cell_m).floor() as i32, (hi.x / self.cell_m).floor() as i32);
+        let (y0, y1) = ((lo.y / self.cell_m).floor() as i32, (hi.y / self.cell_m).floor() as i32);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                if let Some(list) = self.cells.get(&(x, y)) {
+                    list.iter().for_each(|&i| f(i));
+                }
+            }
+        }
+    }
+}
+
 /// Region growing over facets; returns groups of facet indices.
 fn grow_regions(
     scene: &Scene,
@@ -252,7 +293,8 @@ fn grow_regions(
     let cos_relief = RELIEF_MAX_DEG.to_radians().cos();
     let mut assigned = vec![false; facets.len()];
     let mut groups = Vec::new();
-    let mut queue = VecDeque::new();
+    let mut heap = BinaryHeap::new();
+    let grid = FacetGrid::new(scene, facets);
     for seed in 0..facets.len() {
         if assigned[seed] {
             continue;
@@ -280,11 +322,26 @@ fn grow_regions(
         };
         let (mut lo, mut hi, _, mut area) = project(sf);
         let mut group = vec![seed as u32];
-        queue.clear();
-        queue.extend(adjacency[seed].iter().copied());
-        while let Some(fi) = queue.pop_front() {
+        // candidates by the bounding-box area they would give (smallest first),
+        // so a chart fills its box before it grows; keys go stale as the box
+        // grows and are refreshed when popped
+        let box_key = |lo: Vec2, hi: Vec2, f: &Facet| {
+            let (flo, fhi, _, _) = project(f);
+            let e = hi.max(fhi) - lo.min(flo);
+            (e.x * e.y).max(0.0).to_bits()
+        };
+        heap.clear();
+        for &g in &adjacency[seed] {
+            heap.push(Reverse((box_key(lo, hi, &facets[g as usize]), g)));
+        }
+        while let Some(Reverse((key, fi))) = heap.pop() {
             let f = &facets[fi as usize];
             if assigned[fi as usize] || f.surface != sf.surface || f.relief != sf.relief {
+                continue;
+            }
+            let fresh = box_key(lo, hi, f);
+            if fresh > key {
+                heap.push(Reverse((fresh, fi)));
                 continue;
             }
             let cos = f.normal.dot(n0);
@@ -305,17 +362,33 @@ fn grow_regions(
             let box_area = (ext.x * ext.y).max(1e-12);
             let old_box = ((hi - lo).x * (hi - lo).y).max(1e-12);
             if box_area > old_box * 1.0001 && (area + farea) / box_area < MIN_FILL {
-                // one step of lookahead: free neighbours of f that fit in the
-                // new box come along (the second triangle of a quad)
-                let extra: f32 = adjacency[fi as usize]
+                // the box may grow when free facets of the surface can fill
+                // it (the rest of a terrain row); not across a footprint hole
+                let (blo, bhi) = (
+                    nlo - Vec2::splat(1e-3),
+                    nhi + Vec2::splat(1e-3),
+                );
+                let corners = [
+                    p0 + u0 * blo.x + v0 * blo.y,
+                    p0 + u0 * bhi.x + v0 * blo.y,
+                    p0 + u0 * bhi.x + v0 * bhi.y,
+                    p0 + u0 * blo.x + v0 * bhi.y,
+                ];
+                let (clo, chi) = corners
                     .iter()
-                    .filter(|&&g| !assigned[g as usize] && g != fi)
-                    .map(|&g| &facets[g as usize])
-                    .filter(|g| g.surface == sf.surface && g.relief == sf.relief)
-                    .map(|g| project(g))
-                    .filter(|(glo, ghi, _, _)| glo.cmpge(nlo).all() && ghi.cmple(nhi).all())
-                    .map(|(_, _, _, a)| a)
-                    .sum();
+                    .fold((Vec3::MAX, Vec3::MIN), |(a, b), c| (a.min(*c), b.max(*c)));
+                let slack = Vec3::splat(ext.max_element() * 0.2 + 0.1);
+                let mut extra = 0.0f32;
+                grid.for_each_in(clo - slack, chi + slack, |g| {
+                    let gf = &facets[g as usize];
+                    if assigned[g as usize] || g == fi || gf.surface != sf.surface {
+                        return;
+                    }
+                    let (glo, ghi, _, garea) = project(gf);
+                    if glo.cmpge(blo).all() && ghi.cmple(bhi).all() {
+                        extra += garea;
+                    }
+                });
                 if (area + farea + extra) / box_area < MIN_FILL {
                     continue;
                 }
@@ -325,7 +398,11 @@ fn grow_regions(
             lo = nlo;
             hi = nhi;
             area += farea;
-            queue.extend(adjacency[fi as usize].iter().copied());
+            for &g in &adjacency[fi as usize] {
+                if !assigned[g as usize] {
+                    heap.push(Reverse((box_key(lo, hi, &facets[g as usize]), g)));
+                }
+            }
         }
         groups.push(group);
     }

@@ -1,5 +1,5 @@
 //! Small 2D helpers in chart-plane coordinates: convex hull, minimal-area
-//! bounding rectangle, triangle–square overlap, closest point on a triangle.
+//! bounding rectangle, barycentric weights, closest point on a triangle.
 
 use glam::Vec2;
 
@@ -72,43 +72,6 @@ pub(crate) fn min_area_rect_axis(points: &[Vec2]) -> Vec2 {
     best.1
 }
 
-/// True when triangle `t` and the axis-aligned box `[lo, hi]` overlap
-/// (touching counts), by the separating-axis test.
-pub(crate) fn triangle_touches_box(t: &[Vec2; 3], lo: Vec2, hi: Vec2) -> bool {
-    let tmin = t[0].min(t[1]).min(t[2]);
-    let tmax = t[0].max(t[1]).max(t[2]);
-    if tmax.x < lo.x || tmin.x > hi.x || tmax.y < lo.y || tmin.y > hi.y {
-        return false;
-    }
-    let corners = [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
-    for i in 0..3 {
-        let a = t[i];
-        let b = t[(i + 1) % 3];
-        let n = (b - a).perp();
-        if n.length_squared() < 1e-20 {
-            continue;
-        }
-        let c = t[(i + 2) % 3];
-        let side = n.dot(c - a);
-        let proj = |p: Vec2| n.dot(p - a);
-        let (bmin, bmax) = corners
-            .iter()
-            .fold((f32::MAX, f32::MIN), |(mn, mx), &p| {
-                (mn.min(proj(p)), mx.max(proj(p)))
-            });
-        // tolerance relative to the edge: a box touching the edge counts
-        let eps = 1e-5 * n.length();
-        if side >= 0.0 {
-            if bmax < -eps {
-                return false;
-            }
-        } else if bmin > eps {
-            return false;
-        }
-    }
-    true
-}
-
 /// Barycentric weights of `p` in triangle `t`; `None` when it has no area.
 pub(crate) fn barycentric(t: &[Vec2; 3], p: Vec2) -> Option<[f32; 3]> {
     let d = cross2(t[0], t[1], t[2]);
@@ -162,14 +125,6 @@ mod tests {
         let pts = [Vec2::ZERO, u * 10.0, u * 10.0 + v * 3.0, v * 3.0];
         let axis = min_area_rect_axis(&pts);
         assert!(axis.dot(u).abs() > 0.9999 || axis.dot(v).abs() > 0.9999);
-    }
-
-    #[test]
-    fn triangle_box_overlap_separates_on_the_hypotenuse() {
-        let t = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::new(0.0, 2.0)];
-        assert!(triangle_touches_box(&t, Vec2::new(0.5, 0.5), Vec2::new(1.0, 1.0)));
-        assert!(!triangle_touches_box(&t, Vec2::new(1.2, 1.2), Vec2::new(2.0, 2.0)));
-        assert!(triangle_touches_box(&t, Vec2::new(1.0, 1.0), Vec2::new(2.0, 2.0)));
     }
 
     #[test]

@@ -12,7 +12,7 @@
 use glam::{Vec2, Vec3};
 use skylit_scene::Scene;
 
-use crate::geom2::{barycentric, closest_on_triangle, triangle_touches_box};
+use crate::geom2::{barycentric, closest_on_triangle};
 use crate::Atlas;
 
 /// A texel of a page.
@@ -118,13 +118,55 @@ impl Atlas {
 
     pub(crate) fn count_covered(&self, scene: &Scene, chart: u32) -> u32 {
         let mut n = 0;
-        self.visit(scene, chart, |_, _, _, _| n += 1);
+        let mut spans: Vec<(u32, u32)> = Vec::new();
+        self.sweep_rows(scene, chart, |_, _, hits| {
+            spans.clear();
+            spans.extend(hits.iter().map(|h| (h.0, h.1)));
+            spans.sort_unstable();
+            let mut end: Option<u32> = None; // last counted texel
+            for &(x0, x1) in &spans {
+                let from = end.map_or(x0, |e| x0.max(e + 1));
+                if x1 >= from {
+                    n += x1 - from + 1;
+                    end = Some(x1);
+                }
+            }
+        });
         n
     }
 
-    /// Row-by-row raster of a chart: calls `f(x, y, tris, candidates)` per
-    /// covered chart texel, candidates being the triangles touching it.
+    /// Calls `f(x, y, tris, candidates)` per covered chart texel, candidates
+    /// being the triangles touching it.
     fn visit<F: FnMut(u32, u32, &[Tri], &[u32])>(&self, scene: &Scene, chart: u32, mut f: F) {
+        let mut hits: Vec<(u32, u32)> = Vec::new();
+        let mut cands: Vec<u32> = Vec::new();
+        self.sweep_rows(scene, chart, |y, tris, spans| {
+            hits.clear();
+            for &(x0, x1, ti) in spans {
+                hits.extend((x0..=x1).map(|x| (x, ti)));
+            }
+            hits.sort_unstable();
+            let mut k = 0;
+            while k < hits.len() {
+                let x = hits[k].0;
+                cands.clear();
+                while k < hits.len() && hits[k].0 == x {
+                    cands.push(hits[k].1);
+                    k += 1;
+                }
+                f(x, y, tris, &cands);
+            }
+        });
+    }
+
+    /// Row-by-row raster of a chart: calls `f(y, tris, spans)` per row with
+    /// the span `(x0, x1, triangle)` of texels each triangle touches.
+    fn sweep_rows<F: FnMut(u32, &[Tri], &[(u32, u32, u32)])>(
+        &self,
+        scene: &Scene,
+        chart: u32,
+        mut f: F,
+    ) {
         let c = &self.charts[chart as usize];
         // prepare the triangles in chart texel coordinates, sorted by lowest row
         let mut tris: Vec<Tri> = c
@@ -153,8 +195,7 @@ impl Atlas {
         let (w, h) = (c.size[0], c.size[1]);
         let mut next = 0;
         let mut active: Vec<u32> = Vec::new();
-        let mut hits: Vec<(u32, u32)> = Vec::new();
-        let mut cands: Vec<u32> = Vec::new();
+        let mut spans: Vec<(u32, u32, u32)> = Vec::new();
         for y in 0..h {
             let (ylo, yhi) = (y as f32, y as f32 + 1.0);
             while next < tris.len() && tris[next].lo.y <= yhi {
@@ -162,32 +203,45 @@ impl Atlas {
                 next += 1;
             }
             active.retain(|&t| tris[t as usize].hi.y >= ylo);
-            // touched texels of this row, per triangle
-            hits.clear();
+            spans.clear();
             for &ti in &active {
-                let t = &tris[ti as usize];
-                let x0 = (t.lo.x.floor().max(1.0) as u32 - 1).min(w - 1);
-                let x1 = (t.hi.x.floor().max(0.0) as u32).min(w - 1);
-                for x in x0..=x1 {
-                    let lo = Vec2::new(x as f32, ylo);
-                    if triangle_touches_box(&t.t2, lo, lo + Vec2::ONE) {
-                        hits.push((x, ti));
-                    }
+                if let Some((x0, x1)) = row_span(&tris[ti as usize].t2, ylo, yhi, w) {
+                    spans.push((x0, x1, ti));
                 }
             }
-            hits.sort_unstable();
-            let mut k = 0;
-            while k < hits.len() {
-                let x = hits[k].0;
-                cands.clear();
-                while k < hits.len() && hits[k].0 == x {
-                    cands.push(hits[k].1);
-                    k += 1;
-                }
-                f(x, y, &tris, &cands);
+            if !spans.is_empty() {
+                f(y, &tris, &spans);
             }
         }
     }
+}
+
+/// The texels `x0..=x1` of row strip `[ylo, yhi]` that triangle `t` touches
+/// (closed sets: touching an edge counts), clipped to `0..w`. Exact: the
+/// triangle's part in the strip is convex, so it touches a texel of the row
+/// exactly when its x-range meets the texel's.
+fn row_span(t: &[Vec2; 3], ylo: f32, yhi: f32, w: u32) -> Option<(u32, u32)> {
+    let (mut xmin, mut xmax) = (f32::INFINITY, f32::NEG_INFINITY);
+    for i in 0..3 {
+        let (a, b) = (t[i], t[(i + 1) % 3]);
+        if a.y >= ylo && a.y <= yhi {
+            xmin = xmin.min(a.x);
+            xmax = xmax.max(a.x);
+        }
+        for yl in [ylo, yhi] {
+            if (a.y - yl) * (b.y - yl) < 0.0 {
+                let x = a.x + (b.x - a.x) * (yl - a.y) / (b.y - a.y);
+                xmin = xmin.min(x);
+                xmax = xmax.max(x);
+            }
+        }
+    }
+    if xmin > xmax {
+        return None;
+    }
+    let x0 = (xmin.ceil() - 1.0).max(0.0) as u32;
+    let x1 = (xmax.floor().max(0.0) as u32).min(w - 1);
+    (x0 <= x1).then_some((x0, x1))
 }
 
 /// The sample for chart texel point `q`: on the candidate containing it, else

@@ -262,6 +262,7 @@ mod validator {
         let scene = b.scene;
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         atlas.assert_no_overlap(&scene);
+        for c in &atlas.charts { eprintln!("{} tris ext {:?} n {:?}", c.triangles.len(), c.extent_m, c.normal); }
         assert!(atlas.charts.len() <= 4, "{} charts for 1800 triangles", atlas.charts.len());
         // projected area over true area: at least cos(10°)
         for c in &atlas.charts {
@@ -576,6 +577,16 @@ mod bench_city {
         let dt = t0.elapsed();
         atlas.assert_no_overlap(&scene);
         let st = atlas.stats();
+        let mut by: std::collections::BTreeMap<String, (u32, u64, u64, f64)> = Default::default();
+        for c in &atlas.charts {
+            let k = scene.surfaces[c.surface as usize].kind.name().to_string();
+            let e = by.entry(k).or_default();
+            e.0 += 1;
+            e.1 += c.covered_texels as u64;
+            e.2 += (c.slot[2] * c.slot[3]) as u64;
+            e.3 += (c.extent_m[0] * c.extent_m[1]) as f64 / (c.texel_size_m * c.texel_size_m) as f64;
+        }
+        eprintln!("{by:?}");
         eprintln!(
             "bench city {name}: {} triangles, {} charts, {} pages (last {}), texel {:.3} m, \
              covered {} texels, utilisation {:.1} % (slots {:.1} %), build {:.0} ms, warnings {:?}",
