@@ -1,1 +1,9 @@
-//! skylit bake stage (to be built).
+//! Bake stage: sky light for points of the scene.
+//!
+//! In: a [`skylit_visibility::Bvh`] of the scene's occluding triangles and
+//! the sky settings. Out: per-point AO [`ao::Estimate`]s (value, standard
+//! error, rays traced), in parallel and deterministic.
+//!
+//! - [`ao`]: the per-point AO estimator ([`ao::AoEngine`]).
+
+pub mod ao;

@@ -1,0 +1,193 @@
+//! The per-texel bake: every covered texel of every atlas page gets the AO
+//! of the surface points it stands for.
+//!
+//! A texel's value is the mean of the estimates of its sample points (the
+//! atlas jitters `samples_per_texel` points inside the texel footprint,
+//! clipped to the polygon). The engine's `rays` are split among them, so a
+//! texel costs `rays` rays whatever the supersampling. After the bake the
+//! values are dilated into the gutters so that bilinear filtering and mip
+//! levels never pull in unbaked texels.
+//!
+//! Charts are baked in parallel; every texel depends only on its own sample
+//! points (whose directions are seeded from their positions), so the pages
+//! are the same whatever the thread count.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+use skylit_atlas::{Atlas, TexelRef};
+use skylit_scene::Scene;
+use skylit_sky::{Directions, Sky, SkyError};
+use skylit_visibility::TraceStats;
+
+use crate::ao::AoEngine;
+
+/// One baked page: values row-major, `size × size`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightMapPage {
+    /// Side in texels.
+    pub size: u32,
+    /// A per texel (dilated into gutters and empty space).
+    pub values: Vec<f32>,
+    /// Standard error per covered texel (0 elsewhere).
+    pub std_error: Vec<f32>,
+    /// Which texels were baked (the rest was filled by dilation).
+    pub covered: Vec<bool>,
+}
+
+/// What a texel bake did, for the summary.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LightMapStats {
+    /// Covered texels baked.
+    pub texels: u64,
+    /// Sample points estimated.
+    pub samples: u64,
+    /// Rays traced (directions above the horizon and in front of the surface).
+    pub rays: u64,
+    /// Traversal work.
+    pub trace: TraceStats,
+    /// Wall time of the bake, seconds.
+    pub seconds: f64,
+}
+
+/// The light maps of a scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightMaps {
+    /// One per atlas page.
+    pub pages: Vec<LightMapPage>,
+    /// Counts and time.
+    pub stats: LightMapStats,
+}
+
+impl LightMaps {
+    /// Bilinear lookup of page `page` at light-map UV `uv` (0..1, texel
+    /// centres at (i + 0.5) / size), clamped to the edge as the GLB's
+    /// sampler is: what a viewer shows at that point.
+    pub fn sample_bilinear(&self, page: u32, uv: [f32; 2]) -> f32 {
+        let p = &self.pages[page as usize];
+        let s = p.size as f32;
+        let x = (uv[0] * s - 0.5).clamp(0.0, s - 1.0);
+        let y = (uv[1] * s - 0.5).clamp(0.0, s - 1.0);
+        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+        let (x1, y1) = ((x0 + 1).min(p.size - 1), (y0 + 1).min(p.size - 1));
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let at = |x: u32, y: u32| p.values[(y * p.size + x) as usize];
+        let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+        let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+}
+
+/// The open-sky value of a surface with normal `n`: A with nothing in the
+/// way (1 for flat ground, 0.5 for a wall under the uniform sky). Dividing
+/// by it gives `--occlusion relative`.
+#[derive(Debug, Clone)]
+pub struct OpenSky {
+    directions: Directions,
+}
+
+impl OpenSky {
+    /// Dense global directions (4096) of `sky`: the open value to about 1e-4.
+    pub fn new(sky: Sky) -> Result<OpenSky, SkyError> {
+        Ok(OpenSky { directions: Directions::fibonacci(4096, sky)? })
+    }
+
+    /// A of an unobstructed surface with unit normal `n`.
+    pub fn value(&self, n: Vec3) -> f32 {
+        let num: f32 = self
+            .directions
+            .dirs()
+            .iter()
+            .zip(self.directions.weights())
+            .map(|(d, w)| w * d.dot(n).max(0.0))
+            .sum();
+        num / self.directions.horizontal_sum()
+    }
+}
+
+/// Bakes every covered texel of `atlas`. `engine` must have been made with
+/// the rays meant for one sample point (the caller divides `--rays` by the
+/// samples per texel). With `relative`, each sample's A is divided by its
+/// open-sky value. `progress` is called with the number of texels done so
+/// far, from any thread.
+pub fn bake_lightmaps(
+    scene: &Scene,
+    atlas: &Atlas,
+    engine: &AoEngine,
+    relative: Option<&OpenSky>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> LightMaps {
+    let start = Instant::now();
+    let done = AtomicU64::new(0);
+
+    // bake chart by chart, in parallel
+    let charts: Vec<(Vec<(TexelRef, f32, f32)>, LightMapStats)> = (0..atlas.charts.len() as u32)
+        .into_par_iter()
+        .map(|chart| {
+            let mut stats = LightMapStats::default();
+            let mut out = Vec::new();
+            atlas.for_each_texel(scene, chart, |texel, samples| {
+                let (mut sum, mut var, mut n) = (0.0f32, 0.0f32, 0u32);
+                for s in samples {
+                    let e = engine.estimate_counted(s.p, s.n, &mut stats.trace);
+                    stats.rays += u64::from(e.rays_traced);
+                    let open = relative.map_or(1.0, |o| o.value(s.n).max(1e-3));
+                    if e.value.is_finite() {
+                        sum += (e.value / open).min(1.0);
+                        var += (e.std_error / open).powi(2);
+                        n += 1;
+                    }
+                }
+                stats.samples += samples.len() as u64;
+                stats.texels += 1;
+                let (value, se) = if n > 0 {
+                    (sum / n as f32, var.sqrt() / n as f32)
+                } else {
+                    (0.0, 0.0)
+                };
+                out.push((texel, value, se));
+            });
+            let total = done.fetch_add(out.len() as u64, Ordering::Relaxed) + out.len() as u64;
+            progress(total);
+            (out, stats)
+        })
+        .collect();
+
+    // write the values into their pages
+    let mut pages: Vec<LightMapPage> = atlas
+        .pages
+        .iter()
+        .map(|p| {
+            let n = p.size as usize * p.size as usize;
+            LightMapPage {
+                size: p.size,
+                values: vec![0.0; n],
+                std_error: vec![0.0; n],
+                covered: vec![false; n],
+            }
+        })
+        .collect();
+    let mut stats = LightMapStats::default();
+    for (texels, s) in charts {
+        stats.texels += s.texels;
+        stats.samples += s.samples;
+        stats.rays += s.rays;
+        stats.trace.merge(s.trace);
+        for (t, value, se) in texels {
+            let page = &mut pages[t.page as usize];
+            let i = t.y as usize * page.size as usize + t.x as usize;
+            page.values[i] = value;
+            page.std_error[i] = se;
+            page.covered[i] = true;
+        }
+    }
+
+    // dilate into gutters and empty space
+    pages.par_iter_mut().enumerate().for_each(|(i, page)| {
+        atlas.dilate_page(scene, i as u32, &mut page.values);
+    });
+    stats.seconds = start.elapsed().as_secs_f64();
+    LightMaps { pages, stats }
+}

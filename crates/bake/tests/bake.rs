@@ -1,0 +1,498 @@
+//! Integration tests of the bake stage: the AO estimator against the
+//! analytic references of `DESIGN.md`, at local and georeferenced
+//! placement, its convergence and its determinism.
+
+/// Analytic test scenes, built in f64 world coordinates and moved into a
+/// local frame the way the scene stage does (subtract an f64 origin, then
+/// round to f32).
+mod scenes {
+    use glam::{DVec3, Vec3};
+
+    /// A scene in f64 world coordinates.
+    #[derive(Default)]
+    pub struct World {
+        pub triangles: Vec<[DVec3; 3]>,
+    }
+
+    impl World {
+        /// Two triangles of the quad a, b, c, d.
+        pub fn quad(&mut self, a: DVec3, b: DVec3, c: DVec3, d: DVec3) {
+            self.triangles.push([a, b, c]);
+            self.triangles.push([a, c, d]);
+        }
+
+        /// A closed box from `lo` to `hi`.
+        pub fn closed_box(&mut self, lo: DVec3, hi: DVec3) {
+            let p = DVec3::new;
+            let (a, b) = (lo, hi);
+            self.quad(
+                p(a.x, a.y, b.z),
+                p(b.x, a.y, b.z),
+                p(b.x, b.y, b.z),
+                p(a.x, b.y, b.z),
+            );
+            self.quad(
+                p(a.x, a.y, a.z),
+                p(a.x, b.y, a.z),
+                p(b.x, b.y, a.z),
+                p(b.x, a.y, a.z),
+            );
+            self.quad(
+                p(a.x, a.y, a.z),
+                p(b.x, a.y, a.z),
+                p(b.x, a.y, b.z),
+                p(a.x, a.y, b.z),
+            );
+            self.quad(
+                p(b.x, b.y, a.z),
+                p(a.x, b.y, a.z),
+                p(a.x, b.y, b.z),
+                p(b.x, b.y, b.z),
+            );
+            self.quad(
+                p(a.x, b.y, a.z),
+                p(a.x, a.y, a.z),
+                p(a.x, a.y, b.z),
+                p(a.x, b.y, b.z),
+            );
+            self.quad(
+                p(b.x, a.y, a.z),
+                p(b.x, b.y, a.z),
+                p(b.x, b.y, b.z),
+                p(b.x, a.y, b.z),
+            );
+        }
+
+        /// A ground square of half-size `r` around `c`, at `c.z`.
+        pub fn ground(&mut self, c: DVec3, r: f64) {
+            let p = |x: f64, y: f64| DVec3::new(c.x + x, c.y + y, c.z);
+            self.quad(p(-r, -r), p(r, -r), p(r, r), p(-r, r));
+        }
+
+        /// The triangles in the local frame with the given f64 origin.
+        pub fn local(&self, origin: DVec3) -> Vec<[Vec3; 3]> {
+            self.triangles
+                .iter()
+                .map(|t| t.map(|p| to_local(p, origin)))
+                .collect()
+        }
+    }
+
+    /// World to local: the one f64 → f32 step.
+    pub fn to_local(p: DVec3, origin: DVec3) -> Vec3 {
+        (p - origin).as_vec3()
+    }
+
+    /// A long street canyon along y centred on `c` (floor at `c.z`): two
+    /// closed boxes `thick` wide, gap `w`, height `h`, length `len`, on a
+    /// large ground plane.
+    pub fn street_canyon(c: DVec3, w: f64, h: f64, len: f64) -> World {
+        let mut world = World::default();
+        world.ground(c, len);
+        let thick = 10.0;
+        world.closed_box(
+            c + DVec3::new(-w / 2.0 - thick, -len / 2.0, 0.0),
+            c + DVec3::new(-w / 2.0, len / 2.0, h),
+        );
+        world.closed_box(
+            c + DVec3::new(w / 2.0, -len / 2.0, 0.0),
+            c + DVec3::new(w / 2.0 + thick, len / 2.0, h),
+        );
+        world
+    }
+
+    /// A circular well of radius `r` and depth `h` (a thin wall of `segments`
+    /// quads whose flat sides touch the circle... outside it by at most
+    /// r (1/cos(π/segments) − 1)), floor at `c.z`.
+    pub fn circular_well(c: DVec3, r: f64, h: f64, segments: usize) -> World {
+        let mut world = World::default();
+        world.ground(c, 4.0 * r);
+        // corners on a circle of radius r / cos(π/m): the flat sides are tangent to r
+        let rc = r / (std::f64::consts::PI / segments as f64).cos();
+        let corner = |k: usize| {
+            let a = std::f64::consts::TAU * k as f64 / segments as f64;
+            c + DVec3::new(rc * a.cos(), rc * a.sin(), 0.0)
+        };
+        for k in 0..segments {
+            let (a, b) = (corner(k), corner(k + 1));
+            world.quad(a, b, b + DVec3::Z * h, a + DVec3::Z * h);
+        }
+        world
+    }
+
+    /// A square courtyard of side `l` and height `h`: four closed wall boxes.
+    pub fn square_courtyard(c: DVec3, l: f64, h: f64) -> World {
+        let mut world = World::default();
+        world.ground(c, 4.0 * l);
+        let (s, t) = (l / 2.0, 8.0);
+        let b = |x0: f64, y0: f64, x1: f64, y1: f64| {
+            (c + DVec3::new(x0, y0, 0.0), c + DVec3::new(x1, y1, h))
+        };
+        for (lo, hi) in [
+            b(-s - t, -s - t, s + t, -s),
+            b(-s - t, s, s + t, s + t),
+            b(-s - t, -s, -s, s),
+            b(s, -s, s + t, s),
+        ] {
+            world.closed_box(lo, hi);
+        }
+        world
+    }
+
+    /// The placements each reference runs at: world origin at the local
+    /// origin, the scene 2 km off the local origin, and the scene at UTM
+    /// coordinates moved to a local origin about 2 km away.
+    pub fn placements() -> [(&'static str, DVec3, DVec3); 3] {
+        [
+            ("local", DVec3::ZERO, DVec3::ZERO),
+            (
+                "local offset",
+                DVec3::new(2000.0, -2000.0, 0.0),
+                DVec3::ZERO,
+            ),
+            (
+                "utm",
+                DVec3::new(390_000.0, 5_819_000.0, 34.0),
+                DVec3::new(388_000.0, 5_821_000.0, 0.0),
+            ),
+        ]
+    }
+}
+
+/// AO against the closed-form references of DESIGN.md.
+mod analytic {
+    use super::scenes::{
+        circular_well, placements, square_courtyard, street_canyon, to_local, World,
+    };
+    use glam::{DVec3, Vec3};
+    use skylit_bake::ao::{AoEngine, AoSettings};
+    use skylit_sky::{DirectionSet, Sky};
+    use skylit_visibility::Bvh;
+
+    const TOLERANCE: f32 = 0.01;
+
+    /// Both direction sets at 1024 directions.
+    fn samplings() -> [DirectionSet; 2] {
+        [DirectionSet::PerPoint, DirectionSet::Global(1024)]
+    }
+
+    fn engine(world: &World, origin: DVec3, sky: Sky, sampling: DirectionSet) -> AoEngine {
+        let bvh = Bvh::build(&world.local(origin));
+        bvh.assert_well_formed();
+        AoEngine::new(
+            bvh,
+            AoSettings {
+                sky,
+                sampling,
+                rays: 1024,
+                max_distance: None,
+            },
+        )
+        .unwrap()
+    }
+
+    /// Points sampled per check: the reference point moved up to 1 cm in its
+    /// tangent plane (A does not change measurably), so that each gets its
+    /// own per-point direction pattern.
+    const JITTERED: usize = 16;
+
+    /// Checks `expected` at the world point `p` (normal `n`) of the scene
+    /// built by `make` around each placement: every estimate within
+    /// `TOLERANCE`, and the placements' means within 0.005 of each other
+    /// (means, because per-point patterns are seeded from local positions,
+    /// which differ between placements: single values differ by sampling
+    /// noise, while a precision problem would shift them all).
+    fn check(
+        name: &str,
+        make: impl Fn(DVec3) -> World,
+        p: DVec3,
+        n: Vec3,
+        sky: Sky,
+        expected: f32,
+    ) {
+        let (t, b) = skylit_sky::tangent_frame(n);
+        let jitter = |k: usize| {
+            let a = k as f64 * 2.399_963;
+            let r = 0.01 * ((k as f64 + 0.5) / JITTERED as f64).sqrt();
+            t.as_dvec3() * (r * a.cos()) + b.as_dvec3() * (r * a.sin())
+        };
+        for sampling in samplings() {
+            let mut means = Vec::new();
+            for (placement, centre, origin) in placements() {
+                let world = make(centre);
+                let engine = engine(&world, origin, sky, sampling);
+                let mut sum = 0.0;
+                for k in 0..JITTERED {
+                    let value = engine
+                        .estimate(to_local(centre + p + jitter(k), origin), n)
+                        .value;
+                    assert!(
+                        (value - expected).abs() <= TOLERANCE,
+                        "{name} {sampling:?} {placement}: {value} vs {expected}"
+                    );
+                    sum += value;
+                }
+                means.push(sum / JITTERED as f32);
+            }
+            let spread = means.iter().fold(f32::MIN, |a, &b| a.max(b))
+                - means.iter().fold(f32::MAX, |a, &b| a.min(b));
+            assert!(
+                spread <= 0.005,
+                "{name} {sampling:?}: placements disagree: {means:?} (expected {expected})"
+            );
+        }
+    }
+
+    #[test]
+    fn open_ground_is_exactly_one() {
+        for sampling in samplings() {
+            for (_, centre, origin) in placements() {
+                let mut world = World::default();
+                world.ground(centre, 1000.0);
+                let p = to_local(centre, origin);
+                let uniform = engine(&world, origin, Sky::Uniform, sampling).estimate(p, Vec3::Z);
+                assert_eq!(uniform.value, 1.0, "{sampling:?}");
+                assert_eq!(uniform.std_error, 0.0);
+                let cie = engine(&world, origin, Sky::CieOvercast, sampling)
+                    .estimate(p, Vec3::Z)
+                    .value;
+                match sampling {
+                    DirectionSet::Global(_) => assert_eq!(cie, 1.0),
+                    DirectionSet::PerPoint => assert!((cie - 1.0).abs() <= TOLERANCE, "{cie}"),
+                }
+            }
+        }
+    }
+
+    fn wall(c: DVec3) -> World {
+        let mut world = World::default();
+        world.ground(c, 2000.0);
+        world.closed_box(
+            c + DVec3::new(-20.0, -500.0, 0.0),
+            c + DVec3::new(0.0, 500.0, 1000.0),
+        );
+        world
+    }
+
+    #[test]
+    fn vertical_wall_is_half_uniform_and_0_396_cie() {
+        let p = DVec3::new(0.0, 0.0, 10.0);
+        check("wall", wall, p, Vec3::X, Sky::Uniform, 0.5);
+        check("wall", wall, p, Vec3::X, Sky::CieOvercast, 0.396);
+    }
+
+    #[test]
+    fn street_canyon_floor_midpoint() {
+        for (w, h) in [(10.0f64, 10.0f64), (20.0, 10.0), (10.0, 25.0)] {
+            let len = 60.0 * w.max(h);
+            let expected = (w / (w * w + 4.0 * h * h).sqrt()) as f32;
+            check(
+                "canyon floor",
+                |c| street_canyon(c, w, h, len),
+                DVec3::ZERO,
+                Vec3::Z,
+                Sky::Uniform,
+                expected,
+            );
+        }
+    }
+
+    #[test]
+    fn street_canyon_off_centre_floor_point() {
+        let (w, h) = (20.0f64, 12.0f64);
+        for x in [-7.0f64, 4.0, 9.0] {
+            let (d1, d2) = (w / 2.0 + x, w / 2.0 - x);
+            let (a1, a2) = ((d1 / h).atan(), (d2 / h).atan());
+            let expected = ((a1.sin() + a2.sin()) / 2.0) as f32;
+            let p = DVec3::new(x, 0.0, 0.0);
+            check(
+                "canyon off-centre",
+                |c| street_canyon(c, w, h, 60.0 * w),
+                p,
+                Vec3::Z,
+                Sky::Uniform,
+                expected,
+            );
+        }
+    }
+
+    #[test]
+    fn street_canyon_wall_point_at_height() {
+        let (w, h) = (15.0f64, 20.0f64);
+        for z in [0.5f64, 5.0, 12.0, 19.0] {
+            let e = (1.0 - (h - z) / (w * w + (h - z) * (h - z)).sqrt()) / 2.0;
+            // on the inner face of the left wall, facing +x
+            let p = DVec3::new(-w / 2.0, 0.0, z);
+            check(
+                "canyon wall",
+                |c| street_canyon(c, w, h, 60.0 * h),
+                p,
+                Vec3::X,
+                Sky::Uniform,
+                e as f32,
+            );
+        }
+    }
+
+    #[test]
+    fn circular_well_floor_centre() {
+        for (r, h) in [(10.0f64, 10.0f64), (5.0, 20.0), (20.0, 8.0)] {
+            let expected = (r * r / (r * r + h * h)) as f32;
+            check(
+                "well",
+                |c| circular_well(c, r, h, 256),
+                DVec3::ZERO,
+                Vec3::Z,
+                Sky::Uniform,
+                expected,
+            );
+        }
+    }
+
+    #[test]
+    fn square_courtyard_centre() {
+        for (l, h) in [(20.0f64, 10.0f64), (10.0, 20.0), (40.0, 12.0)] {
+            let a = l / (2.0 * h);
+            let s = a / (1.0 + a * a).sqrt();
+            let expected = (4.0 / std::f64::consts::PI * s * s.atan()) as f32;
+            check(
+                "courtyard",
+                |c| square_courtyard(c, l, h),
+                DVec3::ZERO,
+                Vec3::Z,
+                Sky::Uniform,
+                expected,
+            );
+        }
+    }
+
+    #[test]
+    fn point_under_the_ground_and_inside_a_box_is_dark() {
+        let world = street_canyon(DVec3::ZERO, 10.0, 10.0, 600.0);
+        let e = engine(&world, DVec3::ZERO, Sky::Uniform, DirectionSet::PerPoint);
+        assert_eq!(e.estimate(Vec3::new(0.0, 0.0, -1.0), Vec3::Z).value, 0.0);
+        assert_eq!(e.estimate(Vec3::new(-10.0, 0.0, 5.0), Vec3::Z).value, 0.0);
+    }
+
+    #[test]
+    fn max_distance_ignores_far_occluders() {
+        let world = street_canyon(DVec3::ZERO, 10.0, 10.0, 600.0);
+        let bvh = Bvh::build(&world.local(DVec3::ZERO));
+        let near = AoEngine::new(
+            bvh,
+            AoSettings {
+                max_distance: Some(1.0),
+                rays: 1024,
+                ..AoSettings::default()
+            },
+        )
+        .unwrap();
+        // walls are 5 m away: within 1 m nothing occludes
+        assert_eq!(near.estimate(Vec3::ZERO, Vec3::Z).value, 1.0);
+    }
+}
+
+/// The estimator converges and reports its error honestly.
+mod convergence {
+    use super::scenes::{street_canyon, to_local};
+    use glam::{DVec3, Vec3};
+    use skylit_bake::ao::{AoEngine, AoSettings};
+    use skylit_visibility::Bvh;
+
+    /// RMS error and mean reported standard error over 200 floor points of a
+    /// canyon at `rays` directions each.
+    fn rms_error(rays: u32) -> (f64, f64) {
+        let (w, h) = (20.0f64, 12.0f64);
+        let world = street_canyon(DVec3::ZERO, w, h, 60.0 * w);
+        let bvh = Bvh::build(&world.local(DVec3::ZERO));
+        let engine = AoEngine::new(
+            bvh,
+            AoSettings {
+                rays,
+                ..AoSettings::default()
+            },
+        )
+        .unwrap();
+        let (mut sq, mut se) = (0.0, 0.0);
+        let count = 200;
+        for k in 0..count {
+            let x = -9.0 + 18.0 * (k as f64 + 0.5) / count as f64;
+            let y = (k as f64 * 7.3) % 100.0 - 50.0;
+            let (a1, a2) = (((w / 2.0 + x) / h).atan(), ((w / 2.0 - x) / h).atan());
+            let expected = (a1.sin() + a2.sin()) / 2.0;
+            let e = engine.estimate(to_local(DVec3::new(x, y, 0.0), DVec3::ZERO), Vec3::Z);
+            sq += (f64::from(e.value) - expected).powi(2);
+            se += f64::from(e.std_error);
+        }
+        ((sq / count as f64).sqrt(), se / count as f64)
+    }
+
+    #[test]
+    fn error_shrinks_at_least_as_fast_as_one_over_sqrt_n() {
+        let errors: Vec<(f64, f64)> = [64, 256, 1024].into_iter().map(rms_error).collect();
+        for pair in errors.windows(2) {
+            // 4× the directions must at least halve the RMS error
+            assert!(pair[1].0 <= pair[0].0 / 2.0, "{errors:?}");
+        }
+        for &(rms, std_error) in &errors {
+            // the reported standard error is conservative but of the right order
+            assert!(std_error >= rms && std_error <= 20.0 * rms, "{errors:?}");
+        }
+    }
+}
+
+/// Same input, same bits, whatever the thread count.
+mod determinism {
+    use super::scenes::street_canyon;
+    use glam::{DVec3, Vec3};
+    use skylit_bake::ao::{AoEngine, AoSettings};
+    use skylit_sky::{DirectionSet, Sky};
+    use skylit_visibility::Bvh;
+
+    #[test]
+    fn estimate_many_is_bit_identical_on_1_and_2_threads() {
+        let world = street_canyon(DVec3::ZERO, 12.0, 18.0, 1000.0);
+        let bvh = Bvh::build(&world.local(DVec3::ZERO));
+        let points: Vec<(Vec3, Vec3)> = (0..3000)
+            .map(|k| {
+                let t = k as f32 / 3000.0;
+                if k % 2 == 0 {
+                    (Vec3::new(-5.9 + 11.8 * t, 400.0 * t - 200.0, 0.0), Vec3::Z)
+                } else {
+                    (Vec3::new(-6.0, 300.0 - 600.0 * t, 18.0 * t), Vec3::X)
+                }
+            })
+            .collect();
+        for settings in [
+            AoSettings {
+                rays: 64,
+                ..AoSettings::default()
+            },
+            AoSettings {
+                sky: Sky::CieOvercast,
+                sampling: DirectionSet::Global(128),
+                ..AoSettings::default()
+            },
+        ] {
+            let engine = AoEngine::new(bvh.clone(), settings).unwrap();
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| engine.estimate_many_counted(&points))
+            };
+            let ((one, s1), (two, s2)) = (run(1), run(2));
+            let bits = |v: &[skylit_bake::ao::Estimate]| {
+                v.iter()
+                    .map(|e| (e.value.to_bits(), e.std_error.to_bits(), e.rays_traced))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&one), bits(&two));
+            assert_eq!(s1, s2);
+            // and the batch equals single calls
+            assert_eq!(one[17], engine.estimate(points[17].0, points[17].1));
+            assert!(s1.rays > 0);
+        }
+    }
+}
