@@ -7,10 +7,13 @@
 //! [`ModelSink`], plus a [`ReadReport`] with [`Diagnostics`]. Readers stream:
 //! one city object at a time is in memory, never the document tree.
 
+mod citygml;
+mod cityjson;
 pub mod crs;
 pub mod diagnostics;
 pub mod input;
 pub mod model;
+mod open;
 
 pub use crs::{Crs, CrsKind};
 pub use diagnostics::{Diagnostic, Diagnostics, Level};
@@ -82,14 +85,29 @@ pub enum ReadError {
 }
 
 /// Reads one model file into `sink`.
+///
+/// The format comes from the name (`.gml`/`.xml` CityGML, `.json` CityJSON,
+/// `.jsonl` CityJSONSeq, each optionally `.gz`; `.zip` holds one of them and
+/// its textures) or, when the name tells nothing, from the first byte of the
+/// text (`<` XML, `{` JSON).
 pub fn read_path(
     path: &Path,
     options: &ReadOptions,
     sink: &mut dyn ModelSink,
 ) -> Result<ReadReport, ReadError> {
-    let _ = (options, sink);
-    Err(ReadError::UnknownFormat {
-        file: path.to_path_buf(),
-        reason: "reader not built yet".into(),
-    })
+    let input = open::open_input(path)?;
+    match input.kind {
+        open::ModelKind::CityGml => citygml::read_citygml(&input, options, sink),
+        open::ModelKind::CityJson | open::ModelKind::CityJsonSeq => {
+            let mut stream = input.open().map_err(|source| ReadError::Io {
+                file: PathBuf::from(&input.ctx.file),
+                source,
+            })?;
+            if input.kind == open::ModelKind::CityJson {
+                cityjson::read_cityjson(&mut stream, &input.ctx, options, sink)
+            } else {
+                cityjson::read_cityjson_seq(&mut stream, &input.ctx, options, sink)
+            }
+        }
+    }
 }

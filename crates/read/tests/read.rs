@@ -1,0 +1,298 @@
+//! Integration tests of the readers: real city models from the shared data
+//! folder, and tiny inputs written by the tests themselves.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use skylit_read::{
+    read_path, CityObject, CollectedModel, Level, LodChoice, ReadError, ReadOptions, ReadReport,
+    SurfaceType, TextureLocation, TextureStatus,
+};
+
+/// The shared data folder, or `None` (with a note) when it is missing.
+fn data(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")).join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipping: {} is missing", p.display());
+        None
+    }
+}
+
+/// A fresh folder for files a test writes.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("skylit-read-tests-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn read(path: &Path) -> (CollectedModel, ReadReport) {
+    read_with(path, &ReadOptions::default())
+}
+
+fn read_with(path: &Path, options: &ReadOptions) -> (CollectedModel, ReadReport) {
+    let mut model = CollectedModel::default();
+    let report = read_path(path, options, &mut model)
+        .unwrap_or_else(|e| panic!("{} failed: {e}", path.display()));
+    (model, report)
+}
+
+/// Writes `text` to a file in a temp folder and reads it.
+fn read_text(name: &str, file: &str, text: &str) -> (CollectedModel, ReadReport) {
+    let dir = temp_dir(name);
+    let path = dir.join(file);
+    std::fs::write(&path, text).unwrap();
+    read(&path)
+}
+
+fn count_kind(m: &CollectedModel, kind: &str) -> usize {
+    m.objects.iter().filter(|o| o.kind == kind).count()
+}
+
+fn polygons(m: &CollectedModel) -> usize {
+    m.objects
+        .iter()
+        .flat_map(|o| &o.surfaces)
+        .map(|s| s.polygons.len())
+        .sum()
+}
+
+fn errors(report: &ReadReport) -> Vec<String> {
+    report
+        .diagnostics
+        .kinds()
+        .filter(|(_, s)| s.level == Level::Error)
+        .map(|(k, s)| format!("{k} x{}: {:?}", s.count, s.examples.first().map(|e| e.to_string())))
+        .collect()
+}
+
+/// A CityGML 2.0 document around `members` (cityObjectMember contents and
+/// anything else at model level).
+fn citygml2(members: &str) -> String {
+    format!(
+        r##"<?xml version="1.0" encoding="UTF-8"?>
+<core:CityModel xmlns:core="http://www.opengis.net/citygml/2.0"
+  xmlns:bldg="http://www.opengis.net/citygml/building/2.0"
+  xmlns:gen="http://www.opengis.net/citygml/generics/2.0"
+  xmlns:app="http://www.opengis.net/citygml/appearance/2.0"
+  xmlns:gml="http://www.opengis.net/gml" xmlns:xlink="http://www.w3.org/1999/xlink">
+{members}
+</core:CityModel>
+"##
+    )
+}
+
+/// A square polygon at height `z` with an id and a ring id.
+fn square(id: &str, z: f64) -> String {
+    format!(
+        r#"<gml:Polygon gml:id="{id}"><gml:exterior><gml:LinearRing gml:id="{id}_r"><gml:posList srsDimension="3">0 0 {z} 1 0 {z} 1 1 {z} 0 1 {z} 0 0 {z}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon>"#
+    )
+}
+
+mod real_data {
+    use super::*;
+
+    #[test]
+    fn london_buildings_polygons_and_holes() {
+        let Some(p) = data("london_lod2_citygml20/London_LOD2.gml") else { return };
+        let (m, report) = read(&p);
+        assert_eq!(count_kind(&m, "Building"), 425);
+        assert_eq!(polygons(&m), 7389);
+        let holes = m
+            .objects
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .flat_map(|s| &s.polygons)
+            .filter(|p| !p.interiors.is_empty())
+            .count();
+        assert_eq!(holes, 15);
+        // the solid's xlinks point at the thematic surfaces: no polygon is unclassified
+        let unclassified = m
+            .objects
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .filter(|s| s.kind == SurfaceType::Unclassified)
+            .count();
+        assert_eq!(unclassified, 0);
+        assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+        let h = m.header.unwrap();
+        assert_eq!(h.version, "2.0");
+        assert_eq!(h.crs.epsg, Some(27700));
+        assert!(report.bytes > 11_000_000);
+    }
+
+    #[test]
+    fn nrw_citygml10_buildings_and_parts() {
+        let Some(p) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else { return };
+        let (m, report) = read(&p);
+        assert_eq!(count_kind(&m, "Building"), 141);
+        assert_eq!(count_kind(&m, "BuildingPart"), 40);
+        assert_eq!(polygons(&m), 1869);
+        assert!(m
+            .objects
+            .iter()
+            .filter(|o| o.kind == "BuildingPart")
+            .all(|o| o.parent.is_some()));
+        assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+        let h = m.header.unwrap();
+        assert_eq!(h.version, "1.0");
+        assert_eq!(h.crs.epsg, Some(25832));
+        assert!(h.envelope.is_some());
+    }
+
+    #[test]
+    fn plateau_buildings_with_textures() {
+        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let (m, report) = read(&p);
+        assert_eq!(count_kind(&m, "Building"), 13);
+        assert_eq!(count_kind(&m, "BuildingPart"), 2);
+        assert_eq!(m.textures.len(), 3);
+        assert!(m.textures.iter().all(|t| t.status == TextureStatus::Found));
+        // the appearance comes after the objects: late texture coordinates
+        assert_eq!(m.late.len(), 335);
+        assert_eq!(report.themes, vec!["rgbTexture".to_string()]);
+        assert!(report.diagnostics.count_of("ade-element-skipped") > 0);
+        assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+        assert!(m.header.unwrap().crs.is_geographic());
+    }
+
+    #[test]
+    fn plateau_dem_tin_triangles() {
+        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
+        else {
+            return;
+        };
+        let (m, report) = read(&p);
+        let tins: Vec<&CityObject> = m.objects.iter().filter(|o| o.kind == "TINRelief").collect();
+        assert_eq!(tins.len(), 2);
+        let triangles: usize = tins
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .map(|s| s.polygons.len())
+            .sum();
+        assert_eq!(triangles, 1066);
+        assert!(tins.iter().all(|o| o.parent.is_some()
+            && o.surfaces.iter().all(|s| s.kind == SurfaceType::Terrain)));
+        assert_eq!(count_kind(&m, "ReliefFeature"), 2);
+        assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+    }
+
+    #[test]
+    fn opera_lyon_citygml30_polygons() {
+        let Some(p) =
+            data("ogc_citygml30_buildings/Opera-Lyon_CityGML3.0_LOD2_with_xAL3_FullyStructured.gml")
+        else {
+            return;
+        };
+        let (m, report) = read(&p);
+        assert_eq!(polygons(&m), 2279);
+        assert_eq!(m.header.unwrap().version, "3.0");
+        assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+    }
+
+    #[test]
+    fn every_shared_citygml_file_reads_without_errors() {
+        let Some(root) = data("") else { return };
+        let mut files = Vec::new();
+        let mut stack = vec![root];
+        while let Some(dir) = stack.pop() {
+            for e in std::fs::read_dir(&dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if p.extension().is_some_and(|x| x == "gml") {
+                    files.push(p);
+                }
+            }
+        }
+        files.sort();
+        assert!(files.len() >= 15);
+        for f in files {
+            let (m, report) = read(&f);
+            assert!(!m.objects.is_empty(), "{}", f.display());
+            assert!(errors(&report).is_empty(), "{}: {:?}", f.display(), errors(&report));
+        }
+    }
+}
+
+mod versions {
+    use super::*;
+
+    /// Vertex sets per surface type, rounded to millimetres.
+    fn signature(m: &CollectedModel, exterior_only: bool) -> BTreeMap<String, Vec<Vec<[i64; 3]>>> {
+        let mut out: BTreeMap<String, Vec<Vec<[i64; 3]>>> = BTreeMap::new();
+        for o in &m.objects {
+            for s in &o.surfaces {
+                if exterior_only && s.kind == SurfaceType::Interior {
+                    continue;
+                }
+                for p in &s.polygons {
+                    let mut v: Vec<[i64; 3]> = p
+                        .exterior
+                        .points
+                        .iter()
+                        .map(|q| [(q.x * 1000.0).round() as i64, (q.y * 1000.0).round() as i64, (q.z * 1000.0).round() as i64])
+                        .collect();
+                    v.sort();
+                    out.entry(format!("{}/{}", s.kind.name(), s.lod)).or_default().push(v);
+                }
+            }
+        }
+        for v in out.values_mut() {
+            v.sort();
+        }
+        out
+    }
+
+    fn compare(v2: &str, v3: &str, exterior_only: bool) {
+        let (Some(a), Some(b)) = (
+            data(&format!("sig3d_building_examples_citygml20_30/CityGMLv2/{v2}")),
+            data(&format!("sig3d_building_examples_citygml20_30/CityGMLv3/{v3}")),
+        ) else {
+            return;
+        };
+        let options = ReadOptions::default();
+        let (ma, _) = read_with(&a, &options);
+        let (mb, _) = read_with(&b, &options);
+        let (sa, sb) = (signature(&ma, exterior_only), signature(&mb, exterior_only));
+        assert!(!sa.is_empty());
+        let strip_lod = |s: &BTreeMap<String, Vec<Vec<[i64; 3]>>>| -> BTreeMap<String, Vec<Vec<[i64; 3]>>> {
+            let mut out: BTreeMap<String, Vec<Vec<[i64; 3]>>> = BTreeMap::new();
+            for (k, v) in s {
+                let kind = k.split('/').next().unwrap().to_string();
+                out.entry(kind).or_default().extend(v.iter().cloned());
+            }
+            for v in out.values_mut() {
+                v.sort();
+            }
+            out
+        };
+        if exterior_only {
+            assert_eq!(strip_lod(&sa), strip_lod(&sb), "{v2} vs {v3}");
+        } else {
+            assert_eq!(sa, sb, "{v2} vs {v3}");
+        }
+    }
+
+    #[test]
+    fn citygml20_and_30_give_the_same_polygons() {
+        for name in [
+            "Building_LOD0-EPSG25832.gml",
+            "Building_LOD1-EPSG25832.gml",
+            "Building_LOD2-EPSG25832.gml",
+            "Building_and_garage_LOD2-EPSG25832.gml",
+        ] {
+            compare(name, name, false);
+        }
+    }
+
+    #[test]
+    fn citygml20_lod4_and_30_lod3_share_the_exterior() {
+        compare("Building_LOD4-EPSG25832.gml", "Building_LOD3-EPSG25832.gml", true);
+    }
+}
