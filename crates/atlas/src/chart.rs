@@ -63,8 +63,12 @@ pub struct Chart {
     pub normal: Vec3,
     /// Largest a and b of the chart's triangles (metres).
     pub extent_m: [f32; 2],
-    /// Texel size of this chart (metres); the atlas's, or coarser for a giant chart.
+    /// Nominal texel size of this chart (metres): the atlas's, or coarser
+    /// for a chart larger than a page.
     pub texel_size_m: f32,
+    /// Texel size along u and v (metres), at most `texel_size_m`: texels are
+    /// stretched by up to 3 texels a side so the chart fills its slot.
+    pub texel_m: [f32; 2],
     /// Texels the chart may touch, along u and v.
     pub size: [u32; 2],
     /// Page index.
@@ -87,7 +91,7 @@ impl Chart {
 
     /// Chart texel coordinates (texel i spans i..i+1) of a local point.
     pub fn chart_texel_coords(&self, p_local: Vec3) -> Vec2 {
-        self.plane_coords(p_local) / self.texel_size_m + Vec2::splat(0.5)
+        self.plane_coords(p_local) / Vec2::from(self.texel_m) + Vec2::splat(0.5)
     }
 
     /// Page texel coordinates (texel i spans i..i+1) of a local point.
@@ -478,6 +482,7 @@ fn make_chart(scene: &Scene, facets: &[Facet], group: &[u32]) -> Chart {
         normal,
         extent_m: [(hi - lo).x.max(0.0), (hi - lo).y.max(0.0)],
         texel_size_m: 0.0,
+        texel_m: [0.0; 2],
         size: [0, 0],
         page: 0,
         offset: [0, 0],

@@ -72,6 +72,10 @@ pub const MIN_TEXEL_SIZE_M: f32 = 0.1;
 /// Largest automatic texel size, metres.
 pub const MAX_TEXEL_SIZE_M: f32 = 2.0;
 
+/// Factor by which an automatic texel size grows while the packed pages
+/// exceed the budget (each step about 2 % fewer texels).
+const PACK_STEP: f32 = 1.01;
+
 /// A square atlas page.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Page {
@@ -182,21 +186,34 @@ impl Atlas {
         let estimate = texel_size::estimate(scene, options);
         let mut charts = chart::build_charts(scene, options, estimate, &mut warnings);
 
-        // choose one texel size for the scene, coarser ones for giant charts
-        let texel_size_m = texel_size::choose(&charts, options, &mut warnings);
-        texel_size::apply(scene, &mut charts, texel_size_m, options, &mut warnings);
-
-        // pack the chart slots onto pages
-        let (charts, pages, old_of_new) = pack::pack(scene, charts, options);
-        let mut new_of_old = vec![0u32; old_of_new.len()];
-        for (new, &old) in old_of_new.iter().enumerate() {
-            new_of_old[old as usize] = new as u32;
-        }
-        for w in &mut warnings {
-            if let AtlasWarning::ChartCoarsened { chart, .. } = w {
-                *chart = new_of_old[*chart as usize];
+        // choose one texel size for the scene, coarser ones for giant charts,
+        // and pack the chart slots onto pages; with an automatic size, grow it
+        // in small steps until the pages fit the budget
+        let mut texel_size_m = texel_size::choose(&charts, options, &mut warnings);
+        let (charts, pages, chart_warnings) = loop {
+            let mut chart_warnings = Vec::new();
+            texel_size::apply(scene, &mut charts, texel_size_m, options, &mut chart_warnings);
+            let (packed, pages, old_of_new) = pack::pack(scene, charts.clone(), options);
+            let page_texels: u64 = pages.iter().map(|p| p.size as u64 * p.size as u64).sum();
+            let done = options.texel_size_m.is_some()
+                || page_texels <= options.texel_budget
+                || texel_size_m >= MAX_TEXEL_SIZE_M;
+            if done {
+                // coarsened-chart warnings name charts by their packed index
+                let mut new_of_old = vec![0u32; old_of_new.len()];
+                for (new, &old) in old_of_new.iter().enumerate() {
+                    new_of_old[old as usize] = new as u32;
+                }
+                for w in &mut chart_warnings {
+                    if let AtlasWarning::ChartCoarsened { chart, .. } = w {
+                        *chart = new_of_old[*chart as usize];
+                    }
+                }
+                break (packed, pages, chart_warnings);
             }
-        }
+            texel_size_m = (texel_size_m * PACK_STEP).min(MAX_TEXEL_SIZE_M);
+        };
+        warnings.extend(chart_warnings);
 
         // light-map UVs and coverage counts
         let mut atlas = Atlas {

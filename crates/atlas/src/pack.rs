@@ -5,10 +5,11 @@
 //! Morton curve of their centroids, their charts after them, so neighbouring
 //! buildings share a page. Consecutive charts form clusters of about an
 //! eighth of a page, cut at building boundaries; each cluster is sorted by
-//! height and packed with a skyline bottom-left packer. A cluster that does
-//! not fit the current page starts a new one (so a building is split over
-//! two pages only when it alone does not fit). The last page is repacked into
-//! the smallest power-of-two square that holds it.
+//! height and packed with a skyline bottom-left packer. The charts of a
+//! cluster that do not fit the current page open the next one after the
+//! cluster, so a building is split over two pages only where a page fills
+//! up. The last page is repacked into the smallest power-of-two square that
+//! holds it.
 
 use glam::Vec2;
 use skylit_scene::Scene;
@@ -207,68 +208,37 @@ pub(crate) fn pack(
     let mut placed: Vec<(u32, u32, u32)> = vec![(0, 0, 0); charts.len()]; // page, bx, by
     let mut page_charts: Vec<Vec<u32>> = vec![Vec::new()];
     let mut sky = Skyline::new(page_blocks);
-    let try_cluster = |sky: &mut Skyline, cl: &[u32], out: &mut Vec<(u32, u32, u32)>| {
-        out.clear();
-        for &i in cl {
-            let (bw, bh) = slot_blocks(&charts[i as usize], g);
-            match sky.find(bw, bh) {
-                Some((x, y)) => {
-                    sky.place(x, y, bw, bh);
-                    out.push((i, x, y));
-                }
-                None => return false,
-            }
-        }
-        true
-    };
-    let mut tmp = Vec::new();
+    // a chart that does not fit the current page waits for the end of its
+    // cluster and opens the next page, so pages fill up and a building is cut
+    // only where a page ends
+    let mut deferred: Vec<u32> = Vec::new();
     for cl in &clusters {
-        let snapshot = sky.clone();
-        let mut fits = try_cluster(&mut sky, cl, &mut tmp);
-        if !fits {
-            sky = snapshot;
-            if page_charts.last().is_some_and(|p| !p.is_empty()) {
-                sky = Skyline::new(page_blocks);
-                page_charts.push(Vec::new());
-                fits = try_cluster(&mut sky, cl, &mut tmp);
-                if !fits {
-                    sky = Skyline::new(page_blocks);
+        deferred.clear();
+        let mut todo: Vec<u32> = cl.clone();
+        loop {
+            for &i in &todo {
+                let (bw, bh) = slot_blocks(&charts[i as usize], g);
+                match sky.find(bw, bh) {
+                    Some((x, y)) => {
+                        sky.place(x, y, bw, bh);
+                        placed[i as usize] = (page_charts.len() as u32 - 1, x, y);
+                        page_charts.last_mut().into_iter().for_each(|p| p.push(i));
+                    }
+                    None => deferred.push(i),
                 }
             }
-        }
-        if !fits {
-            // the cluster alone is larger than a page: chart by chart
-            tmp.clear();
-            for &i in cl {
-                let (bw, bh) = slot_blocks(&charts[i as usize], g);
-                let pos = match sky.find(bw, bh) {
-                    Some(p) => p,
-                    None => {
-                        // every chart fits an empty page (texel_size::apply)
-                        let page = page_charts.len() as u32 - 1;
-                        for &(i, x, y) in &tmp {
-                            placed[i as usize] = (page, x, y);
-                        }
-                        page_charts.last_mut().into_iter().for_each(|p| {
-                            p.extend(tmp.iter().map(|t| t.0));
-                        });
-                        tmp.clear();
-                        sky = Skyline::new(page_blocks);
-                        page_charts.push(Vec::new());
-                        sky.find(bw, bh).unwrap_or((0, 0))
-                    }
-                };
-                sky.place(pos.0, pos.1, bw, bh);
-                tmp.push((i, pos.0, pos.1));
+            if deferred.is_empty() {
+                break;
             }
+            if page_charts.last().is_some_and(|p| p.is_empty()) {
+                // cannot happen: texel_size::apply makes every chart fit a page
+                debug_assert!(false, "chart larger than an empty page");
+                break;
+            }
+            sky = Skyline::new(page_blocks);
+            page_charts.push(Vec::new());
+            todo = std::mem::take(&mut deferred);
         }
-        let page = page_charts.len() as u32 - 1;
-        for &(i, x, y) in &tmp {
-            placed[i as usize] = (page, x, y);
-        }
-        page_charts.last_mut().into_iter().for_each(|p| {
-            p.extend(tmp.iter().map(|t| t.0));
-        });
     }
     if page_charts.last().is_some_and(|p| p.is_empty()) && page_charts.len() > 1 {
         page_charts.pop();

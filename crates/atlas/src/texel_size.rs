@@ -67,6 +67,9 @@ fn slot_texels(charts: &[Chart], t: f32, options: &AtlasOptions) -> u64 {
         .sum()
 }
 
+/// Share of the budget the slots may take at first; packing loses some.
+const SLOT_SHARE: f64 = 0.98;
+
 /// The scene's texel size: the override, or the budget's choice (clamped).
 pub(crate) fn choose(
     charts: &[Chart],
@@ -76,7 +79,7 @@ pub(crate) fn choose(
     if let Some(t) = options.texel_size_m {
         return t;
     }
-    let budget = options.texel_budget;
+    let budget = (options.texel_budget as f64 * SLOT_SHARE) as u64;
     let (lo, hi) = (MIN_TEXEL_SIZE_M, MAX_TEXEL_SIZE_M);
     let at_lo = slot_texels(charts, lo, options);
     if at_lo <= budget {
@@ -134,6 +137,22 @@ pub(crate) fn apply(
             });
         }
         c.texel_size_m = tc;
-        c.size = Chart::size_at(c.extent_m, tc);
+        let size = Chart::size_at(c.extent_m, tc);
+        // stretch the texels so the chart fills its block-rounded slot: the
+        // rounding buys resolution instead of empty texels
+        for k in 0..2 {
+            let slot = slot_side(size[k], options.gutter_texels);
+            let s = slot - options.gutter_texels;
+            let e = c.extent_m[k];
+            c.texel_m[k] = tc;
+            c.size[k] = size[k];
+            if s > size[k] && e > 0.0 {
+                let tk = e / (s - 1) as f32;
+                if (e / tk + 0.5).floor() as u32 + 1 == s && tk <= tc {
+                    c.texel_m[k] = tk;
+                    c.size[k] = s;
+                }
+            }
+        }
     }
 }

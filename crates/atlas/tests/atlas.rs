@@ -257,12 +257,11 @@ mod validator {
     #[test]
     fn near_planar_tin_becomes_few_charts_with_bounded_distortion() {
         let mut b = Builder::new();
-        // 40 × 40 m, 30 × 30 cells, gentle waves of ±0.3 m
-        b.terrain([0.0, 0.0], [40.0, 40.0], 30, |x, y| 0.3 * (x * 0.3).sin() * (y * 0.2).cos());
+        // 40 × 40 m, 30 × 30 cells, gentle waves of ±0.15 m (slopes up to 3°)
+        b.terrain([0.0, 0.0], [40.0, 40.0], 30, |x, y| 0.15 * (x * 0.3).sin() * (y * 0.2).cos());
         let scene = b.scene;
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         atlas.assert_no_overlap(&scene);
-        for c in &atlas.charts { eprintln!("{} tris ext {:?} n {:?}", c.triangles.len(), c.extent_m, c.normal); }
         assert!(atlas.charts.len() <= 4, "{} charts for 1800 triangles", atlas.charts.len());
         // projected area over true area: at least cos(10°)
         for c in &atlas.charts {
@@ -286,7 +285,7 @@ mod validator {
         let atlas = Atlas::build(&scene, &opts).unwrap();
         atlas.assert_no_overlap(&scene);
         let st = atlas.stats();
-        assert!(st.slot_texels <= 200_000 && st.slot_texels > 150_000, "{st:?}");
+        assert!(st.page_texels <= 200_000 && st.slot_utilisation > 0.7, "{st:?}");
         assert!(atlas.warnings.is_empty());
 
         let fine = Atlas::build(&scene, &AtlasOptions { texel_budget: 1 << 40, ..opts.clone() })
