@@ -100,6 +100,14 @@ mod real_data {
         let (m, report) = read(&p);
         assert_eq!(count_kind(&m, "Building"), 425);
         assert_eq!(polygons(&m), 7389);
+        let rings: usize = m
+            .objects
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .flat_map(|s| &s.polygons)
+            .map(|p| p.interiors.len())
+            .sum();
+        assert_eq!(rings, 15);
         let holes = m
             .objects
             .iter()
@@ -107,7 +115,7 @@ mod real_data {
             .flat_map(|s| &s.polygons)
             .filter(|p| !p.interiors.is_empty())
             .count();
-        assert_eq!(holes, 15);
+        assert_eq!(holes, 13);
         // the solid's xlinks point at the thematic surfaces: no polygon is unclassified
         let unclassified = m
             .objects
@@ -272,10 +280,14 @@ mod versions {
             }
             out
         };
-        if exterior_only {
-            assert_eq!(strip_lod(&sa), strip_lod(&sb), "{v2} vs {v3}");
-        } else {
-            assert_eq!(sa, sb, "{v2} vs {v3}");
+        let (sa, sb) = if exterior_only { (strip_lod(&sa), strip_lod(&sb)) } else { (sa, sb) };
+        if sa != sb {
+            let keys = |s: &BTreeMap<String, Vec<Vec<[i64; 3]>>>| -> Vec<String> {
+                s.iter().map(|(k, v)| format!("{k}:{}", v.len())).collect()
+            };
+            let only_a: Vec<_> = sa.values().flatten().filter(|p| !sb.values().flatten().any(|q| q == *p)).collect();
+            let only_b: Vec<_> = sb.values().flatten().filter(|p| !sa.values().flatten().any(|q| q == *p)).collect();
+            panic!("{v2} vs {v3}: {:?} vs {:?}; only in 2.0: {only_a:?}; only in 3.0: {only_b:?}", keys(&sa), keys(&sb));
         }
     }
 

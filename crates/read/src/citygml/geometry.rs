@@ -263,6 +263,9 @@ impl Parser<'_> {
         let Some(obj) = self.objects.last_mut() else { return };
         let Some(ring) = obj.ring.take() else { return };
         let id = obj.id.clone();
+        if obj.polys.is_empty() {
+            return;
+        }
         let problem = if let Some(reason) = ring.bad {
             Some(("ring-bad-coordinates", reason))
         } else {
@@ -273,14 +276,20 @@ impl Parser<'_> {
             points.pop();
         }
         let problem = problem.or_else(|| {
-            (points.len() < 3).then(|| {
-                (
-                    "ring-too-few-points",
-                    format!("ring has {} distinct points, needs 3", points.len()),
-                )
-            })
+            points.is_empty().then(|| ("ring-empty", "ring has no points".to_string()))
         });
-        let Some(poly) = obj.polys.last_mut() else { return };
+        if problem.is_none() && points.len() < 3 {
+            // kept as written: it has no area, so it yields no triangles later
+            let message = format!(
+                "ring {} has {} distinct points, needs 3 to have area",
+                ring.id.as_deref().unwrap_or(""),
+                points.len()
+            );
+            self.diag(Level::Warning, "ring-degenerate", Some(id.clone()), message);
+        }
+        let Some(poly) = self.objects.last_mut().and_then(|o| o.polys.last_mut()) else {
+            return;
+        };
         if let Some((kind, message)) = problem {
             if !ring.interior {
                 poly.exterior_failed = true;

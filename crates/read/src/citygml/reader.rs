@@ -685,6 +685,12 @@ impl<'a> Parser<'a> {
                 }
                 LodProperty::Geometry(n) => {
                     frame.lod = Some(Lod::new(n));
+                    if local == "lod0RoofEdge" {
+                        // 2.0's roof outline is 3.0's LoD0 RoofSurface
+                        let obj = self.objects.last_mut().expect("in object");
+                        obj.thematic.push((None, crate::model::SurfaceType::Roof));
+                        frame.surface = Some((obj.thematic.len() - 1) as u32);
+                    }
                     let a = self.attrs(e);
                     if let Some(href) = a.href {
                         self.add_ref(frame, &href);
