@@ -178,7 +178,11 @@ fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet>
                 });
             }
         } else if !poly.triangles.is_empty() {
-            let area = poly.triangles.clone().map(|t| tri_normal(t).length() * 0.5).sum();
+            let area = poly
+                .triangles
+                .clone()
+                .map(|t| tri_normal(t).length() * 0.5)
+                .sum();
             facets.push(Facet {
                 triangles: poly.triangles.clone().collect(),
                 normal: fallback,
@@ -274,8 +278,14 @@ impl FacetGrid {
     /// ground-plan cells over `lo..hi`, in a fixed order (cells row by row,
     /// facets ascending), so sums over them are deterministic.
     fn for_each_in(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
-        let (x0, x1) = ((lo.x / self.cell_m).floor() as i32, (hi.x / self.cell_m).floor() as i32);
-        let (y0, y1) = ((lo.y / self.cell_m).floor() as i32, (hi.y / self.cell_m).floor() as i32);
+        let (x0, x1) = (
+            (lo.x / self.cell_m).floor() as i32,
+            (hi.x / self.cell_m).floor() as i32,
+        );
+        let (y0, y1) = (
+            (lo.y / self.cell_m).floor() as i32,
+            (hi.y / self.cell_m).floor() as i32,
+        );
         for y in y0..=y1 {
             for x in x0..=x1 {
                 if let Some(list) = self.cells.get(&(x, y)) {
@@ -368,10 +378,7 @@ fn grow_regions(
             if box_area > old_box * 1.0001 && (area + farea) / box_area < MIN_FILL {
                 // the box may grow when free facets of the surface can fill
                 // it (the rest of a terrain row); not across a footprint hole
-                let (blo, bhi) = (
-                    nlo - Vec2::splat(1e-3),
-                    nhi + Vec2::splat(1e-3),
-                );
+                let (blo, bhi) = (nlo - Vec2::splat(1e-3), nhi + Vec2::splat(1e-3));
                 let corners = [
                     p0 + u0 * blo.x + v0 * blo.y,
                     p0 + u0 * bhi.x + v0 * blo.y,

@@ -23,7 +23,11 @@ pub fn dilate(values: &mut [f32], covered: &[bool], size: u32, passes: u32) {
 /// which texels hold a value (covered or filled).
 fn dilate_rect(values: &mut [f32], covered: &[bool], w: usize, h: usize, passes: u32) -> Vec<bool> {
     assert_eq!(values.len(), w * h, "dilate: values must be width × height");
-    assert_eq!(covered.len(), w * h, "dilate: coverage must be width × height");
+    assert_eq!(
+        covered.len(),
+        w * h,
+        "dilate: coverage must be width × height"
+    );
     let mut filled = covered.to_vec();
     let neighbours = |i: usize| {
         let (x, y) = ((i % w) as i64, (i / w) as i64);
@@ -37,13 +41,11 @@ fn dilate_rect(values: &mut [f32], covered: &[bool], w: usize, h: usize, passes:
     // the first ring: unfilled neighbours of covered texels
     let mut ring: Vec<usize> = Vec::new();
     let mut queued = filled.clone();
-    for i in 0..w * h {
-        if filled[i] {
-            for j in neighbours(i) {
-                if !queued[j] {
-                    queued[j] = true;
-                    ring.push(j);
-                }
+    for (i, _) in filled.iter().enumerate().filter(|(_, &f)| f) {
+        for j in neighbours(i) {
+            if !queued[j] {
+                queued[j] = true;
+                ring.push(j);
             }
         }
     }
@@ -104,7 +106,11 @@ impl Atlas {
     /// `size × size` of the page.
     pub fn dilate_page(&self, scene: &Scene, page: u32, values: &mut [f32]) {
         let size = self.pages[page as usize].size as usize;
-        assert_eq!(values.len(), size * size, "dilate_page: values must be size × size");
+        assert_eq!(
+            values.len(),
+            size * size,
+            "dilate_page: values must be size × size"
+        );
         let mut covered = vec![false; size * size];
         let mut in_slot = vec![false; size * size];
         for c in self.charts_on_page(page) {
@@ -153,7 +159,10 @@ mod tests {
         }
         dilate(&mut v, &c, 8, 3);
         for y in 0..s {
-            assert_eq!(&v[y * s..y * s + 8], &[1.0, 1.0, 1.0, 1.0, 5.0, 5.0, 5.0, 5.0]);
+            assert_eq!(
+                &v[y * s..y * s + 8],
+                &[1.0, 1.0, 1.0, 1.0, 5.0, 5.0, 5.0, 5.0]
+            );
         }
     }
 

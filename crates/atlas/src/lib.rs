@@ -192,7 +192,13 @@ impl Atlas {
         let mut texel_size_m = texel_size::choose(&charts, options, &mut warnings);
         let (charts, pages, chart_warnings) = loop {
             let mut chart_warnings = Vec::new();
-            texel_size::apply(scene, &mut charts, texel_size_m, options, &mut chart_warnings);
+            texel_size::apply(
+                scene,
+                &mut charts,
+                texel_size_m,
+                options,
+                &mut chart_warnings,
+            );
             let (packed, pages, old_of_new) = pack::pack(scene, charts.clone(), options);
             let page_texels: u64 = pages.iter().map(|p| p.size as u64 * p.size as u64).sum();
             let done = options.texel_size_m.is_some()
@@ -240,7 +246,10 @@ impl Atlas {
         if chart == u32::MAX {
             return None;
         }
-        Some((self.charts[chart as usize].page, self.uvs[triangle as usize]))
+        Some((
+            self.charts[chart as usize].page,
+            self.uvs[triangle as usize],
+        ))
     }
 
     /// The chart a triangle belongs to; `None` for triangles that are not baked.
@@ -278,7 +287,7 @@ impl Atlas {
 }
 
 fn check_options(o: &AtlasOptions) -> Result<(), AtlasError> {
-    if o.page_size < 64 || o.page_size % BLOCK_TEXELS != 0 || o.page_size > 1 << 15 {
+    if o.page_size < 64 || !o.page_size.is_multiple_of(BLOCK_TEXELS) || o.page_size > 1 << 15 {
         return Err(AtlasError::InvalidOption {
             option: "page_size",
             value: o.page_size.to_string(),

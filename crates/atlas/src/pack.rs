@@ -153,12 +153,13 @@ pub(crate) fn pack(
 
     // order charts along the Morton curve of their building, then their own
     let centre = |c: &Chart| {
-        let m = c.origin
-            + c.axis_u * (c.extent_m[0] * 0.5)
-            + c.axis_v * (c.extent_m[1] * 0.5);
+        let m = c.origin + c.axis_u * (c.extent_m[0] * 0.5) + c.axis_v * (c.extent_m[1] * 0.5);
         Vec2::new(m.x, m.y)
     };
-    let roots: Vec<u32> = charts.iter().map(|c| root_object(scene, c.object)).collect();
+    let roots: Vec<u32> = charts
+        .iter()
+        .map(|c| root_object(scene, c.object))
+        .collect();
     let mut root_sum: std::collections::BTreeMap<u32, (Vec2, f32)> = Default::default();
     for (c, r) in charts.iter().zip(&roots) {
         let (bw, bh) = slot_blocks(c, g);
@@ -272,7 +273,9 @@ pub(crate) fn pack(
                 for (i, x, y) in pos {
                     placed[i as usize] = (page, x, y);
                 }
-                pages.last_mut().map(|p| p.size = size);
+                if let Some(p) = pages.last_mut() {
+                    p.size = size;
+                }
                 break;
             }
             size *= 2;

@@ -64,7 +64,12 @@ impl Atlas {
     /// Calls `f` once per covered texel of `chart`, row by row, with the
     /// texel's sample points. Memory: one row of candidate lists; callers run
     /// charts in parallel.
-    pub fn for_each_texel<F: FnMut(TexelRef, &[Sample])>(&self, scene: &Scene, chart: u32, mut f: F) {
+    pub fn for_each_texel<F: FnMut(TexelRef, &[Sample])>(
+        &self,
+        scene: &Scene,
+        chart: u32,
+        mut f: F,
+    ) {
         let n = self.options.samples_per_texel;
         let mut samples = Vec::with_capacity(n as usize);
         let page = self.charts[chart as usize].page;

@@ -140,6 +140,7 @@ pub(crate) fn apply(
         let size = Chart::size_at(c.extent_m, tc);
         // stretch the texels so the chart fills its block-rounded slot: the
         // rounding buys resolution instead of empty texels
+        #[allow(clippy::needless_range_loop)] // k indexes four arrays alike
         for k in 0..2 {
             let slot = slot_side(size[k], options.gutter_texels);
             let s = slot - options.gutter_texels;

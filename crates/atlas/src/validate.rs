@@ -32,7 +32,11 @@ pub struct AtlasStats {
 impl Atlas {
     /// Summary figures: pages, utilisation, charts, texels, texel size.
     pub fn stats(&self) -> AtlasStats {
-        let page_texels: u64 = self.pages.iter().map(|p| p.size as u64 * p.size as u64).sum();
+        let page_texels: u64 = self
+            .pages
+            .iter()
+            .map(|p| p.size as u64 * p.size as u64)
+            .sum();
         let covered: u64 = self.charts.iter().map(|c| c.covered_texels as u64).sum();
         let slots: u64 = self
             .charts
@@ -83,7 +87,10 @@ impl Atlas {
                 );
                 owner[t as usize] = ci as u32;
                 let tri = &scene.triangles[t as usize];
-                assert!(scene.is_baked(tri), "triangle {t} of chart {ci} is not baked");
+                assert!(
+                    scene.is_baked(tri),
+                    "triangle {t} of chart {ci} is not baked"
+                );
                 assert_eq!(
                     scene.polygons[tri.polygon as usize].surface, c.surface,
                     "triangle {t} of chart {ci} from another surface"
@@ -95,7 +102,10 @@ impl Atlas {
                 assert!(owner[t] != u32::MAX, "baked triangle {t} in no chart");
             }
         }
-        assert_eq!(owner, self.triangle_chart, "triangle → chart table out of date");
+        assert_eq!(
+            owner, self.triangle_chart,
+            "triangle → chart table out of date"
+        );
 
         // slots: aligned, inside the page, chart inside slot with margins
         for (ci, c) in self.charts.iter().enumerate() {
@@ -106,7 +116,10 @@ impl Atlas {
                 "chart {ci}: slot {:?} not aligned to {BLOCK_TEXELS}-texel blocks",
                 c.slot
             );
-            assert!(x + w <= size && y + h <= size, "chart {ci}: slot outside page");
+            assert!(
+                x + w <= size && y + h <= size,
+                "chart {ci}: slot outside page"
+            );
             assert_eq!(w, slot_side(c.size[0], g), "chart {ci}: slot width");
             assert_eq!(h, slot_side(c.size[1], g), "chart {ci}: slot height");
             assert!(
@@ -137,7 +150,10 @@ impl Atlas {
                 for &j in &open {
                     let b = self.charts[j].slot;
                     let overlap_y = a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
-                    assert!(!overlap_y, "slots of charts {i} and {j} overlap: {a:?} {b:?}");
+                    assert!(
+                        !overlap_y,
+                        "slots of charts {i} and {j} overlap: {a:?} {b:?}"
+                    );
                 }
                 open.push(i);
             }
@@ -174,15 +190,19 @@ impl Atlas {
         let (w, h) = (c.size[0] as usize, c.size[1] as usize);
         let mut hits = vec![0u8; w * h];
         for &t in &c.triangles {
-            let q = scene.triangles[t as usize].p.map(|p| c.chart_texel_coords(p));
+            let q = scene.triangles[t as usize]
+                .p
+                .map(|p| c.chart_texel_coords(p));
             let d = crate::geom2::cross2(q[0], q[1], q[2]);
             if d.abs() < 1e-6 {
                 continue;
             }
             let lo = q[0].min(q[1]).min(q[2]);
             let hi = q[0].max(q[1]).max(q[2]);
-            let xs = (lo.x - 0.5).ceil().max(0.0) as usize..=((hi.x - 0.5).floor().max(0.0) as usize).min(w - 1);
-            let ys = (lo.y - 0.5).ceil().max(0.0) as usize..=((hi.y - 0.5).floor().max(0.0) as usize).min(h - 1);
+            let xs = (lo.x - 0.5).ceil().max(0.0) as usize
+                ..=((hi.x - 0.5).floor().max(0.0) as usize).min(w - 1);
+            let ys = (lo.y - 0.5).ceil().max(0.0) as usize
+                ..=((hi.y - 0.5).floor().max(0.0) as usize).min(h - 1);
             for y in ys {
                 for x in xs.clone() {
                     let p = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);

@@ -7,9 +7,7 @@ mod scenes {
 
     use glam::{DVec3, Vec3};
     use skylit_read::{Crs, Diagnostics, Lod, SurfaceType};
-    use skylit_scene::{
-        LocalFrame, Scene, SceneObject, ScenePolygon, SceneSurface, Triangle,
-    };
+    use skylit_scene::{LocalFrame, Scene, SceneObject, ScenePolygon, SceneSurface, Triangle};
 
     /// Builds a scene one object, surface and convex polygon at a time.
     pub struct Builder {
@@ -88,9 +86,15 @@ mod scenes {
             let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
             let (x0, y0, z0, x1, y1, z1) = (lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
             let roof = self.surface(o, SurfaceType::Roof);
-            self.polygon(roof, &[v(x0, y0, z1), v(x1, y0, z1), v(x1, y1, z1), v(x0, y1, z1)]);
+            self.polygon(
+                roof,
+                &[v(x0, y0, z1), v(x1, y0, z1), v(x1, y1, z1), v(x0, y1, z1)],
+            );
             let ground = self.surface(o, SurfaceType::Ground);
-            self.polygon(ground, &[v(x0, y0, z0), v(x0, y1, z0), v(x1, y1, z0), v(x1, y0, z0)]);
+            self.polygon(
+                ground,
+                &[v(x0, y0, z0), v(x0, y1, z0), v(x1, y1, z0), v(x1, y0, z0)],
+            );
             let walls = [
                 [v(x0, y0, z0), v(x1, y0, z0), v(x1, y0, z1), v(x0, y0, z1)],
                 [v(x1, y0, z0), v(x1, y1, z0), v(x1, y1, z1), v(x1, y0, z1)],
@@ -213,7 +217,11 @@ mod validator {
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         for (i, t) in scene.triangles.iter().enumerate() {
             let ground = scene.surface_of(t).kind == SurfaceType::Ground;
-            assert_eq!(atlas.triangle_uv(i as u32).is_none(), ground, "triangle {i}");
+            assert_eq!(
+                atlas.triangle_uv(i as u32).is_none(),
+                ground,
+                "triangle {i}"
+            );
         }
     }
 
@@ -237,12 +245,44 @@ mod validator {
         let o = b.object("flat", "Building", None);
         let s = b.surface(o, SurfaceType::Roof);
         let v = Vec3::new;
-        b.polygon(s, &[v(0., 0., 10.), v(10., 0., 10.), v(10., 8., 10.), v(0., 8., 10.)]);
-        b.polygon(s, &[v(10., 0., 10.), v(16., 0., 10.), v(16., 8., 10.), v(10., 8., 10.)]);
+        b.polygon(
+            s,
+            &[
+                v(0., 0., 10.),
+                v(10., 0., 10.),
+                v(10., 8., 10.),
+                v(0., 8., 10.),
+            ],
+        );
+        b.polygon(
+            s,
+            &[
+                v(10., 0., 10.),
+                v(16., 0., 10.),
+                v(16., 8., 10.),
+                v(10., 8., 10.),
+            ],
+        );
         let o2 = b.object("gable", "Building", None);
         let s2 = b.surface(o2, SurfaceType::Roof);
-        b.polygon(s2, &[v(30., 0., 8.), v(40., 0., 8.), v(40., 5., 11.), v(30., 5., 11.)]);
-        b.polygon(s2, &[v(30., 5., 11.), v(40., 5., 11.), v(40., 10., 8.), v(30., 10., 8.)]);
+        b.polygon(
+            s2,
+            &[
+                v(30., 0., 8.),
+                v(40., 0., 8.),
+                v(40., 5., 11.),
+                v(30., 5., 11.),
+            ],
+        );
+        b.polygon(
+            s2,
+            &[
+                v(30., 5., 11.),
+                v(40., 5., 11.),
+                v(40., 10., 8.),
+                v(30., 10., 8.),
+            ],
+        );
         let scene = b.scene;
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         atlas.assert_no_overlap(&scene);
@@ -258,11 +298,17 @@ mod validator {
     fn near_planar_tin_becomes_few_charts_with_bounded_distortion() {
         let mut b = Builder::new();
         // 40 × 40 m, 30 × 30 cells, gentle waves of ±0.15 m (slopes up to 3°)
-        b.terrain([0.0, 0.0], [40.0, 40.0], 30, |x, y| 0.15 * (x * 0.3).sin() * (y * 0.2).cos());
+        b.terrain([0.0, 0.0], [40.0, 40.0], 30, |x, y| {
+            0.15 * (x * 0.3).sin() * (y * 0.2).cos()
+        });
         let scene = b.scene;
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         atlas.assert_no_overlap(&scene);
-        assert!(atlas.charts.len() <= 4, "{} charts for 1800 triangles", atlas.charts.len());
+        assert!(
+            atlas.charts.len() <= 4,
+            "{} charts for 1800 triangles",
+            atlas.charts.len()
+        );
         // projected area over true area: at least cos(10°)
         for c in &atlas.charts {
             for &t in &c.triangles {
@@ -270,7 +316,11 @@ mod validator {
                 let q = p.map(|x| c.plane_coords(x));
                 let a2 = (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
                 let a3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
-                assert!(a2 / a3 >= 10f32.to_radians().cos() - 1e-4, "distortion {}", a2 / a3);
+                assert!(
+                    a2 / a3 >= 10f32.to_radians().cos() - 1e-4,
+                    "distortion {}",
+                    a2 / a3
+                );
             }
         }
     }
@@ -285,16 +335,36 @@ mod validator {
         let atlas = Atlas::build(&scene, &opts).unwrap();
         atlas.assert_no_overlap(&scene);
         let st = atlas.stats();
-        assert!(st.page_texels <= 200_000 && st.slot_utilisation > 0.7, "{st:?}");
+        assert!(
+            st.page_texels <= 200_000 && st.slot_utilisation > 0.7,
+            "{st:?}"
+        );
         assert!(atlas.warnings.is_empty());
 
-        let fine = Atlas::build(&scene, &AtlasOptions { texel_budget: 1 << 40, ..opts.clone() })
-            .unwrap();
+        let fine = Atlas::build(
+            &scene,
+            &AtlasOptions {
+                texel_budget: 1 << 40,
+                ..opts.clone()
+            },
+        )
+        .unwrap();
         assert_eq!(fine.texel_size_m, 0.1);
-        assert!(matches!(fine.warnings[0], AtlasWarning::TexelSizeClamped { used_m, .. } if used_m == 0.1));
-        let coarse = Atlas::build(&scene, &AtlasOptions { texel_budget: 100, ..opts }).unwrap();
+        assert!(
+            matches!(fine.warnings[0], AtlasWarning::TexelSizeClamped { used_m, .. } if used_m == 0.1)
+        );
+        let coarse = Atlas::build(
+            &scene,
+            &AtlasOptions {
+                texel_budget: 100,
+                ..opts
+            },
+        )
+        .unwrap();
         assert_eq!(coarse.texel_size_m, 2.0);
-        assert!(matches!(coarse.warnings[0], AtlasWarning::TexelSizeClamped { wanted_m, .. } if wanted_m > 2.0));
+        assert!(
+            matches!(coarse.warnings[0], AtlasWarning::TexelSizeClamped { wanted_m, .. } if wanted_m > 2.0)
+        );
         coarse.assert_no_overlap(&scene);
     }
 
@@ -304,7 +374,15 @@ mod validator {
         let o = b.object("plaza", "Building", None);
         let s = b.surface(o, SurfaceType::Roof);
         let v = Vec3::new;
-        b.polygon(s, &[v(0., 0., 0.), v(500., 0., 0.), v(500., 300., 0.), v(0., 300., 0.)]);
+        b.polygon(
+            s,
+            &[
+                v(0., 0., 0.),
+                v(500., 0., 0.),
+                v(500., 300., 0.),
+                v(0., 300., 0.),
+            ],
+        );
         b.box_building("small", v(600., 0., 0.), v(610., 10., 10.));
         let scene = b.scene;
         let opts = AtlasOptions {
@@ -326,9 +404,18 @@ mod validator {
     fn bad_options_are_errors() {
         let scene = boxes_on_terrain();
         for opts in [
-            AtlasOptions { page_size: 100 * 3 + 1, ..Default::default() },
-            AtlasOptions { texel_size_m: Some(-1.0), ..Default::default() },
-            AtlasOptions { samples_per_texel: 0, ..Default::default() },
+            AtlasOptions {
+                page_size: 100 * 3 + 1,
+                ..Default::default()
+            },
+            AtlasOptions {
+                texel_size_m: Some(-1.0),
+                ..Default::default()
+            },
+            AtlasOptions {
+                samples_per_texel: 0,
+                ..Default::default()
+            },
         ] {
             assert!(Atlas::build(&scene, &opts).is_err(), "{opts:?}");
         }
@@ -391,8 +478,15 @@ mod samples {
                         let (a, b) = (i as f32 / n as f32, j as f32 / n as f32);
                         let q = p[0] + (p[1] - p[0]) * a + (p[2] - p[0]) * b;
                         let xy = Vec2::from(c.page_texel_coords(q)).floor();
-                        let t = TexelRef { page: c.page, x: xy.x as u32, y: xy.y as u32 };
-                        assert!(covered.contains(&t), "chart {ci}: {t:?} touched, not covered");
+                        let t = TexelRef {
+                            page: c.page,
+                            x: xy.x as u32,
+                            y: xy.y as u32,
+                        };
+                        assert!(
+                            covered.contains(&t),
+                            "chart {ci}: {t:?} touched, not covered"
+                        );
                     }
                 }
             }
@@ -402,7 +496,11 @@ mod samples {
     #[test]
     fn one_sample_per_texel_is_the_centre_when_inside() {
         let scene = boxes_on_terrain();
-        let opts = AtlasOptions { samples_per_texel: 1, texel_size_m: Some(0.5), ..Default::default() };
+        let opts = AtlasOptions {
+            samples_per_texel: 1,
+            texel_size_m: Some(0.5),
+            ..Default::default()
+        };
         let atlas = Atlas::build(&scene, &opts).unwrap();
         let c = &atlas.charts[0];
         let mut inside = 0;
@@ -489,22 +587,31 @@ mod mips {
                 continue;
             }
             let want = 10.0 + 100.0 * c as f32;
-            let (u, v) = (((i % size) as f32 + 0.5) / size as f32, ((i / size) as f32 + 0.5) / size as f32);
+            let (u, v) = (
+                ((i % size) as f32 + 0.5) / size as f32,
+                ((i / size) as f32 + 0.5) / size as f32,
+            );
             for (k, level) in levels.iter().enumerate().take(bilinear_up_to + 1) {
                 let got = bilinear(level, size >> k, u, v);
-                assert!((got - want).abs() < 1e-3, "chart {c} mip {k} at texel {i}: {got}, want {want}");
+                assert!(
+                    (got - want).abs() < 1e-3,
+                    "chart {c} mip {k} at texel {i}: {got}, want {want}"
+                );
             }
         }
         // texels of mips 1 and 2 whose block lies in a slot: that chart's value only
         for c in atlas.charts_on_page(0) {
             let [x, y, w, h] = atlas.charts[c as usize].slot.map(|v| v as usize);
             let want = 10.0 + 100.0 * c as f32;
-            for k in 1..=2 {
+            for (k, level) in levels.iter().enumerate().skip(1) {
                 let s = size >> k;
                 for my in y >> k..(y + h) >> k {
                     for mx in x >> k..(x + w) >> k {
-                        let got = levels[k][my * s + mx];
-                        assert!((got - want).abs() < 1e-3, "chart {c} mip {k} texel ({mx},{my}): {got}");
+                        let got = level[my * s + mx];
+                        assert!(
+                            (got - want).abs() < 1e-3,
+                            "chart {c} mip {k} texel ({mx},{my}): {got}"
+                        );
                     }
                 }
             }
@@ -513,12 +620,25 @@ mod mips {
 
     #[test]
     fn default_gutter_keeps_mips_0_and_1_bilinear_and_mip_2_texels_clean() {
-        check(AtlasOptions { texel_size_m: Some(0.5), ..Default::default() }, 1);
+        check(
+            AtlasOptions {
+                texel_size_m: Some(0.5),
+                ..Default::default()
+            },
+            1,
+        );
     }
 
     #[test]
     fn gutter_of_8_keeps_mip_2_bilinear_clean() {
-        check(AtlasOptions { texel_size_m: Some(0.5), gutter_texels: 8, ..Default::default() }, 2);
+        check(
+            AtlasOptions {
+                texel_size_m: Some(0.5),
+                gutter_texels: 8,
+                ..Default::default()
+            },
+            2,
+        );
     }
 }
 
@@ -530,15 +650,28 @@ mod dilation {
     #[test]
     fn dilation_fills_every_gutter_texel() {
         let scene = boxes_on_terrain();
-        let atlas = Atlas::build(&scene, &AtlasOptions { texel_size_m: Some(0.5), ..Default::default() }).unwrap();
+        let atlas = Atlas::build(
+            &scene,
+            &AtlasOptions {
+                texel_size_m: Some(0.5),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let size = atlas.pages[0].size as usize;
         let mask = atlas.coverage(&scene, 0);
         let mut values: Vec<f32> = mask.iter().map(|&c| if c { 1.0 } else { 0.0 }).collect();
         skylit_atlas::dilate(&mut values, &mask, size as u32, atlas.options.gutter_texels);
-        assert!(values.iter().all(|&v| v == 1.0), "a gutter texel stayed black");
+        assert!(
+            values.iter().all(|&v| v == 1.0),
+            "a gutter texel stayed black"
+        );
         let mut values2: Vec<f32> = mask.iter().map(|&c| if c { 1.0 } else { 0.0 }).collect();
         atlas.dilate_page(&scene, 0, &mut values2);
-        assert!(values2.iter().all(|&v| v == 1.0), "a gutter texel stayed black");
+        assert!(
+            values2.iter().all(|&v| v == 1.0),
+            "a gutter texel stayed black"
+        );
     }
 }
 
@@ -583,7 +716,8 @@ mod bench_city {
             e.0 += 1;
             e.1 += c.covered_texels as u64;
             e.2 += (c.slot[2] * c.slot[3]) as u64;
-            e.3 += (c.extent_m[0] * c.extent_m[1]) as f64 / (c.texel_size_m * c.texel_size_m) as f64;
+            e.3 +=
+                (c.extent_m[0] * c.extent_m[1]) as f64 / (c.texel_size_m * c.texel_size_m) as f64;
         }
         eprintln!("{by:?}");
         eprintln!(
@@ -614,7 +748,10 @@ mod bench_city {
 
     #[test]
     fn bench_city_quarter_metre_fills_pages_to_70_percent() {
-        let opts = AtlasOptions { texel_size_m: Some(0.25), ..Default::default() };
+        let opts = AtlasOptions {
+            texel_size_m: Some(0.25),
+            ..Default::default()
+        };
         let Some(st) = report("0.25 m", &opts) else {
             return;
         };
