@@ -1,0 +1,78 @@
+//! A whole CityJSON document (`.json`, `.city.json`): read into memory once,
+//! parsed into borrowed serde structs, then handed on object by object.
+
+use std::io::BufRead;
+
+use super::reader::{real_vertices, ObjectReader, Scope};
+use super::schema::{Document, Probe};
+use super::{
+    appearance, check_version, finish, first_pass, header, io_error, malformed, templates, utf8,
+};
+use crate::diagnostics::Level;
+use crate::input::InputContext;
+use crate::model::{Format, ModelSink};
+use crate::{ReadError, ReadOptions, ReadReport};
+
+/// Reads a CityJSON document into `sink`: header, then every object in file
+/// order, then `finish`.
+pub(crate) fn read_cityjson(
+    input: &mut dyn BufRead,
+    ctx: &crate::input::InputContext,
+    options: &ReadOptions,
+    sink: &mut dyn ModelSink,
+) -> Result<ReadReport, ReadError> {
+    // read the text
+    let mut bytes = Vec::new();
+    input
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(ctx, e))?;
+    let text = utf8(ctx, &bytes, 1)?;
+
+    // parse the members; a shape error in an old version is that version's fault
+    let doc: Document = serde_json::from_str(text).map_err(|e| old_version_or(ctx, text, &e))?;
+    let mut reader = ObjectReader::new(ctx, options);
+    let version = check_version(ctx, doc.kind.as_deref(), doc.version.as_ref(), &mut reader)?;
+
+    // header first, then what every object refers to
+    let header = header(&mut reader, Format::CityJson, version, doc.metadata);
+    sink.header(&header);
+    if let Some(ext) = doc.extensions.as_ref().filter(|e| !e.0.is_empty()) {
+        let names: Vec<&str> = ext.0.iter().map(|(k, _)| k.as_ref()).collect();
+        let msg = format!("extensions {} are not read; their members are ignored", names.join(", "));
+        reader.report(Level::Info, "extension-ignored", None, None, msg);
+    }
+    reader.templates = templates(&mut reader, doc.geometry_templates);
+    let vertices = real_vertices(doc.vertices.as_deref().unwrap_or(&[]), doc.transform.as_ref());
+    let mut appearance = appearance(&mut reader, doc.appearance, None);
+
+    // first pass: child links and themes; second pass: the objects
+    let objects = doc.city_objects.unwrap_or(super::schema::OrderedMap(Vec::new()));
+    let parents = first_pass(&mut reader, &objects);
+    let mut scope = Scope {
+        vertices: &vertices,
+        appearance: &mut appearance,
+        line: None,
+    };
+    for (id, raw) in &objects.0 {
+        let parent = parents.get(id.as_ref()).map(String::as_str);
+        reader.emit(id, raw, parent, &mut scope, sink);
+    }
+    Ok(finish(reader, bytes.len() as u64, sink))
+}
+
+/// The error for a document that did not parse: an old version when the
+/// file says so (their shapes differ), else the JSON error with its place.
+fn old_version_or(ctx: &InputContext, text: &str, e: &serde_json::Error) -> ReadError {
+    if let Ok(probe) = serde_json::from_str::<Probe>(text) {
+        let mut scratch = ObjectReader::new(ctx, &NO_OPTIONS);
+        if let Err(old) = check_version(ctx, probe.kind.as_deref(), probe.version.as_ref(), &mut scratch) {
+            return old;
+        }
+    }
+    malformed(ctx, e, 1)
+}
+
+static NO_OPTIONS: ReadOptions = ReadOptions {
+    lod: crate::model::LodChoice::Highest,
+    theme: None,
+};
