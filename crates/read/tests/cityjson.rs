@@ -130,7 +130,12 @@ mod real_data {
         assert_eq!(by_type[&SurfaceType::Roof], 644);
         assert_eq!(by_type[&SurfaceType::Ground], 55);
         // dequantised into the file's extent
-        for p in model.objects.iter().flat_map(|o| &o.surfaces).flat_map(|s| &s.polygons) {
+        for p in model
+            .objects
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .flat_map(|s| &s.polygons)
+        {
             for q in &p.exterior.points {
                 assert!(q.x >= env.min.x - 1e-6 && q.x <= env.max.x + 1e-6);
                 assert!(q.z >= env.min.z - 1e-6 && q.z <= env.max.z + 1e-6);
@@ -158,7 +163,10 @@ mod real_data {
             ("Bridge", 3),
             ("WaterBody", 3),
         ];
-        assert_eq!(k, expected.iter().map(|(n, c)| (n.to_string(), *c)).collect());
+        assert_eq!(
+            k,
+            expected.iter().map(|(n, c)| (n.to_string(), *c)).collect()
+        );
         assert_eq!(polygon_count(&model), 36271);
         // no semantics in the file: the object type decides
         let kind_of = |object: &str| {
@@ -218,7 +226,10 @@ mod real_data {
         assert!((p.exterior.points[0].x - 90988.791).abs() < 1e-6);
         assert!((p.exterior.points[0].y - 435638.657).abs() < 1e-6);
         assert_eq!(p.exterior.uv.as_ref().unwrap()[0], [0.1514, 0.3331]);
-        assert_eq!(model.textures[p.texture.unwrap() as usize].uri, "appearances/0320_7_8.jpg");
+        assert_eq!(
+            model.textures[p.texture.unwrap() as usize].uri,
+            "appearances/0320_7_8.jpg"
+        );
         // five rings repeat their first vertex; the repeat and its uv go
         assert_eq!(report.diagnostics.count_of("ring-closing-point-removed"), 5);
         assert_well_formed(&model);
@@ -247,8 +258,14 @@ mod real_data {
         let (a, ra) = read_file(&doc, &ReadOptions::default());
         let (b, rb) = read_file(&seq, &ReadOptions::default());
         assert_eq!(b.header.as_ref().unwrap().format, Format::CityJsonSeq);
-        assert_eq!(a.header.as_ref().unwrap().crs, b.header.as_ref().unwrap().crs);
-        assert_eq!(a.header.as_ref().unwrap().envelope, b.header.as_ref().unwrap().envelope);
+        assert_eq!(
+            a.header.as_ref().unwrap().crs,
+            b.header.as_ref().unwrap().crs
+        );
+        assert_eq!(
+            a.header.as_ref().unwrap().envelope,
+            b.header.as_ref().unwrap().envelope
+        );
         assert_eq!(a.objects.len(), 4);
         assert_eq!(polygon_count(&a), 77);
         // the two files list the buildings in different orders
@@ -257,7 +274,11 @@ mod real_data {
         from_doc.sort_by(|x, y| x.id.cmp(&y.id));
         from_seq.sort_by(|x, y| x.id.cmp(&y.id));
         for (x, y) in from_doc.iter().zip(&from_seq) {
-            assert!(x == y, "object {} differs between .city.json and .city.jsonl", x.id);
+            assert!(
+                x == y,
+                "object {} differs between .city.json and .city.jsonl",
+                x.id
+            );
         }
         assert_eq!(from_doc.len(), from_seq.len());
         // the seq's objects know their lines: two features on lines 2 and 3
@@ -308,7 +329,10 @@ mod features {
         let s = &model.objects[0].surfaces[0];
         assert_eq!(s.lod, Lod::new(1));
         assert_eq!(s.kind, SurfaceType::Terrain);
-        assert_eq!(s.polygons[0].exterior.points[2], glam::DVec3::new(10.5, 8.75, 2.0));
+        assert_eq!(
+            s.polygons[0].exterior.points[2],
+            glam::DVec3::new(10.5, 8.75, 2.0)
+        );
     }
 
     const INSTANCES: &[u8] = br#"{"type":"CityJSON","version":"2.0",
@@ -339,7 +363,10 @@ mod features {
         );
         assert_eq!(tree.surfaces[1].kind, SurfaceType::Vegetation);
         assert!(model.objects[1].surfaces.is_empty());
-        assert_eq!(report.diagnostics.count_of("template-index-out-of-range"), 1);
+        assert_eq!(
+            report.diagnostics.count_of("template-index-out-of-range"),
+            1
+        );
     }
 
     const THEMES: &[u8] = br#"{"type":"CityJSON","version":"2.0",
@@ -398,7 +425,10 @@ mod features {
             .all(|t| t.status == TextureStatus::Refused && t.location.is_none()));
         assert_eq!(report.diagnostics.count_of("texture-refused"), 2);
         let p = &model.objects[0].surfaces[0].polygons[1];
-        assert_eq!(p.exterior.uv.as_deref(), Some(&[[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]][..]));
+        assert_eq!(
+            p.exterior.uv.as_deref(),
+            Some(&[[0.0, 0.0], [1.0, 1.0], [0.0, 1.0]][..])
+        );
     }
 
     #[test]
@@ -470,7 +500,12 @@ mod bad_input {
         let ids: Vec<&str> = model.objects.iter().map(|o| o.id.as_str()).collect();
         assert_eq!(ids, ["a", "b"]);
         assert_eq!(model.objects[1].line, 6);
-        let bad = report.diagnostics.kinds().find(|(k, _)| *k == "seq-line-malformed").unwrap().1;
+        let bad = report
+            .diagnostics
+            .kinds()
+            .find(|(k, _)| *k == "seq-line-malformed")
+            .unwrap()
+            .1;
         assert_eq!(bad.count, 2);
         assert_eq!(bad.examples[0].line, Some(3));
         assert_eq!(bad.examples[1].line, Some(5));
@@ -503,7 +538,12 @@ mod bad_input {
         assert_eq!(d.count_of("semantic-index-out-of-range"), 1);
         assert_eq!(d.count_of("object-malformed"), 1);
         assert_eq!(d.count_of("lod-missing"), 1);
-        let example = &d.kinds().find(|(k, _)| *k == "vertex-index-out-of-range").unwrap().1.examples[0];
+        let example = &d
+            .kinds()
+            .find(|(k, _)| *k == "vertex-index-out-of-range")
+            .unwrap()
+            .1
+            .examples[0];
         assert_eq!(example.object.as_deref(), Some("ok"));
         assert!(example.to_string().contains("99"), "{example}");
     }
@@ -529,12 +569,18 @@ mod bad_input {
     fn samples() -> Vec<(Vec<u8>, bool)> {
         let mut out = vec![
             (INSTANCES_SAMPLE.as_bytes().to_vec(), false),
-            (format!("{HEADER}\n{}\n{}\n", feature("a"), feature("b")).into_bytes(), true),
+            (
+                format!("{HEADER}\n{}\n{}\n", feature("a"), feature("b")).into_bytes(),
+                true,
+            ),
         ];
         for (rel, seq) in [
             ("cityjsonseq_v2.0_3dbag/3dbag_b2.city.json", false),
             ("cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl", true),
-            ("cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json", false),
+            (
+                "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json",
+                false,
+            ),
         ] {
             if let Some(p) = data(rel) {
                 out.push((std::fs::read(p).unwrap(), seq));
@@ -564,7 +610,7 @@ mod bad_input {
                 let mut b = bytes.clone();
                 for _ in 0..1 + rng.next() % 4 {
                     let i = (rng.next() % b.len() as u64) as usize;
-                    b[i] = if rng.next() % 2 == 0 {
+                    b[i] = if rng.next().is_multiple_of(2) {
                         alphabet[(rng.next() % alphabet.len() as u64) as usize]
                     } else {
                         rng.next() as u8

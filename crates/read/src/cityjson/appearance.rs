@@ -40,7 +40,6 @@ impl Themes {
             self.chosen = Some(theme.to_string());
         }
     }
-
 }
 
 /// One `appearance` member, its indices resolved lazily into sink indices.
@@ -95,7 +94,13 @@ impl Appearance {
         }
         let m = &self.materials[i as usize];
         let c = m.diffuse_color.unwrap_or([0.8, 0.8, 0.8]);
-        let unit = |x: f64| if x.is_finite() { x.clamp(0.0, 1.0) as f32 } else { 0.0 };
+        let unit = |x: f64| {
+            if x.is_finite() {
+                x.clamp(0.0, 1.0) as f32
+            } else {
+                0.0
+            }
+        };
         let material = Material {
             theme: theme.to_string(),
             diffuse: [unit(c[0]), unit(c[1]), unit(c[2])],
@@ -120,9 +125,13 @@ impl Appearance {
         if let Some(id) = *slot {
             return Some(id);
         }
-        let id = env
-            .registry
-            .texture(&self.textures[i as usize], theme, env.ctx, env.diagnostics, sink);
+        let id = env.registry.texture(
+            &self.textures[i as usize],
+            theme,
+            env.ctx,
+            env.diagnostics,
+            sink,
+        );
         *slot = Some(id);
         Some(id)
     }
@@ -152,7 +161,10 @@ impl Registry {
             m.diffuse.map(f32::to_bits),
             m.transparency.to_bits(),
         );
-        *self.materials.entry(key).or_insert_with(|| sink.material(m))
+        *self
+            .materials
+            .entry(key)
+            .or_insert_with(|| sink.material(m))
     }
 
     fn texture(

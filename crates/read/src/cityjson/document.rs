@@ -38,15 +38,23 @@ pub(crate) fn read_cityjson(
     sink.header(&header);
     if let Some(ext) = doc.extensions.as_ref().filter(|e| !e.0.is_empty()) {
         let names: Vec<&str> = ext.0.iter().map(|(k, _)| k.as_ref()).collect();
-        let msg = format!("extensions {} are not read; their members are ignored", names.join(", "));
+        let msg = format!(
+            "extensions {} are not read; their members are ignored",
+            names.join(", ")
+        );
         reader.report(Level::Info, "extension-ignored", None, None, msg);
     }
     reader.templates = templates(&mut reader, doc.geometry_templates);
-    let vertices = real_vertices(doc.vertices.as_deref().unwrap_or(&[]), doc.transform.as_ref());
+    let vertices = real_vertices(
+        doc.vertices.as_deref().unwrap_or(&[]),
+        doc.transform.as_ref(),
+    );
     let mut appearance = appearance(&mut reader, doc.appearance, None);
 
     // first pass: child links and themes; second pass: the objects
-    let objects = doc.city_objects.unwrap_or(super::schema::OrderedMap(Vec::new()));
+    let objects = doc
+        .city_objects
+        .unwrap_or(super::schema::OrderedMap(Vec::new()));
     let parents = first_pass(&mut reader, &objects);
     let mut scope = Scope {
         vertices: &vertices,
@@ -65,7 +73,12 @@ pub(crate) fn read_cityjson(
 fn old_version_or(ctx: &InputContext, text: &str, e: &serde_json::Error) -> ReadError {
     if let Ok(probe) = serde_json::from_str::<Probe>(text) {
         let mut scratch = ObjectReader::new(ctx, &NO_OPTIONS);
-        if let Err(old) = check_version(ctx, probe.kind.as_deref(), probe.version.as_ref(), &mut scratch) {
+        if let Err(old) = check_version(
+            ctx,
+            probe.kind.as_deref(),
+            probe.version.as_ref(),
+            &mut scratch,
+        ) {
             return old;
         }
     }

@@ -122,7 +122,8 @@ pub(super) fn parse_geometry(raw: &RawValue) -> Result<Geometry, GeometryError> 
             })
             .collect();
         if let Some(values) = sem.values {
-            let leaves: Vec<Leaf> = per_polygon(values, shape, &groups, &mut out.misaligned_values)?;
+            let leaves: Vec<Leaf> =
+                per_polygon(values, shape, &groups, &mut out.misaligned_values)?;
             out.semantics = leaves.into_iter().map(|l| l.0).collect();
         }
     }
@@ -130,10 +131,12 @@ pub(super) fn parse_geometry(raw: &RawValue) -> Result<Geometry, GeometryError> 
     // materials and textures of every theme
     for (theme, m) in g.material.iter().flat_map(|m| &m.0) {
         let per: Vec<Option<u32>> = match (m.values, m.value) {
-            (Some(values), _) => per_polygon::<Leaf>(values, shape, &groups, &mut out.misaligned_values)?
-                .into_iter()
-                .map(|l| l.0)
-                .collect(),
+            (Some(values), _) => {
+                per_polygon::<Leaf>(values, shape, &groups, &mut out.misaligned_values)?
+                    .into_iter()
+                    .map(|l| l.0)
+                    .collect()
+            }
             (None, Some(one)) => vec![one.0; out.polygons.len()],
             (None, None) => vec![None; out.polygons.len()],
         };
@@ -235,6 +238,9 @@ fn parse_polygons(
     })
 }
 
+/// MultiSolid `values`: per solid, per shell, per polygon; any level may be null.
+type SolidsValues<T> = Option<Vec<Option<Vec<Option<Vec<T>>>>>>;
+
 /// A `values` array nested like the boundaries (one entry per polygon),
 /// flattened to the exterior shells' polygons. Entries missing or extra
 /// against `groups` are padded or dropped and counted in `misaligned`.
@@ -260,8 +266,7 @@ fn per_polygon<T: DeserializeOwned + Default + Clone>(
                 .unwrap_or_default()]
         }
         Shape::Solids => {
-            let solids: Option<Vec<Option<Vec<Option<Vec<T>>>>>> =
-                serde_json::from_str(text).map_err(shape_error)?;
+            let solids: SolidsValues<T> = serde_json::from_str(text).map_err(shape_error)?;
             let mut solids = solids.unwrap_or_default();
             // a null or missing solid has no values, not fewer solids
             solids.resize(groups.len().max(solids.len()), None);

@@ -103,7 +103,9 @@ fn unsupported(ctx: &InputContext, version: &str) -> ReadError {
 fn malformed(ctx: &InputContext, e: &serde_json::Error, first_line: u32) -> ReadError {
     ReadError::Malformed {
         file: PathBuf::from(&ctx.file),
-        line: (e.line() as u32).max(1).saturating_add(first_line.saturating_sub(1)),
+        line: (e.line() as u32)
+            .max(1)
+            .saturating_add(first_line.saturating_sub(1)),
         column: (e.column() as u32).max(1),
         message: geometry::strip_position(e),
     }
@@ -157,7 +159,9 @@ fn header(
     };
     let envelope = match metadata.geographical_extent.as_deref() {
         None => None,
-        Some(&[x0, y0, z0, x1, y1, z1]) if [x0, y0, z0, x1, y1, z1].iter().all(|v| v.is_finite()) => {
+        Some(&[x0, y0, z0, x1, y1, z1])
+            if [x0, y0, z0, x1, y1, z1].iter().all(|v| v.is_finite()) =>
+        {
             Some(Envelope {
                 min: glam::DVec3::new(x0, y0, z0),
                 max: glam::DVec3::new(x1, y1, z1),
@@ -201,7 +205,10 @@ fn templates(reader: &mut ObjectReader, raw: Option<&RawValue>) -> Templates {
     let json: TemplatesJson = match serde_json::from_str(raw.get()) {
         Ok(t) => t,
         Err(e) => {
-            let msg = format!("geometry-templates ignored: {}", geometry::strip_position(&e));
+            let msg = format!(
+                "geometry-templates ignored: {}",
+                geometry::strip_position(&e)
+            );
             reader.report(Level::Warning, "templates-malformed", None, None, msg);
             return Templates::default();
         }
@@ -252,11 +259,7 @@ fn first_pass<'a>(
 }
 
 /// Closes a read: theme check, finish, report.
-fn finish(
-    mut reader: ObjectReader,
-    bytes: u64,
-    sink: &mut dyn crate::ModelSink,
-) -> ReadReport {
+fn finish(mut reader: ObjectReader, bytes: u64, sink: &mut dyn crate::ModelSink) -> ReadReport {
     if let Some(wanted) = reader.options.theme.as_deref() {
         if !reader.themes.seen.is_empty() && !reader.themes.seen.iter().any(|t| t == wanted) {
             let msg = format!(

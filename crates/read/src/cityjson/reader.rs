@@ -197,7 +197,13 @@ impl<'r> ObjectReader<'r> {
                         reference.0,
                         vertices.len()
                     );
-                    self.report(Level::Error, "vertex-index-out-of-range", Some(info.id), info.line, msg);
+                    self.report(
+                        Level::Error,
+                        "vertex-index-out-of-range",
+                        Some(info.id),
+                        info.line,
+                        msg,
+                    );
                     return;
                 };
                 // Take the templates out while their surfaces are added, so
@@ -206,20 +212,34 @@ impl<'r> ObjectReader<'r> {
                 match templates.geometries.get(template as usize) {
                     Some(Ok(g)) => {
                         let tv = &templates.vertices;
-                        let lookup =
-                            |i: Idx| tv.get(i.0 as usize).map(|&p| apply_matrix(&matrix, p) + origin);
+                        let lookup = |i: Idx| {
+                            tv.get(i.0 as usize)
+                                .map(|&p| apply_matrix(&matrix, p) + origin)
+                        };
                         self.add_surfaces(out, g, &lookup, info, scope.appearance, sink);
                     }
                     Some(Err(why)) => {
                         let msg = format!("geometry template {template}: {why}");
-                        self.report(Level::Error, "geometry-malformed", Some(info.id), info.line, msg);
+                        self.report(
+                            Level::Error,
+                            "geometry-malformed",
+                            Some(info.id),
+                            info.line,
+                            msg,
+                        );
                     }
                     None => {
                         let msg = format!(
                             "GeometryInstance names template {template}, the file has {}",
                             templates.geometries.len()
                         );
-                        self.report(Level::Error, "template-index-out-of-range", Some(info.id), info.line, msg);
+                        self.report(
+                            Level::Error,
+                            "template-index-out-of-range",
+                            Some(info.id),
+                            info.line,
+                            msg,
+                        );
                     }
                 }
                 self.templates = templates;
@@ -239,7 +259,13 @@ impl<'r> ObjectReader<'r> {
             }
             Err(e) => {
                 let msg = format!("geometry skipped: {}", e.0);
-                self.report(Level::Error, "geometry-malformed", Some(info.id), info.line, msg);
+                self.report(
+                    Level::Error,
+                    "geometry-malformed",
+                    Some(info.id),
+                    info.line,
+                    msg,
+                );
             }
         }
     }
@@ -264,7 +290,13 @@ impl<'r> ObjectReader<'r> {
             let msg = "semantic or appearance values do not line up with the boundaries; \
                        the missing entries are taken as null"
                 .to_string();
-            self.report(Level::Warning, "values-misaligned", Some(info.id), info.line, msg);
+            self.report(
+                Level::Warning,
+                "values-misaligned",
+                Some(info.id),
+                info.line,
+                msg,
+            );
         }
 
         // pick the theme's per-polygon materials and textures
@@ -293,13 +325,28 @@ impl<'r> ObjectReader<'r> {
                 continue;
             };
             if let Some(Some(entries)) = textures.and_then(|t| t.get(p)) {
-                self.apply_texture(&mut polygon, rings, &kept, entries, &theme, appearance, info, sink);
+                self.apply_texture(
+                    &mut polygon,
+                    rings,
+                    &kept,
+                    entries,
+                    &theme,
+                    appearance,
+                    info,
+                    sink,
+                );
             }
             if let Some(Some(m)) = materials.and_then(|m| m.get(p)).copied() {
                 polygon.material = appearance.material(m, &theme, &mut self.registry, sink);
                 if polygon.material.is_none() {
                     let msg = format!("material {m} does not exist");
-                    self.report(Level::Warning, "material-index-out-of-range", Some(info.id), info.line, msg);
+                    self.report(
+                        Level::Warning,
+                        "material-index-out-of-range",
+                        Some(info.id),
+                        info.line,
+                        msg,
+                    );
                 }
             }
             let (slot, kind) = self.semantic_slot(g, p, default_kind, info);
@@ -331,7 +378,12 @@ impl<'r> ObjectReader<'r> {
         match g.semantic_types.get(s as usize) {
             Some(Semantic::Known(kind)) => (s as usize, *kind),
             Some(Semantic::Unknown(name)) => {
-                let (file, id, line, name) = (self.ctx.file.clone(), info.id.to_string(), info.line, name.clone());
+                let (file, id, line, name) = (
+                    self.ctx.file.clone(),
+                    info.id.to_string(),
+                    info.line,
+                    name.clone(),
+                );
                 self.diagnostics
                     .count(Level::Info, "semantic-type-unknown", 1, || Diagnostic {
                         level: Level::Info,
@@ -340,16 +392,22 @@ impl<'r> ObjectReader<'r> {
                         line,
                         column: None,
                         object: Some(id),
-                        message: format!("semantic surface type {name} is unknown; taken as {}", default_kind.name()),
+                        message: format!(
+                            "semantic surface type {name} is unknown; taken as {}",
+                            default_kind.name()
+                        ),
                     });
                 (s as usize, default_kind)
             }
             None => {
-                let msg = format!(
-                    "semantic value {s} is out of range ({} surfaces)",
-                    untyped
+                let msg = format!("semantic value {s} is out of range ({} surfaces)", untyped);
+                self.report(
+                    Level::Warning,
+                    "semantic-index-out-of-range",
+                    Some(info.id),
+                    info.line,
+                    msg,
                 );
-                self.report(Level::Warning, "semantic-index-out-of-range", Some(info.id), info.line, msg);
                 (untyped, default_kind)
             }
         }
@@ -369,7 +427,13 @@ impl<'r> ObjectReader<'r> {
         let mut kept = Vec::with_capacity(rings.len());
         if rings.is_empty() {
             let msg = "polygon has no rings".to_string();
-            self.report(Level::Error, "ring-too-few-points", Some(info.id), info.line, msg);
+            self.report(
+                Level::Error,
+                "ring-too-few-points",
+                Some(info.id),
+                info.line,
+                msg,
+            );
             return None;
         }
         for (r, ring) in rings.iter().enumerate() {
@@ -377,7 +441,13 @@ impl<'r> ObjectReader<'r> {
                 Ok(p) => p,
                 Err(RingProblem::TooFewPoints(n)) if r > 0 => {
                     let msg = format!("hole has {n} distinct vertices, needs 3; hole dropped");
-                    self.report(Level::Warning, "hole-too-few-points", Some(info.id), info.line, msg);
+                    self.report(
+                        Level::Warning,
+                        "hole-too-few-points",
+                        Some(info.id),
+                        info.line,
+                        msg,
+                    );
                     continue;
                 }
                 Err(problem) => {
@@ -406,14 +476,18 @@ impl<'r> ObjectReader<'r> {
             if dropped_closing {
                 let (file, id, line) = (self.ctx.file.clone(), info.id.to_string(), info.line);
                 self.diagnostics
-                    .count(Level::Info, "ring-closing-point-removed", 1, || Diagnostic {
-                        level: Level::Info,
-                        kind: "ring-closing-point-removed",
-                        file,
-                        line,
-                        column: None,
-                        object: Some(id),
-                        message: "ring repeats its first vertex at the end; the repeat was dropped".into(),
+                    .count(Level::Info, "ring-closing-point-removed", 1, || {
+                        Diagnostic {
+                            level: Level::Info,
+                            kind: "ring-closing-point-removed",
+                            file,
+                            line,
+                            column: None,
+                            object: Some(id),
+                            message:
+                                "ring repeats its first vertex at the end; the repeat was dropped"
+                                    .into(),
+                        }
                     });
             }
             let ring = Ring {
@@ -465,7 +539,13 @@ impl<'r> ObjectReader<'r> {
                     rings[k.index].len(),
                     ids.len()
                 );
-                self.report(Level::Warning, "texture-coords-mismatch", Some(info.id), info.line, msg);
+                self.report(
+                    Level::Warning,
+                    "texture-coords-mismatch",
+                    Some(info.id),
+                    info.line,
+                    msg,
+                );
                 return;
             }
             let uv: Option<Vec<[f32; 2]>> = ids
@@ -478,7 +558,13 @@ impl<'r> ObjectReader<'r> {
                     k.index,
                     appearance.uv.len()
                 );
-                self.report(Level::Warning, "texture-coords-mismatch", Some(info.id), info.line, msg);
+                self.report(
+                    Level::Warning,
+                    "texture-coords-mismatch",
+                    Some(info.id),
+                    info.line,
+                    msg,
+                );
                 return;
             };
             if k.dropped_closing {
@@ -494,7 +580,13 @@ impl<'r> ObjectReader<'r> {
         };
         let Some(id) = appearance.texture(texture, theme, &mut env, sink) else {
             let msg = format!("texture {texture} does not exist; polygon left untextured");
-            self.report(Level::Warning, "texture-index-out-of-range", Some(info.id), info.line, msg);
+            self.report(
+                Level::Warning,
+                "texture-index-out-of-range",
+                Some(info.id),
+                info.line,
+                msg,
+            );
             return;
         };
         polygon.texture = Some(id);
@@ -544,7 +636,10 @@ fn apply_matrix(m: &[f64; 16], p: DVec3) -> DVec3 {
 }
 
 /// Real vertices: `vertex * scale + translate` when quantised.
-pub(super) fn real_vertices(raw: &[[f64; 3]], transform: Option<&super::schema::Transform>) -> Vec<DVec3> {
+pub(super) fn real_vertices(
+    raw: &[[f64; 3]],
+    transform: Option<&super::schema::Transform>,
+) -> Vec<DVec3> {
     match transform {
         Some(t) => {
             let s = DVec3::from_array(t.scale);
@@ -563,7 +658,9 @@ mod tests {
     fn closing_point_is_dropped_once() {
         let pts = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ZERO];
         let lookup = |i: Idx| pts.get(i.0 as usize).copied();
-        let (p, dropped) = ring_points(&[Idx(0), Idx(1), Idx(2), Idx(3)], &lookup).ok().unwrap();
+        let (p, dropped) = ring_points(&[Idx(0), Idx(1), Idx(2), Idx(3)], &lookup)
+            .ok()
+            .unwrap();
         assert!(dropped);
         assert_eq!(p.len(), 3);
         assert!(matches!(
@@ -581,6 +678,9 @@ mod tests {
         let m = [
             2.0, 0.0, 0.0, 10.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 1.0,
         ];
-        assert_eq!(apply_matrix(&m, DVec3::new(1.0, 1.0, 1.0)), DVec3::new(12.0, 2.0, 2.0));
+        assert_eq!(
+            apply_matrix(&m, DVec3::new(1.0, 1.0, 1.0)),
+            DVec3::new(12.0, 2.0, 2.0)
+        );
     }
 }

@@ -424,7 +424,10 @@ mod tests {
     #[test]
     fn indices_outside_u32_become_invalid_not_errors() {
         let v: Vec<Idx> = serde_json::from_str("[0, 7, -1, 2.5, 99999999999]").unwrap();
-        assert_eq!(v, [Idx(0), Idx(7), Idx::INVALID, Idx::INVALID, Idx::INVALID]);
+        assert_eq!(
+            v,
+            [Idx(0), Idx(7), Idx::INVALID, Idx::INVALID, Idx::INVALID]
+        );
         assert!(serde_json::from_str::<Vec<Idx>>("[[0]]").is_err());
         let l: Vec<Leaf> = serde_json::from_str("[null, 3, -2]").unwrap();
         assert_eq!(l, [Leaf(None), Leaf(Some(3)), Leaf(Some(u32::MAX))]);

@@ -47,8 +47,8 @@ pub(crate) fn read_cityjson_seq(
     };
     let header_line = lines.number;
     let text = utf8(ctx, &header_bytes, header_line)?;
-    let doc: Document = serde_json::from_str(text).map_err(|e| {
-        match serde_json::from_str::<Probe>(text) {
+    let doc: Document =
+        serde_json::from_str(text).map_err(|e| match serde_json::from_str::<Probe>(text) {
             Ok(p) => {
                 let mut scratch = ObjectReader::new(ctx, options);
                 check_version(ctx, p.kind.as_deref(), p.version.as_ref(), &mut scratch)
@@ -56,8 +56,7 @@ pub(crate) fn read_cityjson_seq(
                     .unwrap_or_else(|| malformed(ctx, &e, header_line))
             }
             Err(_) => malformed(ctx, &e, header_line),
-        }
-    })?;
+        })?;
     let mut reader = ObjectReader::new(ctx, options);
     let version = check_version(ctx, doc.kind.as_deref(), doc.version.as_ref(), &mut reader)?;
     let header = header(&mut reader, Format::CityJsonSeq, version, doc.metadata);
@@ -69,7 +68,13 @@ pub(crate) fn read_cityjson_seq(
         let msg = "the header line holds city objects; CityJSONSeq keeps them in features, \
                    so they are read as a feature"
             .to_string();
-        reader.report(Level::Warning, "seq-header-objects", None, Some(header_line), msg);
+        reader.report(
+            Level::Warning,
+            "seq-header-objects",
+            None,
+            Some(header_line),
+            msg,
+        );
     }
     if let Some(objects) = &doc.city_objects {
         let vertices = real_vertices(doc.vertices.as_deref().unwrap_or(&[]), transform.as_ref());
@@ -94,27 +99,41 @@ pub(crate) fn read_cityjson_seq(
         let feature = std::str::from_utf8(&lines.buf)
             .map_err(|_| ("text is not UTF-8".to_string(), None))
             .and_then(|text| {
-                serde_json::from_str::<Feature>(text).map_err(|e| {
-                    (super::geometry::strip_position(&e), Some(e.column() as u32))
-                })
+                serde_json::from_str::<Feature>(text)
+                    .map_err(|e| (super::geometry::strip_position(&e), Some(e.column() as u32)))
             });
         let feature = match feature {
             Ok(f) if f.kind.as_deref() == Some("CityJSONFeature") => f,
             Ok(f) => {
                 let found = f.kind.as_deref().unwrap_or("no type").to_string();
-                bad_line(&mut reader, line, None, format!("expected a CityJSONFeature, found {found:?}; line skipped"));
+                bad_line(
+                    &mut reader,
+                    line,
+                    None,
+                    format!("expected a CityJSONFeature, found {found:?}; line skipped"),
+                );
                 continue;
             }
             Err((message, column)) => {
-                bad_line(&mut reader, line, column, format!("{message}; line skipped"));
+                bad_line(
+                    &mut reader,
+                    line,
+                    column,
+                    format!("{message}; line skipped"),
+                );
                 continue;
             }
         };
-        let vertices = real_vertices(feature.vertices.as_deref().unwrap_or(&[]), transform.as_ref());
+        let vertices = real_vertices(
+            feature.vertices.as_deref().unwrap_or(&[]),
+            transform.as_ref(),
+        );
         let mut own_appearance = feature
             .appearance
             .map(|raw| appearance(&mut reader, Some(raw), Some(line)));
-        let objects = feature.city_objects.unwrap_or(super::schema::OrderedMap(Vec::new()));
+        let objects = feature
+            .city_objects
+            .unwrap_or(super::schema::OrderedMap(Vec::new()));
         let parents = first_pass(&mut reader, &objects);
         let mut scope = Scope {
             vertices: &vertices,
