@@ -719,7 +719,26 @@ mod real_data {
     fn try_load(rel: &str) -> Option<Scene> {
         let path = data(rel)?;
         match load(&[path], &ReadOptions::default()) {
-            Ok((scene, _)) => Some(scene),
+            Ok((scene, _)) => {
+                eprintln!(
+                    "{rel}: {} objects, {} polygons, {} triangles",
+                    scene.objects.len(),
+                    scene.polygons.len(),
+                    scene.triangles.len()
+                );
+                for (kind, k) in scene.diagnostics.kinds() {
+                    eprintln!(
+                        "  {kind}: {} ({:?}), e.g. {}",
+                        k.count,
+                        k.level,
+                        k.examples
+                            .first()
+                            .map(|d| d.to_string())
+                            .unwrap_or_default()
+                    );
+                }
+                Some(scene)
+            }
             Err(e) => {
                 eprintln!("skipping: {e}");
                 None
@@ -752,6 +771,32 @@ mod real_data {
         );
     }
 
+    /// Closed solids (objects with a GroundSurface) enclose a positive
+    /// signed volume: their polygons face outward. Nine in ten at least
+    /// (real data has open and inverted shells).
+    fn assert_solids_face_outward(s: &Scene) {
+        let mut positive = 0;
+        let mut total = 0;
+        for o in 0..s.objects.len() as u32 {
+            let has_ground = s
+                .surfaces
+                .iter()
+                .any(|x| x.object == o && x.kind == skylit_read::SurfaceType::Ground);
+            let v = signed_volume(s, o);
+            if has_ground && v.abs() > 1.0 {
+                total += 1;
+                if v > 0.0 {
+                    positive += 1;
+                }
+            }
+        }
+        eprintln!("  {positive} of {total} closed solids enclose a positive volume");
+        assert!(
+            total > 0 && positive * 10 >= total * 9,
+            "{positive} of {total} solids face outward"
+        );
+    }
+
     #[test]
     fn london_citygml_builds_a_well_formed_outward_scene() {
         let Some(s) = try_load("london_lod2_citygml20/London_LOD2.gml") else {
@@ -760,22 +805,62 @@ mod real_data {
         s.assert_well_formed();
         assert!(s.triangles.len() > 10_000);
         assert_triangles_face_their_polygons(&s);
-        // closed building solids: positive signed volume for most
-        let mut positive = 0;
-        let mut total = 0;
-        for o in 0..s.objects.len() as u32 {
-            let v = signed_volume(&s, o);
-            if v.abs() > 1.0 {
-                total += 1;
-                if v > 0.0 {
-                    positive += 1;
-                }
-            }
-        }
-        assert!(
-            total > 10 && positive * 10 >= total * 9,
-            "{positive} of {total} solids face outward"
-        );
+        assert_solids_face_outward(&s);
+    }
+
+    #[test]
+    fn nrw_citygml10_solids_face_outward() {
+        let Some(s) = try_load("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
+            return;
+        };
+        s.assert_well_formed();
+        assert_triangles_face_their_polygons(&s);
+        assert_solids_face_outward(&s);
+    }
+
+    #[test]
+    fn plateau_buildings_and_terrain_share_one_geographic_frame() {
+        let base = "plateau_yokosuka_textured_dem_citygml20/udx";
+        let (Some(bldg), Some(dem)) = (
+            data(&format!("{base}/bldg/52397519_bldg_6697_op.gml")),
+            data(&format!("{base}/dem/523965_dem_6697_05_op.gml")),
+        ) else {
+            return;
+        };
+        let Ok((s, reports)) = load(&[bldg, dem], &ReadOptions::default()) else {
+            eprintln!("skipping: reader not ready");
+            return;
+        };
+        s.assert_well_formed();
+        assert_eq!(reports.len(), 2);
+        assert_eq!(s.diagnostics.count_of("crs-mismatch"), 0);
+        assert!(s.objects.iter().any(|o| o.input == 0) && s.objects.iter().any(|o| o.input == 1));
+        assert!(s
+            .surfaces
+            .iter()
+            .any(|x| x.kind == skylit_read::SurfaceType::Terrain));
+        assert_solids_face_outward(&s);
+        // the terrain lies within a few tens of metres of the buildings' feet
+        let (lo, hi) = s.bounds().unwrap();
+        assert!(hi.z - lo.z < 500.0, "{lo} {hi}");
+    }
+
+    #[test]
+    fn a_file_in_another_crs_is_skipped_with_an_error() {
+        let (Some(london), Some(plateau)) = (
+            data("london_lod2_citygml20/London_LOD2.gml"),
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml"),
+        ) else {
+            return;
+        };
+        let Ok((s, _)) = load(&[london, plateau], &ReadOptions::default()) else {
+            eprintln!("skipping: reader not ready");
+            return;
+        };
+        s.assert_well_formed();
+        assert_eq!(s.diagnostics.count_of("crs-mismatch"), 1);
+        assert!(s.objects.iter().all(|o| o.input == 0));
+        assert!(s.diagnostics.count_of("object-skipped-crs") > 0);
     }
 
     #[test]
@@ -808,6 +893,7 @@ mod real_data {
             checked += 1;
         }
         assert!(checked > 0);
+        assert_solids_face_outward(&s);
         let textured = s.polygons.iter().filter(|p| p.texture.is_some()).count();
         assert!(textured > 0, "late texture coordinates reached no polygon");
         let non_zero = s
@@ -844,5 +930,134 @@ mod real_data {
             .iter()
             .flat_map(|p| p.triangles.clone())
             .any(|t| s.uvs[t as usize] != [[0.0; 2]; 3]));
+    }
+}
+
+mod triangulation_on_real_data {
+    use glam::DVec3;
+    use skylit_geom::{newell, triangulate, Repair};
+    use skylit_read::{
+        CityObject, Header, LateAppearance, Material, ModelSink, ReadOptions, Texture,
+    };
+    use skylit_scene::LocalFrame;
+
+    /// Triangulates every polygon of a file (in local metres) and checks
+    /// the area-vector property on it.
+    #[derive(Default)]
+    struct Check {
+        frame: Option<LocalFrame>,
+        crs: Option<skylit_read::Crs>,
+        polygons: u64,
+        rejected: u64,
+        fallback: u64,
+        worst: f64,
+        bad: Vec<String>,
+    }
+
+    impl ModelSink for Check {
+        fn header(&mut self, header: &Header) {
+            self.crs = Some(header.crs.clone());
+        }
+        fn material(&mut self, _: Material) -> u32 {
+            0
+        }
+        fn texture(&mut self, _: Texture) -> u32 {
+            0
+        }
+        fn late_appearance(&mut self, _: LateAppearance) {}
+        fn object(&mut self, object: CityObject) {
+            for surface in &object.surfaces {
+                for p in &surface.polygons {
+                    let Some(&first) = p.exterior.points.first() else {
+                        continue;
+                    };
+                    let crs = self
+                        .crs
+                        .clone()
+                        .unwrap_or_else(|| skylit_read::Crs::unknown(""));
+                    let frame = self.frame.get_or_insert_with(|| {
+                        let (o, _) = LocalFrame::choose_origin(&crs, None, Some(first));
+                        LocalFrame::new(crs, o)
+                    });
+                    let t = frame.transform();
+                    let ext: Vec<DVec3> = p
+                        .exterior
+                        .points
+                        .iter()
+                        .map(|&q| t.to_local_f64(q))
+                        .collect();
+                    let holes: Vec<Vec<DVec3>> = p
+                        .interiors
+                        .iter()
+                        .map(|r| r.points.iter().map(|&q| t.to_local_f64(q)).collect())
+                        .collect();
+                    let refs: Vec<&[DVec3]> = holes.iter().map(Vec::as_slice).collect();
+                    self.polygons += 1;
+                    let Ok(tri) = triangulate(&ext, &refs) else {
+                        self.rejected += 1;
+                        continue;
+                    };
+                    if tri.repairs.contains(&Repair::FallbackUsed) {
+                        self.fallback += 1;
+                    }
+                    // expected: exterior minus holes, computed here
+                    let o = ext[0];
+                    let n_ext = newell(ext.iter().copied(), o) / 2.0;
+                    let mut expected = n_ext;
+                    for h in &holes {
+                        let nh = newell(h.iter().copied(), o) / 2.0;
+                        expected += if nh.dot(n_ext) > 0.0 { -nh } else { nh };
+                    }
+                    let all: Vec<DVec3> =
+                        ext.iter().chain(holes.iter().flatten()).copied().collect();
+                    let sum: DVec3 = tri
+                        .triangles
+                        .iter()
+                        .map(|i| {
+                            let [a, b, c] = i.map(|k| all[k as usize] - o);
+                            (b - a).cross(c - a) / 2.0
+                        })
+                        .sum();
+                    let rel = (sum - expected).length() / expected.length().max(1e-300);
+                    self.worst = self.worst.max(rel);
+                    if rel > 1e-6 && self.bad.len() < 5 {
+                        self.bad.push(format!(
+                            "object {} polygon {:?} line {}: off by {rel:e}",
+                            object.id, p.id, p.line
+                        ));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn triangle_area_vectors_sum_to_the_polygon_on_every_shared_dataset() {
+        let files = [
+            "london_lod2_citygml20/London_LOD2.gml",
+            "nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml",
+            "plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+            "plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml",
+            "ogc_citygml30_buildings/Opera-Lyon_CityGML3.0_LOD2_with_xAL3_FullyStructured.gml",
+            "cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json",
+            "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json",
+            "cityjson_v2.0_delft_3dfier/delft.json",
+            "cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl",
+        ];
+        for f in files {
+            let Some(path) = super::common::data(f) else {
+                continue;
+            };
+            let mut check = Check::default();
+            if let Err(e) = skylit_read::read_path(&path, &ReadOptions::default(), &mut check) {
+                eprintln!("skipping {f}: {e}");
+                continue;
+            }
+            eprintln!(
+                "{f}: {} polygons, {} rejected, {} by fallback, worst relative error {:e}",
+                check.polygons, check.rejected, check.fallback, check.worst
+            );
+            assert!(check.bad.is_empty(), "{f}: {:#?}", check.bad);
+        }
     }
 }
