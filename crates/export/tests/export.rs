@@ -376,6 +376,35 @@ mod validator {
     }
 
     #[test]
+    fn validator_script_loads_nothing_from_outside_the_files_folder() {
+        let dir = out_dir("validator_confined");
+        let inner = dir.join("model");
+        std::fs::create_dir(&inner).unwrap();
+        write_gltf(&inner, "m", &one_triangle([0.0, 1.0, 0.0])).unwrap();
+        std::fs::rename(inner.join("m.bin"), dir.join("m.bin")).unwrap();
+        let gltf: Value =
+            serde_json::from_slice(&std::fs::read(inner.join("m.gltf")).unwrap()).unwrap();
+        let with_uri = |uri: &str| {
+            let mut g = gltf.clone();
+            g["buffers"][0]["uri"] = uri.into();
+            serde_json::to_vec(&g).unwrap()
+        };
+        // the buffer exists one folder up, and through a link to it
+        std::fs::write(inner.join("up.gltf"), with_uri("../m.bin")).unwrap();
+        std::os::unix::fs::symlink(dir.join("m.bin"), inner.join("link.bin")).unwrap();
+        std::fs::write(inner.join("link.gltf"), with_uri("link.bin")).unwrap();
+        for file in ["up.gltf", "link.gltf"] {
+            if let Some(report) = validate(&inner.join(file)) {
+                let messages = report["issues"]["messages"].as_array().unwrap();
+                assert!(
+                    messages.iter().any(|m| m["code"] == "IO_ERROR"),
+                    "{file}: {messages:#?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn validator_script_reports_errors_with_nonzero_exit() {
         let dir = out_dir("validator_broken");
         let mut glb = encode_glb(&one_triangle([0.0, 1.0, 0.0])).unwrap();
@@ -476,6 +505,13 @@ mod schemas {
         let glb = readback::read(&encode_glb(&city_block()).unwrap());
         if let Some(errors) = errors(CORE, &glb.json) {
             assert!(errors.is_empty(), "{errors:#?}");
+        }
+        // guards the check itself: referenced core schemas are applied
+        let mut broken = glb.json.clone();
+        broken["accessors"][0]["count"] = 0.into();
+        broken["materials"][0]["occlusionTexture"]["strength"] = 2.0.into();
+        if let Some(errors) = errors(CORE, &broken) {
+            assert_eq!(errors.len(), 2, "{errors:#?}");
         }
     }
 
