@@ -396,6 +396,62 @@ mod builder {
     }
 
     #[test]
+    fn hostile_input_becomes_diagnostics_not_panics() {
+        let mut b = SceneBuilder::new();
+        b.begin_input(std::path::Path::new("hostile.gml"));
+        b.header(&header("EPSG:25833", None));
+        let mut nan = poly(Some("nan"), &[o(), o() + DVec3::X, o() + DVec3::Y], 2);
+        nan.exterior.points[1].x = f64::NAN;
+        let empty = poly(Some("empty"), &[], 3);
+        let mut bad_hole = poly(
+            Some("holey"),
+            &[
+                o(),
+                o() + 4.0 * DVec3::X,
+                o() + 4.0 * DVec3::X + 4.0 * DVec3::Y,
+                o() + 4.0 * DVec3::Y,
+            ],
+            4,
+        );
+        bad_hole.interiors.push(ring(&[
+            o() + DVec3::new(10.0, 10.0, 0.0),
+            o() + DVec3::new(11.0, 10.0, 0.0),
+            o() + DVec3::new(11.0, 11.0, 0.0),
+        ]));
+        bad_hole.exterior.id = Some("holey-ext".into());
+        b.object(object(
+            "h1",
+            None,
+            vec![surface(None, SurfaceType::Roof, vec![nan, empty, bad_hole])],
+        ));
+        b.object(object("h2", Some("nobody"), vec![]));
+        b.object(object("h1", None, vec![]));
+        // wrong count, unknown ring, closing coordinate repeated
+        b.late_appearance(LateAppearance::TexCoords {
+            polygon: "holey".into(),
+            ring: "holey-ext".into(),
+            texture: 0,
+            uv: vec![[0.0, 0.0]; 2],
+        });
+        b.late_appearance(LateAppearance::TexCoords {
+            polygon: "x".into(),
+            ring: "x-ring".into(),
+            texture: 0,
+            uv: vec![],
+        });
+        b.finish();
+        let s = b.build();
+        s.assert_well_formed();
+        assert_eq!(s.polygons.len(), 1, "the polygon with a stray hole is kept");
+        assert_eq!(s.diagnostics.count_of("degenerate-polygon"), 2);
+        assert_eq!(s.diagnostics.count_of("texcoords-count-mismatch"), 1);
+        assert_eq!(s.diagnostics.count_of("appearance-target-not-found"), 1);
+        assert_eq!(s.diagnostics.count_of("parent-not-found"), 1);
+        assert_eq!(s.diagnostics.count_of("duplicate-object-id"), 1);
+        assert_eq!(s.polygons[0].texture, None);
+    }
+
+    #[test]
     fn inline_texture_coordinates_are_carried() {
         let mut b = SceneBuilder::new();
         b.header(&header("EPSG:28992", None));
