@@ -276,3 +276,6 @@ fn finish(mut reader: ObjectReader, bytes: u64, sink: &mut dyn crate::ModelSink)
         themes: reader.themes.seen,
     }
 }
+
+#[cfg(test)]
+mod tests;
