@@ -596,6 +596,33 @@ mod tests {
     }
 
     #[test]
+    fn large_polygons_with_many_holes_stay_on_the_ear_clipper() {
+        let mut rng = Rng(7);
+        let ext = star(&mut rng, DVec3::ZERO, 900.0, 1000.0, 4000, false);
+        // a grid of small square holes, alternately oriented
+        let mut holes = Vec::new();
+        for i in -5..5 {
+            for j in -5..5 {
+                let c = DVec3::new(i as f64 * 60.0 + 30.0, j as f64 * 60.0 + 30.0, 0.0);
+                let mut h: Vec<DVec3> =
+                    [(-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)]
+                        .iter()
+                        .map(|&(x, y)| c + DVec3::new(x, y, 0.0))
+                        .collect();
+                if (i + j) % 2 == 0 {
+                    h.reverse();
+                }
+                holes.push(h);
+            }
+        }
+        let refs: Vec<&[DVec3]> = holes.iter().map(Vec::as_slice).collect();
+        let t = check(&ext, &refs);
+        assert!(!t.repairs.contains(&Repair::FallbackUsed));
+        // at most n + 2h - 2; fewer where collinear points were filtered
+        assert!(t.triangles.len() <= 4000 + 400 + 2 * 100 - 2);
+    }
+
+    #[test]
     fn vertical_wall_at_utm_offsets_with_a_window_hole() {
         let o = DVec3::new(390_123.25, 5_819_456.5, 40.0);
         let wall: Vec<DVec3> = [(0.0, 0.0), (12.0, 0.0), (12.0, 9.0), (0.0, 9.0)]
