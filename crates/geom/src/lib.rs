@@ -4,7 +4,7 @@
 //! Out: [`Triangulation`] (index triples into the original ring vertices,
 //! plus the Newell normal and the repairs made) and ECEF / ENU positions.
 //!
-//! - [`triangulate`]: Newell normal → projection onto the polygon's plane →
+//! - [`triangulate()`]: Newell normal → projection onto the polygon's plane →
 //!   hole bridging + ear clipping ([`earcut`]), checked, with a simple
 //!   bridging ear-clipper as the fallback ([`fallback`]). No Steiner points:
 //!   every triangle corner is an original ring vertex.
