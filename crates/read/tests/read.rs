@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use skylit_read::{
-    read_path, CityObject, CollectedModel, Level, LodChoice, ReadError, ReadOptions, ReadReport,
+    read_path, CityObject, CollectedModel, Level, LodChoice, ReadOptions, ReadReport,
     SurfaceType, TextureLocation, TextureStatus,
 };
 
@@ -306,5 +306,220 @@ mod versions {
     #[test]
     fn citygml20_lod4_and_30_lod3_share_the_exterior() {
         compare("Building_LOD4-EPSG25832.gml", "Building_LOD3-EPSG25832.gml", true);
+    }
+}
+
+mod inputs {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn gzip_input_reads_like_the_plain_file() {
+        let Some(src) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else { return };
+        let dir = temp_dir("gz");
+        let gz = dir.join("tile.gml.gz");
+        let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::fast());
+        enc.write_all(&std::fs::read(&src).unwrap()).unwrap();
+        enc.finish().unwrap();
+        let (m, report) = read(&gz);
+        assert_eq!(polygons(&m), 1869);
+        assert_eq!(report.bytes, std::fs::metadata(&src).unwrap().len());
+        // without the extension the content decides
+        let unnamed = dir.join("tile.bin");
+        std::fs::copy(&gz, &unnamed).unwrap();
+        assert_eq!(polygons(&read(&unnamed).0), 1869);
+    }
+
+    #[test]
+    fn zip_input_finds_model_and_texture_members() {
+        let Some(src) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg") else { return };
+        let dir = temp_dir("zip");
+        let zip_path = dir.join("bldg.zip");
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&zip_path).unwrap());
+        let options = zip::write::SimpleFileOptions::default();
+        let gml = "52397519_bldg_6697_op.gml";
+        zip.start_file(format!("udx/bldg/{gml}"), options).unwrap();
+        zip.write_all(&std::fs::read(src.join(gml)).unwrap()).unwrap();
+        let app = src.join("52397519_bldg_6697_appearance");
+        let mut images: Vec<_> = std::fs::read_dir(&app).unwrap().map(|e| e.unwrap().path()).collect();
+        images.sort();
+        for img in &images {
+            let name = img.file_name().unwrap().to_string_lossy();
+            zip.start_file(format!("udx/bldg/52397519_bldg_6697_appearance/{name}"), options)
+                .unwrap();
+            zip.write_all(&std::fs::read(img).unwrap()).unwrap();
+        }
+        zip.finish().unwrap();
+        let (m, _) = read(&zip_path);
+        assert_eq!(count_kind(&m, "Building"), 13);
+        assert_eq!(m.textures.len(), 3);
+        for t in &m.textures {
+            assert_eq!(t.status, TextureStatus::Found, "{t:?}");
+            assert!(matches!(&t.location, Some(TextureLocation::ZipMember { member, .. })
+                if member.starts_with("udx/bldg/52397519_bldg_6697_appearance/")));
+        }
+    }
+
+    #[test]
+    fn byte_order_mark_is_accepted() {
+        let text = format!("\u{feff}{}", citygml2(&format!(
+            "<core:cityObjectMember><bldg:Building gml:id=\"b\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>",
+            square("p", 0.0)
+        )));
+        let (m, _) = read_text("bom", "bom.gml", &text);
+        assert_eq!(polygons(&m), 1);
+        // and with an unknown extension the content decides
+        let (m, _) = read_text("bom2", "bom.model", &text);
+        assert_eq!(polygons(&m), 1);
+    }
+}
+
+mod geometry {
+    use super::*;
+
+    fn building(id: &str, body: &str) -> String {
+        format!("<core:cityObjectMember><bldg:Building gml:id=\"{id}\">{body}</bldg:Building></core:cityObjectMember>")
+    }
+
+    #[test]
+    fn gml2_coordinates_and_citygml10_boundaries() {
+        let text = r##"<?xml version="1.0"?>
+<CityModel xmlns="http://www.opengis.net/citygml/1.0" xmlns:bldg="http://www.opengis.net/citygml/building/1.0" xmlns:gml="http://www.opengis.net/gml">
+<cityObjectMember><bldg:Building gml:id="b1"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember>
+<gml:Polygon gml:id="p1"><gml:outerBoundaryIs><gml:LinearRing><gml:coordinates decimal="," cs=";" ts=" ">0;0;5 10,5;0;5 10,5;10;5 0;0;5</gml:coordinates></gml:LinearRing></gml:outerBoundaryIs>
+<gml:innerBoundaryIs><gml:LinearRing><gml:coordinates>1,1,5 2,1,5 2,2,5 1,1,5</gml:coordinates></gml:LinearRing></gml:innerBoundaryIs></gml:Polygon>
+</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></cityObjectMember></CityModel>"##;
+        let (m, report) = read_text("gml2", "gml2.gml", text);
+        let p = &m.objects[0].surfaces[0].polygons[0];
+        assert_eq!(p.exterior.points.len(), 3);
+        assert_eq!(p.exterior.points[1], glam::DVec3::new(10.5, 0.0, 5.0));
+        assert_eq!(p.interiors.len(), 1);
+        assert_eq!(m.header.unwrap().version, "1.0");
+        assert!(errors(&report).is_empty());
+    }
+
+    #[test]
+    fn orientable_surface_minus_reverses_rings() {
+        let body = format!(
+            "<bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:OrientableSurface orientation=\"-\"><gml:baseSurface>{}</gml:baseSurface></gml:OrientableSurface></gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>",
+            square("flipped", 1.0),
+            square("kept", 2.0)
+        );
+        let (m, _) = read_text("orient", "o.gml", &citygml2(&building("b", &body)));
+        let polys = &m.objects[0].surfaces[0].polygons;
+        let xy = |p: &skylit_read::Polygon| -> Vec<(f64, f64)> { p.exterior.points.iter().map(|q| (q.x, q.y)).collect() };
+        assert_eq!(xy(&polys[0]), vec![(0.0, 1.0), (1.0, 1.0), (1.0, 0.0), (0.0, 0.0)]);
+        assert_eq!(xy(&polys[1]), vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]);
+    }
+
+    #[test]
+    fn shared_polygons_count_once_in_the_thematic_surface() {
+        // the solid points at the roof; the wall points at a polygon the solid defines
+        let body = format!(
+            r##"<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface>
+<gml:surfaceMember xlink:href="#roof1"/><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember>
+</gml:CompositeSurface></gml:exterior><gml:interior><gml:CompositeSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:CompositeSurface></gml:interior></gml:Solid></bldg:lod2Solid>
+<bldg:boundedBy><bldg:RoofSurface gml:id="rs"><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>
+<bldg:boundedBy><bldg:WallSurface gml:id="ws"><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:OrientableSurface orientation="-"><gml:baseSurface xlink:href="#wall1"/></gml:OrientableSurface></gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:WallSurface></bldg:boundedBy>"##,
+            square("wall1", 0.0),
+            square("floor1", -1.0),
+            square("innershell", 5.0),
+            square("roof1", 3.0)
+        );
+        let (m, report) = read_text("dedup", "d.gml", &citygml2(&building("b", &body)));
+        assert_eq!(polygons(&m), 3, "{:?}", m.objects[0].surfaces);
+        let kind_of = |id: &str| {
+            m.objects[0]
+                .surfaces
+                .iter()
+                .find(|s| s.polygons.iter().any(|p| p.id.as_deref() == Some(id)))
+                .map(|s| s.kind)
+        };
+        assert_eq!(kind_of("roof1"), Some(SurfaceType::Roof));
+        assert_eq!(kind_of("wall1"), Some(SurfaceType::Wall));
+        assert_eq!(kind_of("floor1"), Some(SurfaceType::Unclassified));
+        assert_eq!(kind_of("innershell"), None);
+        // the wall uses it reversed
+        let wall = &m.objects[0].surfaces.iter().find(|s| s.kind == SurfaceType::Wall).unwrap().polygons[0];
+        assert_eq!(wall.exterior.points[1], glam::DVec3::new(1.0, 1.0, 0.0));
+        assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
+    }
+
+    #[test]
+    fn xlinks_across_objects_forward_and_backward() {
+        let first = building(
+            "b1",
+            &format!(
+                "<bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember xlink:href=\"#later\"/><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>",
+                square("early", 1.0)
+            ),
+        );
+        let second = building(
+            "b2",
+            &format!(
+                "<bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember xlink:href=\"#early\"/><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>",
+                square("later", 2.0)
+            ),
+        );
+        let (m, report) = read_text("cross", "c.gml", &citygml2(&format!("{first}{second}")));
+        assert_eq!(m.objects.len(), 2);
+        for o in &m.objects {
+            let n: usize = o.surfaces.iter().map(|s| s.polygons.len()).sum();
+            assert_eq!(n, 2, "{}", o.id);
+        }
+        assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
+    }
+
+    #[test]
+    fn xlink_cycles_and_missing_targets_are_reported() {
+        let body = r##"<bldg:lod2MultiSurface><gml:MultiSurface gml:id="a"><gml:surfaceMember xlink:href="#c"/></gml:MultiSurface></bldg:lod2MultiSurface>
+<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface gml:id="c"><gml:surfaceMember xlink:href="#a"/><gml:surfaceMember xlink:href="#nowhere"/></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>"##;
+        let (m, report) = read_text("cycle", "c.gml", &citygml2(&building("b", body)));
+        assert_eq!(m.objects.len(), 1);
+        assert!(report.diagnostics.count_of("xlink-cycle") > 0);
+        assert!(report.diagnostics.count_of("xlink-target-missing") > 0);
+    }
+
+    #[test]
+    fn implicit_geometry_is_moved_to_world_coordinates() {
+        let tree = |id: &str, x: f64, inline: bool| {
+            let geometry = if inline {
+                format!(
+                    "<core:relativeGMLGeometry><gml:MultiSurface gml:id=\"tmpl\"><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></core:relativeGMLGeometry>",
+                    square(&format!("{id}_p"), 0.0)
+                )
+            } else {
+                "<core:relativeGMLGeometry xlink:href=\"#tmpl\"/>".to_string()
+            };
+            format!(
+                "<core:cityObjectMember><veg:SolitaryVegetationObject gml:id=\"{id}\"><veg:lod2ImplicitRepresentation><core:ImplicitGeometry>\
+                 <core:transformationMatrix>2 0 0 0 0 2 0 0 0 0 2 0 0 0 0 1</core:transformationMatrix>{geometry}\
+                 <core:referencePoint><gml:Point><gml:pos srsDimension=\"3\">{x} 100 10</gml:pos></gml:Point></core:referencePoint>\
+                 </core:ImplicitGeometry></veg:lod2ImplicitRepresentation></veg:SolitaryVegetationObject></core:cityObjectMember>"
+            )
+        };
+        let text = citygml2(&format!("{}{}", tree("t1", 0.0, true), tree("t2", 50.0, false)))
+            .replace("xmlns:gen=", "xmlns:veg=\"http://www.opengis.net/citygml/vegetation/2.0\" xmlns:gen=");
+        let (m, report) = read_text("implicit", "i.gml", &text);
+        assert_eq!(m.objects.len(), 2, "{:?}", report.diagnostics);
+        let p1 = &m.objects[0].surfaces[0];
+        let p2 = &m.objects[1].surfaces[0];
+        assert_eq!(p1.kind, SurfaceType::Vegetation);
+        assert_eq!(p1.lod, skylit_read::Lod::new(2));
+        assert_eq!(p1.polygons[0].exterior.points[2], glam::DVec3::new(2.0, 102.0, 10.0));
+        assert_eq!(p2.polygons[0].exterior.points[2], glam::DVec3::new(52.0, 102.0, 10.0));
+        assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
+    }
+
+    #[test]
+    fn lod_choice_keeps_one_lod() {
+        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let options = ReadOptions { lod: LodChoice::Exact(skylit_read::Lod::new(1)), theme: None };
+        let (m, _) = read_with(&p, &options);
+        assert!(m.objects.iter().flat_map(|o| &o.surfaces).all(|s| s.lod == skylit_read::Lod::new(1)));
+        assert!(m.objects.iter().any(|o| o.lods_present.contains(&skylit_read::Lod::new(2))));
     }
 }

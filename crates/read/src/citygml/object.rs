@@ -224,7 +224,9 @@ impl Parser<'_> {
             }
             return;
         }
-        // a TINRelief without its own lod takes the ReliefFeature's
+        // its own geometry is final: other objects may take it now, even
+        // when this one has to wait for theirs
+        self.export_shared(&obj);
         self.finish_object(obj, false);
         if !self.cross.deferred.is_empty() {
             self.flush_deferred(false);
@@ -242,7 +244,6 @@ impl Parser<'_> {
             }
             return;
         };
-        self.export_shared(&obj, &resolved);
         self.apply_appearance(&mut obj, &resolved.owner);
         self.record_emitted(&obj);
         self.emit(obj, resolved);
@@ -406,7 +407,7 @@ impl Parser<'_> {
     }
 
     /// Keeps aside the geometry that xlinks in other objects still want.
-    fn export_shared(&mut self, obj: &ObjectBuild, _resolved: &Resolved) {
+    fn export_shared(&mut self, obj: &ObjectBuild) {
         for e in &obj.entries {
             if let Entry::Poly {
                 poly: poly @ Polygon { id: Some(id), .. },

@@ -3,7 +3,6 @@
 //! local name. Geometry, objects and appearances have their own files, each
 //! an `impl Parser` block.
 
-use std::collections::HashMap;
 use std::io::BufRead;
 
 use quick_xml::events::{BytesStart, Event};
@@ -805,10 +804,14 @@ impl<'a> Parser<'a> {
     fn start_object(&mut self, kind: &'static str, id: Option<String>, frame: &mut Frame) {
         let id = id.unwrap_or_else(|| self.anonymous_id(kind));
         let parent = self.objects.last().map(|o| o.id.clone());
+        // a TINRelief without its own lod takes the ReliefFeature's
+        let inherited_lod = self.objects.last().and_then(|o| o.relief_lod);
         if self.objects.is_empty() {
             self.broken_reason = None;
         }
-        self.objects.push(ObjectBuild::new(id, kind, parent, self.line));
+        let mut obj = ObjectBuild::new(id, kind, parent, self.line);
+        obj.relief_lod = inherited_lod;
+        self.objects.push(obj);
         *frame = Frame {
             role: Role::Object,
             ..Frame::top()
@@ -846,7 +849,3 @@ fn resolve_reference(r: &quick_xml::events::BytesRef) -> Option<char> {
 pub(super) fn shorten(s: &str) -> String {
     s.chars().take(60).collect()
 }
-
-/// Unused, keeps the map type import honest in one place.
-#[allow(dead_code)]
-type IdMap<V> = HashMap<String, V>;
