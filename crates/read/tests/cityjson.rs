@@ -548,3 +548,36 @@ mod bad_input {
         assert!(example.to_string().contains("99"), "{example}");
     }
 }
+
+mod speed {
+    use super::*;
+
+    /// CPU seconds this thread has run (/proc/thread-self/schedstat): on a
+    /// loaded machine it tells the reader's speed better than the clock.
+    fn cpu_seconds() -> Option<f64> {
+        let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+        Some(s.split_whitespace().next()?.parse::<f64>().ok()? / 1e9)
+    }
+
+    /// A measurement, not a check: `cargo test -p skylit-read --test cityjson
+    /// -- --ignored --nocapture` prints how long Delft (1.4 MB) takes.
+    #[test]
+    #[ignore]
+    fn delft_read_time() {
+        let Some(path) = data("cityjson_v2.0_delft_3dfier/delft.json") else {
+            return;
+        };
+        for _ in 0..5 {
+            let wall = std::time::Instant::now();
+            let cpu = cpu_seconds().unwrap_or(0.0);
+            let (model, _) = read_file(&path, &ReadOptions::default());
+            println!(
+                "delft.json: {} objects, {} polygons in {:.1} ms wall, {:.1} ms CPU",
+                model.objects.len(),
+                polygon_count(&model),
+                wall.elapsed().as_secs_f64() * 1e3,
+                (cpu_seconds().unwrap_or(0.0) - cpu) * 1e3
+            );
+        }
+    }
+}

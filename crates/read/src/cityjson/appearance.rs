@@ -80,6 +80,11 @@ impl Appearance {
         }
     }
 
+    /// True when there is nothing to apply.
+    pub fn is_empty(&self) -> bool {
+        self.materials.is_empty() && self.textures.is_empty()
+    }
+
     /// The sink index of material `i`; `None` when there is no such material.
     pub fn material(
         &mut self,

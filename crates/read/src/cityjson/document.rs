@@ -6,7 +6,7 @@ use std::io::BufRead;
 use super::reader::{real_vertices, ObjectReader, Scope};
 use super::schema::{Document, Probe};
 use super::{
-    appearance, check_version, finish, first_pass, header, io_error, malformed, templates, utf8,
+    appearance, check_version, finish, header, io_error, malformed, read_objects, templates, utf8,
 };
 use crate::diagnostics::Level;
 use crate::input::InputContext;
@@ -55,16 +55,12 @@ pub(crate) fn read_cityjson(
     let objects = doc
         .city_objects
         .unwrap_or(super::schema::OrderedMap(Vec::new()));
-    let parents = first_pass(&mut reader, &objects);
     let mut scope = Scope {
         vertices: &vertices,
         appearance: &mut appearance,
         line: None,
     };
-    for (id, raw) in &objects.0 {
-        let parent = parents.get(id.as_ref()).map(String::as_str);
-        reader.emit(id, raw, parent, &mut scope, sink);
-    }
+    read_objects(&mut reader, &objects, &mut scope, sink);
     Ok(finish(reader, bytes.len() as u64, sink))
 }
 

@@ -31,6 +31,7 @@ mod reader;
 mod schema;
 mod seq;
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -41,7 +42,9 @@ pub(crate) use seq::read_cityjson_seq;
 
 use appearance::Appearance;
 use reader::{ObjectReader, Templates};
-use schema::{AppearanceJson, Metadata, ObjectProbe, OrderedMap, TemplatesJson, VersionText};
+use schema::{
+    AppearanceJson, GeometryThemes, Metadata, ObjectJson, OrderedMap, TemplatesJson, VersionText,
+};
 
 use crate::crs::Crs;
 use crate::diagnostics::Level;
@@ -230,32 +233,63 @@ fn templates(reader: &mut ObjectReader, raw: Option<&RawValue>) -> Templates {
     }
 }
 
-/// First pass over a set of objects: parents named by `children` (for files
-/// whose parts do not name their parent) and the themes in use, in order.
+/// First pass over a set of objects: each parsed (a broken one is reported
+/// and left out), the parents named by `children` (for files whose parts do
+/// not name their parent), and, when there is an appearance to apply, the
+/// themes in file order.
 fn first_pass<'a>(
     reader: &mut ObjectReader,
-    objects: &'a OrderedMap<std::borrow::Cow<'a, str>, &'a RawValue>,
-) -> HashMap<String, String> {
+    objects: &'a OrderedMap<Cow<'a, str>, &'a RawValue>,
+    line: Option<u32>,
+    probe_themes: bool,
+) -> (Vec<(&'a str, ObjectJson<'a>)>, HashMap<String, String>) {
+    let mut parsed = Vec::with_capacity(objects.0.len());
     let mut parents = HashMap::new();
     for (id, raw) in &objects.0 {
-        // a broken object is reported when it is built
-        let Ok(probe) = serde_json::from_str::<ObjectProbe>(raw.get()) else {
-            continue;
+        let object: ObjectJson = match serde_json::from_str(raw.get()) {
+            Ok(o) => o,
+            Err(e) => {
+                let msg = format!("not a city object: {}", geometry::strip_position(&e));
+                reader.report(Level::Error, "object-malformed", Some(id), line, msg);
+                continue;
+            }
         };
-        for child in probe.children.iter().flatten() {
+        for child in object.children.iter().flatten() {
             parents
                 .entry(child.to_string())
                 .or_insert_with(|| id.to_string());
         }
-        for g in probe.geometry.iter().flatten() {
-            let materials = g.material.iter().flat_map(|m| &m.0);
-            let textures = g.texture.iter().flat_map(|t| &t.0);
-            for (theme, _) in materials.chain(textures) {
-                reader.themes.observe(theme);
+        if probe_themes {
+            for g in object.geometry.iter().flatten() {
+                // a broken geometry is reported when it is built
+                let Ok(g) = serde_json::from_str::<GeometryThemes>(g.get()) else {
+                    continue;
+                };
+                let materials = g.material.iter().flat_map(|m| &m.0);
+                let textures = g.texture.iter().flat_map(|t| &t.0);
+                for (theme, _) in materials.chain(textures) {
+                    reader.themes.observe(theme);
+                }
             }
         }
+        parsed.push((id.as_ref(), object));
     }
-    parents
+    (parsed, parents)
+}
+
+/// Reads a set of objects (a document's, a feature's) into the sink.
+fn read_objects(
+    reader: &mut ObjectReader,
+    objects: &OrderedMap<Cow<'_, str>, &RawValue>,
+    scope: &mut reader::Scope,
+    sink: &mut dyn crate::ModelSink,
+) {
+    let probe_themes = !scope.appearance.is_empty();
+    let (parsed, parents) = first_pass(reader, objects, scope.line, probe_themes);
+    for (id, object) in &parsed {
+        let parent = parents.get(*id).map(String::as_str);
+        reader.emit(id, object, parent, scope, sink);
+    }
 }
 
 /// Closes a read: theme check, finish, report.

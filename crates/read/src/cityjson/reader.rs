@@ -108,26 +108,17 @@ impl<'r> ObjectReader<'r> {
         });
     }
 
-    /// Reads one raw city object and hands it to the sink. `parent_hint` is
+    /// Builds one city object and hands it to the sink. `parent_hint` is
     /// the parent known from another object's `children`.
     pub fn emit(
         &mut self,
         id: &str,
-        raw: &RawValue,
+        object: &ObjectJson,
         parent_hint: Option<&str>,
         scope: &mut Scope,
         sink: &mut dyn ModelSink,
     ) {
         let line = scope.line;
-        let object: ObjectJson = match serde_json::from_str(raw.get()) {
-            Ok(o) => o,
-            Err(e) => {
-                let msg = format!("not a city object: {}", super::geometry::strip_position(&e));
-                self.report(Level::Error, "object-malformed", Some(id), line, msg);
-                return;
-            }
-        };
-
         // extension types (+NoiseBuilding) are outside what skylit knows
         if object.kind.starts_with('+') {
             let (file, kind) = (self.ctx.file.clone(), object.kind.to_string());

@@ -162,20 +162,12 @@ pub(super) struct ObjectJson<'a> {
     /// Parent object ids.
     #[serde(borrow, default)]
     pub parents: Option<Vec<Cow<'a, str>>>,
+    /// Child object ids (for parts that do not name their parent).
+    #[serde(borrow, default)]
+    pub children: Option<Vec<Cow<'a, str>>>,
     /// Geometries, each parsed on its own.
     #[serde(borrow, default)]
     pub geometry: Option<Vec<&'a RawValue>>,
-}
-
-/// What the first pass over the objects needs: child links and the themes.
-#[derive(Deserialize)]
-pub(super) struct ObjectProbe<'a> {
-    /// Child object ids.
-    #[serde(borrow, default)]
-    pub children: Option<Vec<Cow<'a, str>>>,
-    /// Geometries, only their theme names.
-    #[serde(borrow, default)]
-    pub geometry: Option<Vec<GeometryThemes<'a>>>,
 }
 
 /// The theme names of one geometry.

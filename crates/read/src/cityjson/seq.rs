@@ -9,7 +9,7 @@ use std::io::BufRead;
 use super::reader::{real_vertices, ObjectReader, Scope};
 use super::schema::{Document, Feature, Probe};
 use super::{
-    appearance, check_version, finish, first_pass, header, io_error, malformed, templates, utf8,
+    appearance, check_version, finish, header, io_error, malformed, read_objects, templates, utf8,
 };
 use crate::diagnostics::{Diagnostic, Level};
 use crate::input::InputContext;
@@ -78,16 +78,12 @@ pub(crate) fn read_cityjson_seq(
     }
     if let Some(objects) = &doc.city_objects {
         let vertices = real_vertices(doc.vertices.as_deref().unwrap_or(&[]), transform.as_ref());
-        let parents = first_pass(&mut reader, objects);
         let mut scope = Scope {
             vertices: &vertices,
             appearance: &mut shared_appearance,
             line: Some(header_line),
         };
-        for (id, raw) in &objects.0 {
-            let parent = parents.get(id.as_ref()).map(String::as_str);
-            reader.emit(id, raw, parent, &mut scope, sink);
-        }
+        read_objects(&mut reader, objects, &mut scope, sink);
     }
 
     // one feature a line
@@ -134,16 +130,12 @@ pub(crate) fn read_cityjson_seq(
         let objects = feature
             .city_objects
             .unwrap_or(super::schema::OrderedMap(Vec::new()));
-        let parents = first_pass(&mut reader, &objects);
         let mut scope = Scope {
             vertices: &vertices,
             appearance: own_appearance.as_mut().unwrap_or(&mut shared_appearance),
             line: Some(line),
         };
-        for (id, raw) in &objects.0 {
-            let parent = parents.get(id.as_ref()).map(String::as_str);
-            reader.emit(id, raw, parent, &mut scope, sink);
-        }
+        read_objects(&mut reader, &objects, &mut scope, sink);
     }
     let bytes = lines.bytes;
     Ok(finish(reader, bytes, sink))
