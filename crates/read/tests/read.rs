@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use skylit_read::{
-    read_path, CityObject, CollectedModel, Level, LodChoice, ReadOptions, ReadReport,
+    read_path, CityObject, CollectedModel, Level, LodChoice, ReadError, ReadOptions, ReadReport,
     SurfaceType, TextureLocation, TextureStatus,
 };
 
@@ -521,5 +521,248 @@ mod geometry {
         let (m, _) = read_with(&p, &options);
         assert!(m.objects.iter().flat_map(|o| &o.surfaces).all(|s| s.lod == skylit_read::Lod::new(1)));
         assert!(m.objects.iter().any(|o| o.lods_present.contains(&skylit_read::Lod::new(2))));
+    }
+}
+
+mod appearance {
+    use super::*;
+
+    fn textured_model(image: &str, appearance_first: bool) -> String {
+        let appearance = format!(
+            r##"<app:appearanceMember><app:Appearance><app:theme>summer</app:theme>
+<app:surfaceDataMember><app:X3DMaterial><app:diffuseColor>1 0 0</app:diffuseColor><app:transparency>0.25</app:transparency><app:target>#ws</app:target></app:X3DMaterial></app:surfaceDataMember>
+<app:surfaceDataMember><app:ParameterizedTexture><app:imageURI>{image}</app:imageURI>
+<app:target uri="#roof"><app:TexCoordList><app:textureCoordinates ring="#roof_r">0 0 1 0 1 1 0 1 0 0</app:textureCoordinates></app:TexCoordList></app:target>
+<app:target uri="#bad"><app:TexCoordList><app:textureCoordinates ring="#bad_r">0 0 1 0</app:textureCoordinates></app:TexCoordList></app:target>
+<app:target uri="#gen"><app:TexCoordGen><app:worldToTexture>0.5 0 0 0 0 0.5 0 0 0 0 0 1</app:worldToTexture></app:TexCoordGen></app:target>
+</app:ParameterizedTexture></app:surfaceDataMember></app:Appearance></app:appearanceMember>
+<app:appearanceMember><app:Appearance><app:theme>winter</app:theme><app:surfaceDataMember><app:X3DMaterial><app:target>#roof</app:target></app:X3DMaterial></app:surfaceDataMember></app:Appearance></app:appearanceMember>"##
+        );
+        let building = format!(
+            r##"<core:cityObjectMember><bldg:Building gml:id="b">
+<bldg:boundedBy><bldg:RoofSurface><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>
+<bldg:boundedBy><bldg:WallSurface gml:id="ws"><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:WallSurface></bldg:boundedBy>
+</bldg:Building></core:cityObjectMember>"##,
+            square("roof", 3.0),
+            square("bad", 3.0),
+            square("gen", 3.0),
+            square("w1", 0.0),
+            square("w2", 1.0)
+        );
+        if appearance_first {
+            citygml2(&format!("{appearance}{building}"))
+        } else {
+            citygml2(&format!("{building}{appearance}"))
+        }
+    }
+
+    #[test]
+    fn appearance_before_objects_is_applied_on_the_polygons() {
+        let dir = temp_dir("app-before");
+        std::fs::create_dir_all(dir.join("tex")).unwrap();
+        std::fs::write(dir.join("tex/roof.jpg"), b"not really a jpeg").unwrap();
+        let path = dir.join("a.gml");
+        std::fs::write(&path, textured_model("tex/roof.jpg", true)).unwrap();
+        let (m, report) = read(&path);
+        assert_eq!(report.themes, vec!["summer".to_string(), "winter".to_string()]);
+        assert_eq!(m.materials.len(), 1, "only the first theme is applied");
+        assert_eq!(m.materials[0].diffuse, [1.0, 0.0, 0.0]);
+        assert_eq!(m.textures.len(), 1);
+        assert_eq!(m.textures[0].status, TextureStatus::Found);
+        let poly = |id: &str| {
+            m.objects[0]
+                .surfaces
+                .iter()
+                .flat_map(|s| &s.polygons)
+                .find(|p| p.id.as_deref() == Some(id))
+                .unwrap()
+                .clone()
+        };
+        assert_eq!(poly("roof").texture, Some(0));
+        assert_eq!(poly("roof").exterior.uv.as_ref().unwrap().len(), 4);
+        assert_eq!(poly("bad").texture, None);
+        assert_eq!(report.diagnostics.count_of("texcoords-count-mismatch"), 1);
+        let gen = poly("gen");
+        assert_eq!(gen.texture, Some(0));
+        assert_eq!(gen.exterior.uv.as_ref().unwrap()[2], [0.5, 0.5]);
+        assert_eq!(poly("w1").material, Some(0));
+        assert_eq!(poly("w2").material, Some(0));
+        assert!(m.late.is_empty());
+    }
+
+    #[test]
+    fn appearance_after_objects_is_late() {
+        let (m, report) = read_text("app-after", "a.gml", &textured_model("tex/roof.jpg", false));
+        assert!(m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).all(|p| p.material.is_none()));
+        assert!(m.late.iter().any(|l| matches!(l, skylit_read::LateAppearance::Material { target, material: 0 } if target == "ws")));
+        assert!(m.late.iter().any(|l| matches!(l, skylit_read::LateAppearance::TexCoords { polygon, ring, uv, .. }
+            if polygon == "roof" && ring == "roof_r" && uv.len() == 4)));
+        assert_eq!(m.textures[0].status, TextureStatus::Missing);
+        assert_eq!(report.diagnostics.count_of("texture-missing"), 1);
+    }
+
+    #[test]
+    fn theme_option_picks_the_theme() {
+        let dir = temp_dir("app-theme");
+        let path = dir.join("a.gml");
+        std::fs::write(&path, textured_model("tex/roof.jpg", true)).unwrap();
+        let options = ReadOptions { theme: Some("winter".into()), ..ReadOptions::default() };
+        let (m, _) = read_with(&path, &options);
+        assert_eq!(m.materials.len(), 1);
+        assert_eq!(m.materials[0].theme, "winter");
+        assert!(m.textures.is_empty());
+    }
+
+    #[test]
+    fn texture_paths_outside_the_folder_are_refused() {
+        for uri in ["../x.jpg", "/etc/passwd", "file:///etc/passwd", "http://example.org/a.jpg"] {
+            let (m, report) = read_text("app-refused", "a.gml", &textured_model(uri, true));
+            assert_eq!(m.textures.len(), 1);
+            assert_eq!(m.textures[0].status, TextureStatus::Refused, "{uri}");
+            assert_eq!(m.textures[0].location, None);
+            let d = &report.diagnostics;
+            assert_eq!(d.count_of("texture-refused"), 1, "{uri}");
+            let (_, s) = d.kinds().find(|(k, _)| *k == "texture-refused").unwrap();
+            assert!(s.examples[0].message.contains(uri));
+        }
+    }
+}
+
+mod hostile {
+    use super::*;
+
+    fn small_model() -> Option<Vec<u8>> {
+        data("sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD3-EPSG25832.gml")
+            .map(|p| std::fs::read(p).unwrap())
+    }
+
+    /// Reads bytes as a file; any outcome but a panic is fine.
+    fn read_bytes(dir: &Path, bytes: &[u8]) -> Result<(CollectedModel, ReadReport), ReadError> {
+        let path = dir.join("h.gml");
+        std::fs::write(&path, bytes).unwrap();
+        let mut m = CollectedModel::default();
+        read_path(&path, &ReadOptions::default(), &mut m).map(|r| (m, r))
+    }
+
+    #[test]
+    fn malformed_xml_names_line_and_column() {
+        let text = "<?xml version=\"1.0\"?>\n<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\">\n  <core:cityObjectMember>\n  </core:wrong>\n</core:CityModel>\n";
+        let dir = temp_dir("malformed");
+        match read_bytes(&dir, text.as_bytes()) {
+            Err(ReadError::Malformed { line, column, file, message }) => {
+                assert_eq!((line, column), (4, 3), "{message}");
+                assert!(file.to_string_lossy().ends_with("h.gml"));
+            }
+            other => panic!("expected Malformed, got {:?}", other.map(|(m, _)| m.objects.len())),
+        }
+    }
+
+    #[test]
+    fn a_broken_object_after_good_ones_is_skipped() {
+        let good = |id: &str| format!(
+            "<core:cityObjectMember><bldg:Building gml:id=\"{id}\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n",
+            square(&format!("{id}_p"), 0.0)
+        );
+        let broken = "<core:cityObjectMember><bldg:Building gml:id=\"broken\"><bldg:lod1MultiSurface><gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n";
+        let nan = "<core:cityObjectMember><bldg:Building gml:id=\"nan\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing><gml:posList>0 0 0 1 NaN 0 1 1 0 0 0 0</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n";
+        let text = citygml2(&format!("{}{broken}{nan}{}", good("a"), good("b")));
+        let (m, report) = read_text("broken", "b.gml", &text);
+        let ids: Vec<&str> = m.objects.iter().map(|o| o.id.as_str()).collect();
+        assert_eq!(ids, ["a", "nan", "b"]);
+        assert_eq!(report.diagnostics.count_of("object-malformed"), 1);
+        assert_eq!(report.diagnostics.count_of("ring-bad-coordinates"), 1);
+        let (_, s) = report.diagnostics.kinds().find(|(k, _)| *k == "object-malformed").unwrap();
+        assert_eq!(s.examples[0].object.as_deref(), Some("broken"));
+        assert!(s.examples[0].line.is_some());
+    }
+
+    #[test]
+    fn entities_are_never_expanded() {
+        let bomb = r#"<?xml version="1.0"?>
+<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;"><!ENTITY lol9 "&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;">
+<!ENTITY ext SYSTEM "file:///etc/passwd">]>"#;
+        let body = citygml2(
+            "<core:cityObjectMember><bldg:Building gml:id=\"b\"><gml:name>&lol9;&ext;</gml:name><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing><gml:posList>0 0 0 1 0 0 &lol9; 1 1 0 0 0 0</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember><gml:surfaceMember>&#x3C;</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>",
+        );
+        let text = body.replacen("<?xml version=\"1.0\" encoding=\"UTF-8\"?>", bomb, 1);
+        let (m, report) = read_text("bomb", "bomb.gml", &text);
+        assert_eq!(m.objects.len(), 1);
+        assert!(report.diagnostics.count_of("xml-unknown-entity") >= 1);
+        assert_eq!(report.diagnostics.count_of("dtd-entities-ignored"), 1);
+        assert!(report.bytes < 10_000);
+    }
+
+    fn nested(depth: usize) -> String {
+        let mut text = String::from("<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\" xmlns:bldg=\"http://www.opengis.net/citygml/building/2.0\"><core:cityObjectMember><bldg:Building gml:id=\"b\">");
+        text.push_str(&"<bldg:x>".repeat(depth));
+        text.push_str(&"</bldg:x>".repeat(depth));
+        text.push_str("</bldg:Building></core:cityObjectMember></core:CityModel>");
+        text
+    }
+
+    #[test]
+    fn deep_nesting_neither_overflows_nor_hangs() {
+        // deeper than the reader follows: skipped with a diagnostic
+        let (m, report) = read_text("deep", "deep.gml", &nested(10_000));
+        assert_eq!(m.objects.len(), 1);
+        assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);
+        // deeper than the XML parser's namespace scopes go: a clean error
+        let dir = temp_dir("deeper");
+        match read_bytes(&dir, nested(100_000).as_bytes()) {
+            Err(ReadError::Malformed { message, .. }) => assert!(message.contains("deeper"), "{message}"),
+            Ok((m, report)) => {
+                assert_eq!(m.objects.len(), 1);
+                assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);
+            }
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn truncated_files_never_panic() {
+        let Some(bytes) = small_model() else { return };
+        let dir = temp_dir("truncated");
+        let mut ok = 0;
+        for cut in (0..bytes.len()).step_by(97) {
+            if let Ok((m, report)) = read_bytes(&dir, &bytes[..cut]) {
+                ok += 1;
+                // a cut file either ends inside an element or lost its last objects
+                assert!(m.objects.len() <= 3);
+                let _ = report;
+            }
+        }
+        assert!(ok > 0);
+    }
+
+    #[test]
+    fn flipped_bytes_never_panic() {
+        let sources: Vec<Vec<u8>> = [
+            "sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD3-EPSG25832.gml",
+            "plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+            "ogc_citygml30_buildings/BuildingUnits_Storeys_xlink.gml",
+        ]
+        .iter()
+        .filter_map(|r| data(r).map(|p| std::fs::read(p).unwrap()))
+        .collect();
+        let dir = temp_dir("flipped");
+        // a fixed-seed xorshift: the same flips every run
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for src in &sources {
+            for _ in 0..25 {
+                let mut bytes = src.clone();
+                for _ in 0..8 {
+                    let i = (next() % bytes.len() as u64) as usize;
+                    bytes[i] = (next() & 0xff) as u8;
+                }
+                let _ = read_bytes(&dir, &bytes);
+            }
+        }
     }
 }
