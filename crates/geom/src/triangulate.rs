@@ -229,6 +229,7 @@ pub fn triangulate(exterior: &[DVec3], holes: &[&[DVec3]]) -> Result<Triangulati
         }
     };
     triangles.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    reinsert_collinear(&mut triangles, &rings2d);
     Ok(Triangulation {
         triangles,
         normal,
@@ -269,6 +270,57 @@ fn clean_ring(ring: &[DVec3], ring_no: u32, offset: u32, repairs: &mut Vec<Repai
         });
     }
     idx
+}
+
+/// Ear clipping drops vertices that lie on a straight run of the boundary.
+/// Left out, they would be T-junctions against the neighbouring polygons
+/// (which do use them): each is put back by splitting the triangle whose
+/// edge it lies on, so every ring vertex is a corner again. The split keeps
+/// both halves counter-clockwise and the area unchanged.
+fn reinsert_collinear(tris: &mut Vec<[u32; 3]>, rings: &[Vec<(u32, DVec2)>]) {
+    let Some(max) = rings.iter().flatten().map(|p| p.0 as usize).max() else {
+        return;
+    };
+    let mut used = vec![false; max + 1];
+    for &i in tris.iter().flatten() {
+        used[i as usize] = true;
+    }
+    let mut pos = vec![DVec2::NAN; max + 1];
+    for &(i, p) in rings.iter().flatten() {
+        pos[i as usize] = p;
+    }
+    let dropped: Vec<(u32, DVec2)> = rings
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|p| !used[p.0 as usize])
+        .collect();
+    // the search is dropped × triangles; skip it for pathological sizes
+    if dropped.is_empty() || dropped.len().saturating_mul(tris.len()) > 50_000_000 {
+        return;
+    }
+    for (i, p) in dropped {
+        if used[i as usize] {
+            continue;
+        }
+        let hit = (0..tris.len()).find_map(|t| {
+            (0..3).find_map(|k| {
+                let (a, b) = (tris[t][k], tris[t][(k + 1) % 3]);
+                let (pa, pb) = (pos[a as usize], pos[b as usize]);
+                let d = pb - pa;
+                let len2 = d.length_squared();
+                let s = d.dot(p - pa) / len2;
+                ((d.perp_dot(p - pa)).abs() <= 1e-10 * len2 && s > 1e-12 && s < 1.0 - 1e-12)
+                    .then_some((t, k))
+            })
+        });
+        if let Some((t, k)) = hit {
+            let (a, b, c) = (tris[t][k], tris[t][(k + 1) % 3], tris[t][(k + 2) % 3]);
+            tris[t] = [a, i, c];
+            tris.push([i, b, c]);
+            used[i as usize] = true;
+        }
+    }
 }
 
 /// A triangle as is; a convex quad split along its shorter diagonal.
@@ -476,7 +528,14 @@ mod tests {
             run.push((0.0, 10.0 - k as f64));
         }
         let t = check(&ring2(&run), &[]);
-        assert!(t.triangles.len() >= 2);
+        // every vertex is a corner: no T-junctions against neighbours
+        let mut used = [false; 40];
+        t.triangles
+            .iter()
+            .flatten()
+            .for_each(|&i| used[i as usize] = true);
+        assert!(used.iter().all(|&u| u), "collinear vertices left out");
+        assert_eq!(t.triangles.len(), 38);
     }
 
     #[test]
@@ -618,7 +677,14 @@ mod tests {
         let refs: Vec<&[DVec3]> = holes.iter().map(Vec::as_slice).collect();
         let t = check(&ext, &refs);
         assert!(!t.repairs.contains(&Repair::FallbackUsed));
-        // at most n + 2h - 2; fewer where collinear points were filtered
+        // every vertex is a corner (bridge copies that were collinear may
+        // be gone, so the count can stay under n + 2h - 2)
+        let mut used = vec![false; 4400];
+        t.triangles
+            .iter()
+            .flatten()
+            .for_each(|&i| used[i as usize] = true);
+        assert!(used.iter().all(|&u| u), "vertices left out");
         assert!(t.triangles.len() <= 4000 + 400 + 2 * 100 - 2);
     }
 
