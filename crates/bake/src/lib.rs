@@ -5,5 +5,7 @@
 //! error, rays traced), in parallel and deterministic.
 //!
 //! - [`ao`]: the per-point AO estimator ([`ao::AoEngine`]).
+//! - [`lightmap`]: the per-texel bake of atlas pages ([`lightmap::bake_lightmaps`]).
 
 pub mod ao;
+pub mod lightmap;

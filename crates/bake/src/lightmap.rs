@@ -80,6 +80,9 @@ impl LightMaps {
     }
 }
 
+/// A texel with its value and standard error.
+type BakedTexel = (TexelRef, f32, f32);
+
 /// The open-sky value of a surface with normal `n`: A with nothing in the
 /// way (1 for flat ground, 0.5 for a wall under the uniform sky). Dividing
 /// by it gives `--occlusion relative`.
@@ -91,7 +94,9 @@ pub struct OpenSky {
 impl OpenSky {
     /// Dense global directions (4096) of `sky`: the open value to about 1e-4.
     pub fn new(sky: Sky) -> Result<OpenSky, SkyError> {
-        Ok(OpenSky { directions: Directions::fibonacci(4096, sky)? })
+        Ok(OpenSky {
+            directions: Directions::fibonacci(4096, sky)?,
+        })
     }
 
     /// A of an unobstructed surface with unit normal `n`.
@@ -123,7 +128,7 @@ pub fn bake_lightmaps(
     let done = AtomicU64::new(0);
 
     // bake chart by chart, in parallel
-    let charts: Vec<(Vec<(TexelRef, f32, f32)>, LightMapStats)> = (0..atlas.charts.len() as u32)
+    let charts: Vec<(Vec<BakedTexel>, LightMapStats)> = (0..atlas.charts.len() as u32)
         .into_par_iter()
         .map(|chart| {
             let mut stats = LightMapStats::default();

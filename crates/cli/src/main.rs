@@ -5,8 +5,15 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use skylit::bake::{BakeOptions, Mode, Occlusion};
+use skylit::probe::ProbeOptions;
 use skylit::{Lod, LodChoice, ReadOptions};
+use skylit_atlas::AtlasOptions;
+use skylit_bake::ao::AoSettings;
+use skylit_sky::{DirectionSet, Sky};
+
+mod bar;
 
 #[derive(Parser)]
 #[command(name = "skylit", version, about = "Bakes daylight into 3D city models")]
@@ -29,6 +36,120 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Bake sky light into light maps and write a GLB (plus PNG pages).
+    Bake {
+        /// Model files that form one scene (e.g. buildings and terrain).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output GLB; default: the first input's name with .glb.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Texel size in metres; default: chosen to fit the texel budget.
+        #[arg(long)]
+        texel_size: Option<f32>,
+        /// Texels the automatic texel size aims for.
+        #[arg(long, default_value_t = 16 * 1024 * 1024)]
+        texel_budget: u64,
+        /// Atlas page size in texels.
+        #[arg(long, default_value_t = 4096)]
+        page_size: u32,
+        /// Sample points per texel.
+        #[arg(long, default_value_t = 4)]
+        samples_per_texel: u32,
+        /// texels (light-map atlas) or vertices (vertex colours).
+        #[arg(long, value_enum, default_value_t = ModeArg::Texels)]
+        mode: ModeArg,
+        /// Per-vertex mode: subdivide triangles to this edge length (metres).
+        #[arg(long)]
+        max_edge: Option<f32>,
+        /// absolute (A as defined) or relative (A / open value of the normal).
+        #[arg(long, value_enum, default_value_t = OcclusionArg::Absolute)]
+        occlusion: OcclusionArg,
+        /// Write 16-bit PNG pages.
+        #[arg(long)]
+        png16: bool,
+        #[command(flatten)]
+        sky: SkyArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// No progress bar.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// AO / sky view factor at points from a CSV file (x,y,z[,nx,ny,nz], optional id first).
+    Probe {
+        /// Model files that form one scene.
+        #[arg(required = true)]
+        models: Vec<PathBuf>,
+        /// The points file.
+        #[arg(long)]
+        points: PathBuf,
+        /// Output CSV; default: standard output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        #[command(flatten)]
+        sky: SkyArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// No progress bar.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+/// Flags of the sky and the sampling.
+#[derive(clap::Args)]
+struct SkyArgs {
+    /// Directions per point (per texel in bake).
+    #[arg(long, default_value_t = 256)]
+    rays: u32,
+    /// Sky radiance model.
+    #[arg(long, value_enum, default_value_t = SkyArg::Uniform)]
+    sky: SkyArg,
+    /// Use one global direction set (spherical Fibonacci) for every point.
+    #[arg(long)]
+    global_directions: bool,
+    /// Ignore occluders farther than this (metres).
+    #[arg(long)]
+    max_distance: Option<f32>,
+}
+
+impl SkyArgs {
+    fn settings(&self) -> AoSettings {
+        AoSettings {
+            sky: match self.sky {
+                SkyArg::Uniform => Sky::Uniform,
+                SkyArg::CieOvercast => Sky::CieOvercast,
+            },
+            sampling: if self.global_directions {
+                DirectionSet::Global(self.rays)
+            } else {
+                DirectionSet::PerPoint
+            },
+            rays: self.rays,
+            max_distance: self.max_distance,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SkyArg {
+    /// Uniform sky: the value is the sky view factor.
+    Uniform,
+    /// CIE standard overcast sky (L ∝ 1 + 2 cos θz).
+    CieOvercast,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Texels,
+    Vertices,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OcclusionArg {
+    Absolute,
+    Relative,
 }
 
 /// Flags that choose what is read.
@@ -69,6 +190,84 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { files, json, read } => info(&files, json, &read.options()),
+        Command::Bake {
+            files,
+            output,
+            texel_size,
+            texel_budget,
+            page_size,
+            samples_per_texel,
+            mode,
+            max_edge,
+            occlusion,
+            png16,
+            sky,
+            read,
+            quiet,
+        } => {
+            let options = BakeOptions {
+                inputs: files,
+                output,
+                read: read.options(),
+                atlas: AtlasOptions {
+                    texel_size_m: texel_size,
+                    texel_budget,
+                    page_size,
+                    samples_per_texel,
+                    ..AtlasOptions::default()
+                },
+                ao: sky.settings(),
+                mode: match mode {
+                    ModeArg::Texels => Mode::Texels,
+                    ModeArg::Vertices => Mode::Vertices,
+                },
+                max_edge_m: max_edge,
+                occlusion: match occlusion {
+                    OcclusionArg::Absolute => Occlusion::Absolute,
+                    OcclusionArg::Relative => Occlusion::Relative,
+                },
+                png16,
+            };
+            let progress = bar::Bar::new(quiet);
+            let summary = skylit::bake::bake(&options, &progress)?;
+            eprint!("{}", skylit::bake::render_summary(&summary));
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Probe {
+            models,
+            points,
+            output,
+            sky,
+            read,
+            quiet,
+        } => {
+            let options = ProbeOptions {
+                models,
+                points,
+                read: read.options(),
+                ao: sky.settings(),
+            };
+            let progress = bar::Bar::new(quiet);
+            let result = skylit::probe::probe(&options, &progress)?;
+            match output {
+                Some(path) => skylit_export::write_atomic(&path, result.csv.as_bytes())
+                    .with_context(|| format!("writing {}", path.display()))?,
+                None => print!("{}", result.csv),
+            }
+            if !quiet {
+                for w in &result.warnings {
+                    eprintln!("skylit: {w}");
+                }
+                eprintln!(
+                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s",
+                    result.estimates.len(),
+                    result.triangles,
+                    result.rays,
+                    result.seconds
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -90,14 +289,24 @@ fn info(files: &[PathBuf], json: bool, options: &ReadOptions) -> Result<ExitCode
         } else {
             serde_json::json!({ "files": reports, "total": skylit::info::total(&reports) })
         };
-        println!("{}", serde_json::to_string_pretty(&doc).context("writing JSON")?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).context("writing JSON")?
+        );
     } else {
         for r in &reports {
             print!("{}", skylit::info::render_text(r));
         }
         if reports.len() > 1 {
-            print!("{}", skylit::info::render_text(&skylit::info::total(&reports)));
+            print!(
+                "{}",
+                skylit::info::render_text(&skylit::info::total(&reports))
+            );
         }
     }
-    Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+    Ok(if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -74,6 +74,40 @@ impl InputContext {
     }
 }
 
+/// Largest texture image read, bytes: a guard against a hostile archive
+/// member that inflates without end.
+pub const MAX_TEXTURE_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Reads the bytes of an accepted texture image, from disk or from the
+/// input's zip archive. Only locations made by
+/// [`InputContext::resolve_texture`] are ever passed here.
+pub fn read_texture_bytes(location: &TextureLocation) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let too_big = || std::io::Error::other(format!("larger than {MAX_TEXTURE_BYTES} bytes"));
+    match location {
+        TextureLocation::File(path) => {
+            let file = std::fs::File::open(path)?;
+            if file.metadata()?.len() > MAX_TEXTURE_BYTES {
+                return Err(too_big());
+            }
+            let mut bytes = Vec::new();
+            file.take(MAX_TEXTURE_BYTES).read_to_end(&mut bytes)?;
+            Ok(bytes)
+        }
+        TextureLocation::ZipMember { archive, member } => {
+            let file = std::fs::File::open(archive)?;
+            let mut zip = zip::ZipArchive::new(file).map_err(std::io::Error::other)?;
+            let entry = zip.by_name(member).map_err(std::io::Error::other)?;
+            let mut bytes = Vec::new();
+            entry.take(MAX_TEXTURE_BYTES + 1).read_to_end(&mut bytes)?;
+            if bytes.len() as u64 > MAX_TEXTURE_BYTES {
+                return Err(too_big());
+            }
+            Ok(bytes)
+        }
+    }
+}
+
 /// Turns a URI into a normalised relative path below its base folder, or
 /// `None` when it could leave the folder. Percent-escapes (`%2e%2e`) are
 /// decoded before the check, and `\` counts as a separator.

@@ -72,7 +72,10 @@ pub struct BboxReport {
 
 impl From<Envelope> for BboxReport {
     fn from(e: Envelope) -> Self {
-        BboxReport { min: e.min.to_array(), max: e.max.to_array() }
+        BboxReport {
+            min: e.min.to_array(),
+            max: e.max.to_array(),
+        }
     }
 }
 
@@ -143,7 +146,11 @@ impl ModelSink for CountingSink<'_> {
             if !self.lods_used.contains(&surface.lod) {
                 self.lods_used.push(surface.lod);
             }
-            *self.report.surfaces.entry(surface.kind.name().to_string()).or_default() += 1;
+            *self
+                .report
+                .surfaces
+                .entry(surface.kind.name().to_string())
+                .or_default() += 1;
             for polygon in &surface.polygons {
                 self.report.polygons += 1;
                 if !polygon.interiors.is_empty() {
@@ -188,7 +195,10 @@ pub fn info_file(path: &Path, options: &ReadOptions) -> Result<InfoReport, Error
     let mut builder = skylit_scene::SceneBuilder::new();
     builder.begin_input(path);
     let mut sink = CountingSink {
-        report: InfoReport { file: path.display().to_string(), ..InfoReport::default() },
+        report: InfoReport {
+            file: path.display().to_string(),
+            ..InfoReport::default()
+        },
         bbox: Envelope::EMPTY,
         lods: Vec::new(),
         lods_used: Vec::new(),
@@ -196,8 +206,14 @@ pub fn info_file(path: &Path, options: &ReadOptions) -> Result<InfoReport, Error
     };
     let read = skylit_read::read_path(path, options, &mut sink)
         .map_err(|source| Error::Read { source })?;
-    let CountingSink { mut report, bbox, mut lods, mut lods_used, .. } = sink;
-    let scene = builder.finish();
+    let CountingSink {
+        mut report,
+        bbox,
+        mut lods,
+        mut lods_used,
+        ..
+    } = sink;
+    let scene = builder.build();
     lods.sort();
     lods_used.sort();
     report.lods = lods.iter().map(|l| l.to_string()).collect();
@@ -215,7 +231,10 @@ pub fn info_file(path: &Path, options: &ReadOptions) -> Result<InfoReport, Error
 
 /// Adds up the reports of several files.
 pub fn total(reports: &[InfoReport]) -> InfoReport {
-    let mut t = InfoReport { file: "total".into(), ..InfoReport::default() };
+    let mut t = InfoReport {
+        file: "total".into(),
+        ..InfoReport::default()
+    };
     let mut bbox: Option<BboxReport> = None;
     for r in reports {
         for (k, v) in &r.objects {
@@ -281,7 +300,11 @@ pub fn render_text(r: &InfoReport) -> String {
         let _ = writeln!(s, "  format      {} {}", r.format, r.version);
     }
     if let Some(crs) = &r.crs {
-        let name = if crs.name.is_empty() { "(none given)" } else { crs.name.as_str() };
+        let name = if crs.name.is_empty() {
+            "(none given)"
+        } else {
+            crs.name.as_str()
+        };
         let _ = writeln!(s, "  crs         {name} ({:?})", crs.kind);
     }
     if let Some(b) = &r.bbox {
@@ -292,7 +315,12 @@ pub fn render_text(r: &InfoReport) -> String {
         );
     }
     if !r.lods.is_empty() {
-        let _ = writeln!(s, "  lods        {} (used: {})", r.lods.join(", "), r.lods_used.join(", "));
+        let _ = writeln!(
+            s,
+            "  lods        {} (used: {})",
+            r.lods.join(", "),
+            r.lods_used.join(", ")
+        );
     }
     let objects: u64 = r.objects.values().sum();
     let _ = writeln!(s, "  objects     {objects}");
@@ -304,7 +332,11 @@ pub fn render_text(r: &InfoReport) -> String {
     for (k, v) in &r.surfaces {
         let _ = writeln!(s, "    {k:<28}{v}");
     }
-    let _ = writeln!(s, "  polygons    {} ({} with holes)", r.polygons, r.polygons_with_holes);
+    let _ = writeln!(
+        s,
+        "  polygons    {} ({} with holes)",
+        r.polygons, r.polygons_with_holes
+    );
     let _ = writeln!(s, "  triangles   {}", r.triangles);
     let _ = writeln!(
         s,

@@ -2,11 +2,20 @@
 //!
 //! The binary turns flags into the option types here and calls one function
 //! per command; everything a test may want to call lives here, not in the
-//! binary. Stages: `skylit_read` → `skylit_scene` → atlas → sky/visibility →
-//! bake → export.
+//! binary. Stages: `skylit_read` → `skylit_scene` → `skylit_atlas` →
+//! `skylit_sky` / `skylit_visibility` → `skylit_bake` → `skylit_export`.
+//!
+//! - [`info`]: what a model file holds (`skylit info`).
+//! - [`probe`]: sky view factor / AO at given points (`skylit probe`).
+//! - [`bake`]: light maps and GLB (`skylit bake`).
+//! - [`points`]: the probe points file.
+//! - [`progress`]: how long work reports progress.
 
+pub mod bake;
 pub mod info;
 pub mod points;
+pub mod probe;
+pub mod progress;
 
 pub use skylit_read::{Lod, LodChoice, ReadOptions};
 
@@ -19,4 +28,55 @@ pub enum Error {
         /// The reader's error, naming the file.
         source: skylit_read::ReadError,
     },
+    /// The inputs could not be made into a scene.
+    #[error(transparent)]
+    Scene(#[from] skylit_scene::SceneError),
+    /// The atlas could not be built.
+    #[error(transparent)]
+    Atlas(#[from] skylit_atlas::AtlasError),
+    /// The AO settings are invalid.
+    #[error(transparent)]
+    Ao(#[from] skylit_bake::ao::AoError),
+    /// A sky could not be set up.
+    #[error(transparent)]
+    Sky(#[from] skylit_sky::SkyError),
+    /// Writing the output failed.
+    #[error(transparent)]
+    Export(#[from] skylit_export::ExportError),
+    /// The points file is malformed.
+    #[error(transparent)]
+    Points(#[from] points::PointsError),
+    /// Writing a file failed.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// No input file was given.
+    #[error("no input files")]
+    NoInputs,
+    /// The inputs hold no surface that gets light.
+    #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
+    NothingToBake {
+        /// The inputs.
+        inputs: String,
+    },
+}
+
+/// One line per diagnostic kind: `level kind ×count: first example`.
+pub fn diagnostic_lines(diagnostics: &skylit_read::Diagnostics) -> Vec<String> {
+    diagnostics
+        .kinds()
+        .map(|(kind, s)| {
+            let first = s
+                .examples
+                .first()
+                .map(|d| d.to_string())
+                .unwrap_or_default();
+            let level = format!("{:?}", s.level).to_lowercase();
+            format!("{level} {kind} ×{}: {first}", s.count)
+        })
+        .collect()
 }

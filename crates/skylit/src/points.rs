@@ -43,16 +43,26 @@ pub struct PointsError {
 
 /// Parses a points file's text. `file` names it in errors.
 pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
-    let err = |line: u32, message: String| PointsError { file: file.to_string(), line, message };
+    let err = |line: u32, message: String| PointsError {
+        file: file.to_string(),
+        line,
+        message,
+    };
     let mut lines = text
         .lines()
         .enumerate()
         .map(|(i, l)| (i as u32 + 1, l.trim_start_matches('\u{feff}').trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
     let Some((header_line, header)) = lines.next() else {
-        return Err(err(1, "empty points file; expected a header x,y,z[,nx,ny,nz]".into()));
+        return Err(err(
+            1,
+            "empty points file; expected a header x,y,z[,nx,ny,nz]".into(),
+        ));
     };
-    let header: Vec<String> = header.split(',').map(|s| s.trim().to_ascii_lowercase()).collect();
+    let header: Vec<String> = header
+        .split(',')
+        .map(|s| s.trim().to_ascii_lowercase())
+        .collect();
     let names: Vec<&str> = header.iter().map(String::as_str).collect();
     let (has_id, has_normal) = match names.as_slice() {
         ["x", "y", "z"] => (false, false),
@@ -87,9 +97,18 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| err(line, format!("{} = '{field}' is not a finite number", header[offset + i])))?;
+                .ok_or_else(|| {
+                    err(
+                        line,
+                        format!("{} = '{field}' is not a finite number", header[offset + i]),
+                    )
+                })?;
         }
-        let n_enu = if has_normal { [numbers[3], numbers[4], numbers[5]] } else { [0.0, 0.0, 1.0] };
+        let n_enu = if has_normal {
+            [numbers[3], numbers[4], numbers[5]]
+        } else {
+            [0.0, 0.0, 1.0]
+        };
         if n_enu.iter().map(|c| c * c).sum::<f64>() < 1e-12 {
             return Err(err(line, "normal has zero length".into()));
         }
@@ -106,8 +125,11 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
 /// Reads and parses a points file.
 pub fn read_points(path: &Path) -> Result<PointsFile, PointsError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| PointsError { file: file.clone(), line: 0, message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| PointsError {
+        file: file.clone(),
+        line: 0,
+        message: e.to_string(),
+    })?;
     parse_points(&file, &text)
 }
 
@@ -119,7 +141,11 @@ mod tests {
     fn reads_the_three_header_forms() {
         let f = parse_points("p.csv", "x,y,z\n1,2,3\n").unwrap();
         assert_eq!(f.points[0].n_enu, [0.0, 0.0, 1.0]);
-        let f = parse_points("p.csv", "id,x,y,z,nx,ny,nz\nA,1,2,3,1,0,0\n\n# c\nB,4,5,6,0,1,0\n").unwrap();
+        let f = parse_points(
+            "p.csv",
+            "id,x,y,z,nx,ny,nz\nA,1,2,3,1,0,0\n\n# c\nB,4,5,6,0,1,0\n",
+        )
+        .unwrap();
         assert_eq!(f.points.len(), 2);
         assert_eq!(f.points[1].line, 5);
         assert_eq!(f.points[1].fields[0], "B");

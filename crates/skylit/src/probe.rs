@@ -1,0 +1,102 @@
+//! `skylit probe`: AO (under the uniform sky: the sky view factor) and its
+//! standard error at points given in a CSV file, in the model's own CRS.
+//!
+//! The output repeats the input columns and adds `ao,std_error`. Points
+//! inside a solid or under the ground get values near 0: their rays hit the
+//! geometry around them.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::{DVec3, Vec3};
+use skylit_bake::ao::{AoEngine, AoSettings, Estimate};
+use skylit_read::ReadOptions;
+use skylit_visibility::Bvh;
+
+use crate::points::PointsFile;
+use crate::progress::Progress;
+use crate::Error;
+
+/// Everything a probe run needs, typed.
+#[derive(Debug, Clone)]
+pub struct ProbeOptions {
+    /// Model files that form one scene.
+    pub models: Vec<PathBuf>,
+    /// The points file.
+    pub points: PathBuf,
+    /// What to read.
+    pub read: ReadOptions,
+    /// Sky, sampling, rays, maximum distance.
+    pub ao: AoSettings,
+}
+
+/// The result: the CSV text and counts for the summary.
+#[derive(Debug, Clone)]
+pub struct ProbeResult {
+    /// The output CSV (header and one line per point).
+    pub csv: String,
+    /// The estimates, in input order.
+    pub estimates: Vec<Estimate>,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Rays traced.
+    pub rays: u64,
+    /// Seconds for reading, BVH and tracing.
+    pub seconds: f64,
+    /// Diagnostics of reading, one line per kind.
+    pub warnings: Vec<String>,
+}
+
+/// Runs a probe.
+pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeResult, Error> {
+    let start = Instant::now();
+    let points = crate::points::read_points(&options.points)?;
+
+    // the scene and its occluders
+    progress.stage("reading", 0);
+    let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
+    let occluders: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
+    let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
+
+    // points and normals into the local frame
+    let local: Vec<(Vec3, Vec3)> = points
+        .points
+        .iter()
+        .map(|p| {
+            let p_local = scene.frame.to_local(DVec3::from_array(p.p_source));
+            let n_local = scene.frame.normal_to_local(DVec3::from_array(p.n_enu));
+            (p_local, n_local)
+        })
+        .collect();
+
+    // trace
+    progress.stage("probing", 0);
+    let (estimates, _stats) = engine.estimate_many_counted(&local);
+    progress.done();
+    let rays = estimates.iter().map(|e| u64::from(e.rays_traced)).sum();
+    Ok(ProbeResult {
+        csv: render_csv(&points, &estimates),
+        estimates,
+        triangles: scene.triangles.len(),
+        rays,
+        seconds: start.elapsed().as_secs_f64(),
+        warnings: crate::diagnostic_lines(&scene.diagnostics),
+    })
+}
+
+/// The output CSV: input columns as written, then `ao,std_error`.
+pub fn render_csv(points: &PointsFile, estimates: &[Estimate]) -> String {
+    let mut out = Vec::new();
+    let _ = writeln!(out, "{},ao,std_error", points.header.join(","));
+    for (p, e) in points.points.iter().zip(estimates) {
+        let _ = writeln!(
+            out,
+            "{},{:.4},{:.4}",
+            p.fields.join(","),
+            e.value,
+            e.std_error
+        );
+    }
+    String::from_utf8(out).unwrap_or_default()
+}
