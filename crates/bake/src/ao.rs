@@ -359,9 +359,10 @@ fn combine(sums: &SubsetSums, count: usize, scale: f32, global: bool) -> Estimat
     }
 }
 
-/// Indices of `points` sorted by the Morton code of their position (ties by
-/// index), so the order is deterministic.
-fn morton_order(points: &[(Vec3, Vec3)]) -> Vec<u32> {
+/// Indices of `points` sorted by the Morton code of their position (10 bits
+/// per axis in the points' box; ties by index, so the order is
+/// deterministic). Neighbours in this order are neighbours in space.
+pub fn morton_order(points: &[(Vec3, Vec3)]) -> Vec<u32> {
     // quantise positions into the points' box, 10 bits per axis
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for (p, _) in points.iter().filter(|(p, _)| p.is_finite()) {

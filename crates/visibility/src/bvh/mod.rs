@@ -105,6 +105,17 @@ impl Bvh {
         self.nodes.len()
     }
 
+    /// Number of 4-triangle leaf packs.
+    pub fn pack_count(&self) -> usize {
+        self.packs.len()
+    }
+
+    /// Mean number of used child slots per node (of 4).
+    pub fn mean_children(&self) -> f32 {
+        let used: usize = self.nodes.iter().map(|n| n.child.iter().filter(|&&c| c != EMPTY).count()).sum();
+        used as f32 / self.nodes.len().max(1) as f32
+    }
+
     /// Input triangles that had a non-finite corner; they never occlude.
     pub fn non_finite_triangles(&self) -> usize {
         self.non_finite

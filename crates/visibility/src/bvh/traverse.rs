@@ -3,7 +3,11 @@
 
 use glam::Vec3;
 
-use super::{mt_lane, Bvh, Hit, Node4, Ray, Tri4, EMPTY, LANES, LEAF_BIT, NO_TRIANGLE, STACK_SIZE};
+use wide::{f32x4, CmpGe, CmpGt, CmpLe, CmpLt, CmpNe};
+
+#[cfg(doc)]
+use super::mt_lane;
+use super::{Bvh, Hit, Node4, Ray, Tri4, EMPTY, LANES, LEAF_BIT, NO_TRIANGLE, STACK_SIZE};
 use crate::TraceStats;
 
 /// `1 + 2γ₃` with `γ₃ = 3ε / (1 − 3ε)`: scaling the exit distance by it makes
@@ -15,12 +19,13 @@ const ROBUST_EXIT: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f
 /// slab test never sees ∞ · 0 = NaN.
 const MIN_DIR_COMPONENT: f32 = 1e-30;
 
-/// A ray prepared for slab tests: reciprocal direction and, per axis, which
-/// bound row is the near plane.
+/// A ray prepared for 4-lane tests: origin, direction and reciprocal
+/// direction splatted across the lanes, and per axis which bound row is the
+/// near plane.
 struct PreparedRay {
-    o: [f32; 3],
-    d: [f32; 3],
-    inv: [f32; 3],
+    o: [f32x4; 3],
+    d: [f32x4; 3],
+    inv: [f32x4; 3],
     near: [usize; 3],
     far: [usize; 3],
     t_max: f32,
@@ -29,102 +34,77 @@ struct PreparedRay {
 impl PreparedRay {
     #[inline(always)]
     fn new(origin: Vec3, dir: Vec3, t_max: f32) -> PreparedRay {
-        let mut inv = [0.0; 3];
+        let mut inv = [f32x4::ZERO; 3];
         let mut near = [0; 3];
         let mut far = [0; 3];
         for axis in 0..3 {
             let c = dir[axis];
-            let c = if c.abs() < MIN_DIR_COMPONENT {
-                MIN_DIR_COMPONENT.copysign(c)
-            } else {
-                c
-            };
-            inv[axis] = 1.0 / c;
-            let negative = usize::from(inv[axis] < 0.0);
+            let c = if c.abs() < MIN_DIR_COMPONENT { MIN_DIR_COMPONENT.copysign(c) } else { c };
+            let r = 1.0 / c;
+            inv[axis] = f32x4::splat(r);
+            let negative = usize::from(r < 0.0);
             near[axis] = 2 * axis + negative;
             far[axis] = 2 * axis + 1 - negative;
         }
-        PreparedRay {
-            o: origin.to_array(),
-            d: dir.to_array(),
-            inv,
-            near,
-            far,
-            t_max,
-        }
+        let o = [f32x4::splat(origin.x), f32x4::splat(origin.y), f32x4::splat(origin.z)];
+        let d = [f32x4::splat(dir.x), f32x4::splat(dir.y), f32x4::splat(dir.z)];
+        PreparedRay { o, d, inv, near, far, t_max }
     }
 
     /// Slab test against the 4 child boxes: bit i set when the ray enters
-    /// box i within `[0, t_max]`; `t_near` gets the entry distances.
+    /// box i within `[0, t_max]`; also returns the entry distances.
     #[inline(always)]
-    fn hit_children(&self, node: &Node4, t_near: &mut [f32; LANES]) -> u32 {
+    fn hit_children(&self, node: &Node4) -> (u32, f32x4) {
         let b = &node.bounds;
-        let (nx, ny, nz) = (&b[self.near[0]], &b[self.near[1]], &b[self.near[2]]);
-        let (fx, fy, fz) = (&b[self.far[0]], &b[self.far[1]], &b[self.far[2]]);
-        let mut hit = [false; LANES];
-        for i in 0..LANES {
-            let t0x = (nx[i] - self.o[0]) * self.inv[0];
-            let t0y = (ny[i] - self.o[1]) * self.inv[1];
-            let t0z = (nz[i] - self.o[2]) * self.inv[2];
-            let t1x = (fx[i] - self.o[0]) * self.inv[0];
-            let t1y = (fy[i] - self.o[1]) * self.inv[1];
-            let t1z = (fz[i] - self.o[2]) * self.inv[2];
-            let enter = max(max(t0x, t0y), max(t0z, 0.0));
-            let exit = min(min(t1x, t1y), min(t1z, self.t_max));
-            t_near[i] = enter;
-            hit[i] = enter <= exit * ROBUST_EXIT;
-        }
-        u32::from(hit[0])
-            | (u32::from(hit[1]) << 1)
-            | (u32::from(hit[2]) << 2)
-            | (u32::from(hit[3]) << 3)
+        let row = |i: usize| f32x4::from(b[i]);
+        let t0x = (row(self.near[0]) - self.o[0]) * self.inv[0];
+        let t0y = (row(self.near[1]) - self.o[1]) * self.inv[1];
+        let t0z = (row(self.near[2]) - self.o[2]) * self.inv[2];
+        let t1x = (row(self.far[0]) - self.o[0]) * self.inv[0];
+        let t1y = (row(self.far[1]) - self.o[1]) * self.inv[1];
+        let t1z = (row(self.far[2]) - self.o[2]) * self.inv[2];
+        // no NaN reaches these (see MIN_DIR_COMPONENT), so the plain max/min do
+        let enter = t0x.fast_max(t0y).fast_max(t0z.fast_max(f32x4::ZERO));
+        let exit = t1x.fast_min(t1y).fast_min(t1z.fast_min(f32x4::splat(self.t_max)));
+        let hit = enter.cmp_le(exit * f32x4::splat(ROBUST_EXIT));
+        (hit.move_mask() as u32, enter)
     }
 
     /// Möller–Trumbore on the 4 lanes of a pack: bit i set when lane i is
-    /// hit at `0 < t < t_max`; `t`, `u`, `v` per lane.
+    /// hit at `0 < t < t_max`; also returns `t`, `u`, `v` per lane. The same
+    /// operations in the same order as [`mt_lane`], so the results are the
+    /// oracle's bit for bit.
     #[inline(always)]
-    fn hit_pack(
-        &self,
-        pack: &Tri4,
-        t: &mut [f32; LANES],
-        u: &mut [f32; LANES],
-        v: &mut [f32; LANES],
-    ) -> u32 {
-        let mut hit = [false; LANES];
-        for i in 0..LANES {
-            let v0 = [pack.v0[0][i], pack.v0[1][i], pack.v0[2][i]];
-            let e1 = [pack.e1[0][i], pack.e1[1][i], pack.e1[2][i]];
-            let e2 = [pack.e2[0][i], pack.e2[1][i], pack.e2[2][i]];
-            let (h, ti, ui, vi) = mt_lane(self.o, self.d, v0, e1, e2, self.t_max);
-            hit[i] = h;
-            t[i] = ti;
-            u[i] = ui;
-            v[i] = vi;
-        }
-        u32::from(hit[0])
-            | (u32::from(hit[1]) << 1)
-            | (u32::from(hit[2]) << 2)
-            | (u32::from(hit[3]) << 3)
-    }
-}
-
-/// max that maps to one `maxps` (no NaN reaches it, see `MIN_DIR_COMPONENT`).
-#[inline(always)]
-fn max(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-/// min that maps to one `minps`.
-#[inline(always)]
-fn min(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
+    fn hit_pack(&self, pack: &Tri4) -> (u32, f32x4, f32x4, f32x4) {
+        let [dx, dy, dz] = self.d;
+        let [ox, oy, oz] = self.o;
+        let v = |a: &[f32; LANES]| f32x4::from(*a);
+        let (e1x, e1y, e1z) = (v(&pack.e1[0]), v(&pack.e1[1]), v(&pack.e1[2]));
+        let (e2x, e2y, e2z) = (v(&pack.e2[0]), v(&pack.e2[1]), v(&pack.e2[2]));
+        // p = d × e2, det = e1 · p
+        let px = dy * e2z - dz * e2y;
+        let py = dz * e2x - dx * e2z;
+        let pz = dx * e2y - dy * e2x;
+        let det = e1x * px + e1y * py + e1z * pz;
+        let inv = f32x4::ONE / det;
+        // s = o − v0, u = (s · p) / det
+        let sx = ox - v(&pack.v0[0]);
+        let sy = oy - v(&pack.v0[1]);
+        let sz = oz - v(&pack.v0[2]);
+        let u = (sx * px + sy * py + sz * pz) * inv;
+        // q = s × e1, v = (d · q) / det, t = (e2 · q) / det
+        let qx = sy * e1z - sz * e1y;
+        let qy = sz * e1x - sx * e1z;
+        let qz = sx * e1y - sy * e1x;
+        let w = (dx * qx + dy * qy + dz * qz) * inv;
+        let t = (e2x * qx + e2y * qy + e2z * qz) * inv;
+        let hit = det.cmp_ne(f32x4::ZERO)
+            & u.cmp_ge(f32x4::ZERO)
+            & w.cmp_ge(f32x4::ZERO)
+            & (u + w).cmp_le(f32x4::ONE)
+            & t.cmp_gt(f32x4::ZERO)
+            & t.cmp_lt(f32x4::splat(self.t_max));
+        (hit.move_mask() as u32, t, u, w)
     }
 }
 
@@ -150,26 +130,18 @@ impl Bvh {
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0usize;
         let mut node = 0u32;
-        let mut t_near = [0.0f32; LANES];
-        let (mut t, mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
         loop {
             // test the 4 children; leaves at once, inner nodes onto the stack
             let n = &self.nodes[node as usize];
             stats.nodes_visited += 1;
-            let mut mask = ray.hit_children(n, &mut t_near);
+            let (mut mask, _) = ray.hit_children(n);
             while mask != 0 {
                 let slot = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 let link = n.child[slot];
                 if link & LEAF_BIT != 0 {
                     stats.packs_tested += 1;
-                    if ray.hit_pack(
-                        &self.packs[(link & !LEAF_BIT) as usize],
-                        &mut t,
-                        &mut u,
-                        &mut v,
-                    ) != 0
-                    {
+                    if ray.hit_pack(&self.packs[(link & !LEAF_BIT) as usize]).0 != 0 {
                         return true;
                     }
                 } else if sp < STACK_SIZE {
@@ -210,8 +182,6 @@ impl Bvh {
         let mut sp = 0usize;
         stack[0] = (0, 0.0);
         sp += 1;
-        let mut t_near = [0.0f32; LANES];
-        let (mut t, mut u, mut v) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
         while sp > 0 {
             sp -= 1;
             let (node, entry) = stack[sp];
@@ -220,7 +190,8 @@ impl Bvh {
             }
             let n = &self.nodes[node as usize];
             stats.nodes_visited += 1;
-            let mask = ray.hit_children(n, &mut t_near);
+            let (mask, t_near) = ray.hit_children(n);
+            let t_near = t_near.to_array();
             // order the inner children far to near so the nearest is popped first
             let mut inner = [(0u32, 0.0f32); LANES];
             let mut count = 0;
@@ -235,7 +206,8 @@ impl Bvh {
                 if link & LEAF_BIT != 0 {
                     let pack = (link & !LEAF_BIT) as usize;
                     stats.packs_tested += 1;
-                    let mut hits = ray.hit_pack(&self.packs[pack], &mut t, &mut u, &mut v);
+                    let (mut hits, t, u, v) = ray.hit_pack(&self.packs[pack]);
+                    let (t, u, v) = (t.to_array(), u.to_array(), v.to_array());
                     while hits != 0 {
                         let lane = hits.trailing_zeros() as usize;
                         hits &= hits - 1;
