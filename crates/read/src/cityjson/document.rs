@@ -45,10 +45,7 @@ pub(crate) fn read_cityjson(
         reader.report(Level::Info, "extension-ignored", None, None, msg);
     }
     reader.templates = templates(&mut reader, doc.geometry_templates);
-    let vertices = real_vertices(
-        doc.vertices.as_deref().unwrap_or(&[]),
-        doc.transform.as_ref(),
-    );
+    let vertices = real_vertices(doc.vertices, doc.transform.as_ref());
     let mut appearance = appearance(&mut reader, doc.appearance, None);
 
     // first pass: child links and themes; second pass: the objects

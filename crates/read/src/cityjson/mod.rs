@@ -1,6 +1,6 @@
 //! CityJSON 1.0, 1.1 and 2.0 documents and CityJSONSeq (`.city.jsonl`).
 //!
-//! In: the text of a CityJSON file. Out: calls on a [`ModelSink`] — the
+//! In: the text of a CityJSON file. Out: calls on a [`ModelSink`](crate::ModelSink) — the
 //! header, then one [`CityObject`](crate::CityObject) at a time in file
 //! order, its chosen LoD only — and a [`ReadReport`].
 //!
@@ -16,7 +16,7 @@
 //! - Semantics map onto [`SurfaceType`](crate::SurfaceType); polygons
 //!   without semantics take their object's type (TINRelief: terrain,
 //!   PlantCover: vegetation, …).
-//! - Appearance ([`appearance`]): materials (diffuse colour, transparency)
+//! - Appearance ([`mod@appearance`]): materials (diffuse colour, transparency)
 //!   and textures with `vertices-texture`, of one theme: the caller's, else
 //!   the first one the file uses. Texture images are never read here; their
 //!   URIs are only checked.
@@ -226,7 +226,7 @@ fn templates(reader: &mut ObjectReader, raw: Option<&RawValue>) -> Templates {
             Err(e) => Err(e.0),
         })
         .collect();
-    let vertices = reader::real_vertices(&json.vertices_templates.unwrap_or_default(), None);
+    let vertices = reader::real_vertices(json.vertices_templates, None);
     Templates {
         geometries,
         vertices,

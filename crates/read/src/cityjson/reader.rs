@@ -626,18 +626,23 @@ fn apply_matrix(m: &[f64; 16], p: DVec3) -> DVec3 {
     }
 }
 
-/// Real vertices: `vertex * scale + translate` when quantised.
+/// Real vertices: `vertex * scale + translate` when quantised. Takes the
+/// parsed array by value: `[f64; 3]` and `DVec3` share a layout, so the
+/// collect reuses its allocation instead of holding the vertices twice.
 pub(super) fn real_vertices(
-    raw: &[[f64; 3]],
+    raw: Option<Vec<[f64; 3]>>,
     transform: Option<&super::schema::Transform>,
 ) -> Vec<DVec3> {
+    let raw = raw.unwrap_or_default();
     match transform {
         Some(t) => {
             let s = DVec3::from_array(t.scale);
             let o = DVec3::from_array(t.translate);
-            raw.iter().map(|&v| DVec3::from_array(v) * s + o).collect()
+            raw.into_iter()
+                .map(|v| DVec3::from_array(v) * s + o)
+                .collect()
         }
-        None => raw.iter().map(|&v| DVec3::from_array(v)).collect(),
+        None => raw.into_iter().map(DVec3::from_array).collect(),
     }
 }
 

@@ -77,7 +77,7 @@ pub(crate) fn read_cityjson_seq(
         );
     }
     if let Some(objects) = &doc.city_objects {
-        let vertices = real_vertices(doc.vertices.as_deref().unwrap_or(&[]), transform.as_ref());
+        let vertices = real_vertices(doc.vertices, transform.as_ref());
         let mut scope = Scope {
             vertices: &vertices,
             appearance: &mut shared_appearance,
@@ -120,10 +120,7 @@ pub(crate) fn read_cityjson_seq(
                 continue;
             }
         };
-        let vertices = real_vertices(
-            feature.vertices.as_deref().unwrap_or(&[]),
-            transform.as_ref(),
-        );
+        let vertices = real_vertices(feature.vertices, transform.as_ref());
         let mut own_appearance = feature
             .appearance
             .map(|raw| appearance(&mut reader, Some(raw), Some(line)));
