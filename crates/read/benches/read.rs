@@ -37,7 +37,11 @@ impl ModelSink for Counter {
             for p in &s.polygons {
                 self.polygons += 1;
                 self.vertices += p.exterior.points.len() as u64;
-                self.vertices += p.interiors.iter().map(|r| r.points.len() as u64).sum::<u64>();
+                self.vertices += p
+                    .interiors
+                    .iter()
+                    .map(|r| r.points.len() as u64)
+                    .sum::<u64>();
             }
         }
     }
@@ -73,7 +77,12 @@ fn timed_read(path: &Path) -> (f64, f64, u64, Counter) {
     let cpu = cpu_seconds().unwrap_or(0.0) - cpu0;
     let secs = start.elapsed().as_secs_f64();
     let mb = report.bytes as f64 / 1e6;
-    (mb / secs, if cpu > 0.0 { mb / cpu } else { 0.0 }, report.bytes, sink)
+    (
+        mb / secs,
+        if cpu > 0.0 { mb / cpu } else { 0.0 },
+        report.bytes,
+        sink,
+    )
 }
 
 /// Writes London's members again and again with fresh ids until the file

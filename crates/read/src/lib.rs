@@ -97,13 +97,13 @@ pub fn read_path(
 ) -> Result<ReadReport, ReadError> {
     let input = open::open_input(path)?;
     match input.kind {
-        open::ModelKind::CityGml => citygml::read_citygml(&input, options, sink),
-        open::ModelKind::CityJson | open::ModelKind::CityJsonSeq => {
+        open::ModelKind::Gml => citygml::read_citygml(&input, options, sink),
+        open::ModelKind::Json | open::ModelKind::JsonSeq => {
             let mut stream = input.open().map_err(|source| ReadError::Io {
                 file: PathBuf::from(&input.ctx.file),
                 source,
             })?;
-            if input.kind == open::ModelKind::CityJson {
+            if input.kind == open::ModelKind::Json {
                 cityjson::read_cityjson(&mut stream, &input.ctx, options, sink)
             } else {
                 cityjson::read_cityjson_seq(&mut stream, &input.ctx, options, sink)

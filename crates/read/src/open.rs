@@ -18,11 +18,11 @@ use crate::ReadError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum ModelKind {
     /// CityGML (XML).
-    CityGml,
+    Gml,
     /// One CityJSON document.
-    CityJson,
+    Json,
     /// CityJSONSeq, one JSON object a line.
-    CityJsonSeq,
+    JsonSeq,
 }
 
 /// How the model text is stored.
@@ -135,24 +135,26 @@ pub(crate) fn open_input(path: &Path) -> Result<Input, ReadError> {
 
     // the format: by name, else by the first meaningful byte
     let by_name = if inner_name.ends_with(".gml") || inner_name.ends_with(".xml") {
-        Some(ModelKind::CityGml)
+        Some(ModelKind::Gml)
     } else if inner_name.ends_with(".jsonl") {
-        Some(ModelKind::CityJsonSeq)
+        Some(ModelKind::JsonSeq)
     } else if inner_name.ends_with(".json") {
-        Some(ModelKind::CityJson)
+        Some(ModelKind::Json)
     } else {
         None
     };
     let mut input = Input {
         ctx,
-        kind: by_name.unwrap_or(ModelKind::CityGml),
+        kind: by_name.unwrap_or(ModelKind::Gml),
         storage,
     };
     if by_name.is_none() {
-        input.kind = sniff(&input).map_err(io_err)?.ok_or_else(|| ReadError::UnknownFormat {
-            file: path.to_path_buf(),
-            reason: "the text starts with neither '<' nor '{'".into(),
-        })?;
+        input.kind = sniff(&input)
+            .map_err(io_err)?
+            .ok_or_else(|| ReadError::UnknownFormat {
+                file: path.to_path_buf(),
+                reason: "the text starts with neither '<' nor '{'".into(),
+            })?;
     }
     Ok(input)
 }
@@ -164,7 +166,7 @@ fn sniff(input: &Input) -> io::Result<Option<ModelKind>> {
     let text = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
     let first = text.iter().find(|b| !b.is_ascii_whitespace());
     Ok(match first {
-        Some(b'<') => Some(ModelKind::CityGml),
+        Some(b'<') => Some(ModelKind::Gml),
         Some(b'{') => {
             // CityJSONSeq: the first line is a whole object, the next starts another
             let is_seq = text
@@ -173,9 +175,9 @@ fn sniff(input: &Input) -> io::Result<Option<ModelKind>> {
                 .map(|nl| text[nl + 1..].iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{'))
                 .unwrap_or(false);
             Some(if is_seq {
-                ModelKind::CityJsonSeq
+                ModelKind::JsonSeq
             } else {
-                ModelKind::CityJson
+                ModelKind::Json
             })
         }
         _ => None,
@@ -223,7 +225,9 @@ fn open_zip(path: &Path) -> Result<(Storage, InputContext, String), ReadError> {
         })
     });
     let Some(index) = pick else {
-        return Err(bad("the zip archive holds no .gml, .xml or .json file".into()));
+        return Err(bad(
+            "the zip archive holds no .gml, .xml or .json file".into()
+        ));
     };
     let member_name = members[index].clone();
     let entry = archive
@@ -232,7 +236,11 @@ fn open_zip(path: &Path) -> Result<(Storage, InputContext, String), ReadError> {
     let deflated = match entry.compression() {
         zip::CompressionMethod::Stored => false,
         zip::CompressionMethod::Deflated => true,
-        other => return Err(bad(format!("zip member {member_name}: compression {other} not supported"))),
+        other => {
+            return Err(bad(format!(
+                "zip member {member_name}: compression {other} not supported"
+            )))
+        }
     };
     let Some(data_start) = entry.data_start() else {
         return Err(bad(format!("zip member {member_name}: no data offset")));

@@ -64,7 +64,13 @@ fn errors(report: &ReadReport) -> Vec<String> {
         .diagnostics
         .kinds()
         .filter(|(_, s)| s.level == Level::Error)
-        .map(|(k, s)| format!("{k} x{}: {:?}", s.count, s.examples.first().map(|e| e.to_string())))
+        .map(|(k, s)| {
+            format!(
+                "{k} x{}: {:?}",
+                s.count,
+                s.examples.first().map(|e| e.to_string())
+            )
+        })
         .collect()
 }
 
@@ -96,7 +102,9 @@ mod real_data {
 
     #[test]
     fn london_buildings_polygons_and_holes() {
-        let Some(p) = data("london_lod2_citygml20/London_LOD2.gml") else { return };
+        let Some(p) = data("london_lod2_citygml20/London_LOD2.gml") else {
+            return;
+        };
         let (m, report) = read(&p);
         assert_eq!(count_kind(&m, "Building"), 425);
         assert_eq!(polygons(&m), 7389);
@@ -133,7 +141,9 @@ mod real_data {
 
     #[test]
     fn nrw_citygml10_buildings_and_parts() {
-        let Some(p) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else { return };
+        let Some(p) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
+            return;
+        };
         let (m, report) = read(&p);
         assert_eq!(count_kind(&m, "Building"), 141);
         assert_eq!(count_kind(&m, "BuildingPart"), 40);
@@ -152,7 +162,8 @@ mod real_data {
 
     #[test]
     fn plateau_buildings_with_textures() {
-        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        let Some(p) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
         else {
             return;
         };
@@ -171,7 +182,8 @@ mod real_data {
 
     #[test]
     fn plateau_dem_tin_triangles() {
-        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
+        let Some(p) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
         else {
             return;
         };
@@ -184,17 +196,18 @@ mod real_data {
             .map(|s| s.polygons.len())
             .sum();
         assert_eq!(triangles, 1066);
-        assert!(tins.iter().all(|o| o.parent.is_some()
-            && o.surfaces.iter().all(|s| s.kind == SurfaceType::Terrain)));
+        assert!(tins.iter().all(
+            |o| o.parent.is_some() && o.surfaces.iter().all(|s| s.kind == SurfaceType::Terrain)
+        ));
         assert_eq!(count_kind(&m, "ReliefFeature"), 2);
         assert!(errors(&report).is_empty(), "{:?}", errors(&report));
     }
 
     #[test]
     fn opera_lyon_citygml30_polygons() {
-        let Some(p) =
-            data("ogc_citygml30_buildings/Opera-Lyon_CityGML3.0_LOD2_with_xAL3_FullyStructured.gml")
-        else {
+        let Some(p) = data(
+            "ogc_citygml30_buildings/Opera-Lyon_CityGML3.0_LOD2_with_xAL3_FullyStructured.gml",
+        ) else {
             return;
         };
         let (m, report) = read(&p);
@@ -223,7 +236,12 @@ mod real_data {
         for f in files {
             let (m, report) = read(&f);
             assert!(!m.objects.is_empty(), "{}", f.display());
-            assert!(errors(&report).is_empty(), "{}: {:?}", f.display(), errors(&report));
+            assert!(
+                errors(&report).is_empty(),
+                "{}: {:?}",
+                f.display(),
+                errors(&report)
+            );
         }
     }
 }
@@ -244,10 +262,18 @@ mod versions {
                         .exterior
                         .points
                         .iter()
-                        .map(|q| [(q.x * 1000.0).round() as i64, (q.y * 1000.0).round() as i64, (q.z * 1000.0).round() as i64])
+                        .map(|q| {
+                            [
+                                (q.x * 1000.0).round() as i64,
+                                (q.y * 1000.0).round() as i64,
+                                (q.z * 1000.0).round() as i64,
+                            ]
+                        })
                         .collect();
                     v.sort();
-                    out.entry(format!("{}/{}", s.kind.name(), s.lod)).or_default().push(v);
+                    out.entry(format!("{}/{}", s.kind.name(), s.lod))
+                        .or_default()
+                        .push(v);
                 }
             }
         }
@@ -259,8 +285,12 @@ mod versions {
 
     fn compare(v2: &str, v3: &str, exterior_only: bool) {
         let (Some(a), Some(b)) = (
-            data(&format!("sig3d_building_examples_citygml20_30/CityGMLv2/{v2}")),
-            data(&format!("sig3d_building_examples_citygml20_30/CityGMLv3/{v3}")),
+            data(&format!(
+                "sig3d_building_examples_citygml20_30/CityGMLv2/{v2}"
+            )),
+            data(&format!(
+                "sig3d_building_examples_citygml20_30/CityGMLv3/{v3}"
+            )),
         ) else {
             return;
         };
@@ -269,25 +299,42 @@ mod versions {
         let (mb, _) = read_with(&b, &options);
         let (sa, sb) = (signature(&ma, exterior_only), signature(&mb, exterior_only));
         assert!(!sa.is_empty());
-        let strip_lod = |s: &BTreeMap<String, Vec<Vec<[i64; 3]>>>| -> BTreeMap<String, Vec<Vec<[i64; 3]>>> {
-            let mut out: BTreeMap<String, Vec<Vec<[i64; 3]>>> = BTreeMap::new();
-            for (k, v) in s {
-                let kind = k.split('/').next().unwrap().to_string();
-                out.entry(kind).or_default().extend(v.iter().cloned());
-            }
-            for v in out.values_mut() {
-                v.sort();
-            }
-            out
+        let strip_lod =
+            |s: &BTreeMap<String, Vec<Vec<[i64; 3]>>>| -> BTreeMap<String, Vec<Vec<[i64; 3]>>> {
+                let mut out: BTreeMap<String, Vec<Vec<[i64; 3]>>> = BTreeMap::new();
+                for (k, v) in s {
+                    let kind = k.split('/').next().unwrap().to_string();
+                    out.entry(kind).or_default().extend(v.iter().cloned());
+                }
+                for v in out.values_mut() {
+                    v.sort();
+                }
+                out
+            };
+        let (sa, sb) = if exterior_only {
+            (strip_lod(&sa), strip_lod(&sb))
+        } else {
+            (sa, sb)
         };
-        let (sa, sb) = if exterior_only { (strip_lod(&sa), strip_lod(&sb)) } else { (sa, sb) };
         if sa != sb {
             let keys = |s: &BTreeMap<String, Vec<Vec<[i64; 3]>>>| -> Vec<String> {
                 s.iter().map(|(k, v)| format!("{k}:{}", v.len())).collect()
             };
-            let only_a: Vec<_> = sa.values().flatten().filter(|p| !sb.values().flatten().any(|q| q == *p)).collect();
-            let only_b: Vec<_> = sb.values().flatten().filter(|p| !sa.values().flatten().any(|q| q == *p)).collect();
-            panic!("{v2} vs {v3}: {:?} vs {:?}; only in 2.0: {only_a:?}; only in 3.0: {only_b:?}", keys(&sa), keys(&sb));
+            let only_a: Vec<_> = sa
+                .values()
+                .flatten()
+                .filter(|p| !sb.values().flatten().any(|q| q == *p))
+                .collect();
+            let only_b: Vec<_> = sb
+                .values()
+                .flatten()
+                .filter(|p| !sa.values().flatten().any(|q| q == *p))
+                .collect();
+            panic!(
+                "{v2} vs {v3}: {:?} vs {:?}; only in 2.0: {only_a:?}; only in 3.0: {only_b:?}",
+                keys(&sa),
+                keys(&sb)
+            );
         }
     }
 
@@ -305,7 +352,11 @@ mod versions {
 
     #[test]
     fn citygml20_lod4_and_30_lod3_share_the_exterior() {
-        compare("Building_LOD4-EPSG25832.gml", "Building_LOD3-EPSG25832.gml", true);
+        compare(
+            "Building_LOD4-EPSG25832.gml",
+            "Building_LOD3-EPSG25832.gml",
+            true,
+        );
     }
 }
 
@@ -315,10 +366,15 @@ mod inputs {
 
     #[test]
     fn gzip_input_reads_like_the_plain_file() {
-        let Some(src) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else { return };
+        let Some(src) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
+            return;
+        };
         let dir = temp_dir("gz");
         let gz = dir.join("tile.gml.gz");
-        let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::fast());
+        let mut enc = flate2::write::GzEncoder::new(
+            std::fs::File::create(&gz).unwrap(),
+            flate2::Compression::fast(),
+        );
         enc.write_all(&std::fs::read(&src).unwrap()).unwrap();
         enc.finish().unwrap();
         let (m, report) = read(&gz);
@@ -332,21 +388,30 @@ mod inputs {
 
     #[test]
     fn zip_input_finds_model_and_texture_members() {
-        let Some(src) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg") else { return };
+        let Some(src) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg") else {
+            return;
+        };
         let dir = temp_dir("zip");
         let zip_path = dir.join("bldg.zip");
         let mut zip = zip::ZipWriter::new(std::fs::File::create(&zip_path).unwrap());
         let options = zip::write::SimpleFileOptions::default();
         let gml = "52397519_bldg_6697_op.gml";
         zip.start_file(format!("udx/bldg/{gml}"), options).unwrap();
-        zip.write_all(&std::fs::read(src.join(gml)).unwrap()).unwrap();
+        zip.write_all(&std::fs::read(src.join(gml)).unwrap())
+            .unwrap();
         let app = src.join("52397519_bldg_6697_appearance");
-        let mut images: Vec<_> = std::fs::read_dir(&app).unwrap().map(|e| e.unwrap().path()).collect();
+        let mut images: Vec<_> = std::fs::read_dir(&app)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
         images.sort();
         for img in &images {
             let name = img.file_name().unwrap().to_string_lossy();
-            zip.start_file(format!("udx/bldg/52397519_bldg_6697_appearance/{name}"), options)
-                .unwrap();
+            zip.start_file(
+                format!("udx/bldg/52397519_bldg_6697_appearance/{name}"),
+                options,
+            )
+            .unwrap();
             zip.write_all(&std::fs::read(img).unwrap()).unwrap();
         }
         zip.finish().unwrap();
@@ -355,8 +420,10 @@ mod inputs {
         assert_eq!(m.textures.len(), 3);
         for t in &m.textures {
             assert_eq!(t.status, TextureStatus::Found, "{t:?}");
-            assert!(matches!(&t.location, Some(TextureLocation::ZipMember { member, .. })
-                if member.starts_with("udx/bldg/52397519_bldg_6697_appearance/")));
+            assert!(
+                matches!(&t.location, Some(TextureLocation::ZipMember { member, .. })
+                if member.starts_with("udx/bldg/52397519_bldg_6697_appearance/"))
+            );
         }
     }
 
@@ -407,9 +474,17 @@ mod geometry {
         );
         let (m, _) = read_text("orient", "o.gml", &citygml2(&building("b", &body)));
         let polys = &m.objects[0].surfaces[0].polygons;
-        let xy = |p: &skylit_read::Polygon| -> Vec<(f64, f64)> { p.exterior.points.iter().map(|q| (q.x, q.y)).collect() };
-        assert_eq!(xy(&polys[0]), vec![(0.0, 1.0), (1.0, 1.0), (1.0, 0.0), (0.0, 0.0)]);
-        assert_eq!(xy(&polys[1]), vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]);
+        let xy = |p: &skylit_read::Polygon| -> Vec<(f64, f64)> {
+            p.exterior.points.iter().map(|q| (q.x, q.y)).collect()
+        };
+        assert_eq!(
+            xy(&polys[0]),
+            vec![(0.0, 1.0), (1.0, 1.0), (1.0, 0.0), (0.0, 0.0)]
+        );
+        assert_eq!(
+            xy(&polys[1]),
+            vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+        );
     }
 
     #[test]
@@ -440,7 +515,12 @@ mod geometry {
         assert_eq!(kind_of("floor1"), Some(SurfaceType::Unclassified));
         assert_eq!(kind_of("innershell"), None);
         // the wall uses it reversed
-        let wall = &m.objects[0].surfaces.iter().find(|s| s.kind == SurfaceType::Wall).unwrap().polygons[0];
+        let wall = &m.objects[0]
+            .surfaces
+            .iter()
+            .find(|s| s.kind == SurfaceType::Wall)
+            .unwrap()
+            .polygons[0];
         assert_eq!(wall.exterior.points[1], glam::DVec3::new(1.0, 1.0, 0.0));
         assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
     }
@@ -498,29 +578,53 @@ mod geometry {
                  </core:ImplicitGeometry></veg:lod2ImplicitRepresentation></veg:SolitaryVegetationObject></core:cityObjectMember>"
             )
         };
-        let text = citygml2(&format!("{}{}", tree("t1", 0.0, true), tree("t2", 50.0, false)))
-            .replace("xmlns:gen=", "xmlns:veg=\"http://www.opengis.net/citygml/vegetation/2.0\" xmlns:gen=");
+        let text = citygml2(&format!(
+            "{}{}",
+            tree("t1", 0.0, true),
+            tree("t2", 50.0, false)
+        ))
+        .replace(
+            "xmlns:gen=",
+            "xmlns:veg=\"http://www.opengis.net/citygml/vegetation/2.0\" xmlns:gen=",
+        );
         let (m, report) = read_text("implicit", "i.gml", &text);
         assert_eq!(m.objects.len(), 2, "{:?}", report.diagnostics);
         let p1 = &m.objects[0].surfaces[0];
         let p2 = &m.objects[1].surfaces[0];
         assert_eq!(p1.kind, SurfaceType::Vegetation);
         assert_eq!(p1.lod, skylit_read::Lod::new(2));
-        assert_eq!(p1.polygons[0].exterior.points[2], glam::DVec3::new(2.0, 102.0, 10.0));
-        assert_eq!(p2.polygons[0].exterior.points[2], glam::DVec3::new(52.0, 102.0, 10.0));
+        assert_eq!(
+            p1.polygons[0].exterior.points[2],
+            glam::DVec3::new(2.0, 102.0, 10.0)
+        );
+        assert_eq!(
+            p2.polygons[0].exterior.points[2],
+            glam::DVec3::new(52.0, 102.0, 10.0)
+        );
         assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
     }
 
     #[test]
     fn lod_choice_keeps_one_lod() {
-        let Some(p) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        let Some(p) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
         else {
             return;
         };
-        let options = ReadOptions { lod: LodChoice::Exact(skylit_read::Lod::new(1)), theme: None };
+        let options = ReadOptions {
+            lod: LodChoice::Exact(skylit_read::Lod::new(1)),
+            theme: None,
+        };
         let (m, _) = read_with(&p, &options);
-        assert!(m.objects.iter().flat_map(|o| &o.surfaces).all(|s| s.lod == skylit_read::Lod::new(1)));
-        assert!(m.objects.iter().any(|o| o.lods_present.contains(&skylit_read::Lod::new(2))));
+        assert!(m
+            .objects
+            .iter()
+            .flat_map(|o| &o.surfaces)
+            .all(|s| s.lod == skylit_read::Lod::new(1)));
+        assert!(m
+            .objects
+            .iter()
+            .any(|o| o.lods_present.contains(&skylit_read::Lod::new(2))));
     }
 }
 
@@ -564,7 +668,10 @@ mod appearance {
         let path = dir.join("a.gml");
         std::fs::write(&path, textured_model("tex/roof.jpg", true)).unwrap();
         let (m, report) = read(&path);
-        assert_eq!(report.themes, vec!["summer".to_string(), "winter".to_string()]);
+        assert_eq!(
+            report.themes,
+            vec!["summer".to_string(), "winter".to_string()]
+        );
         assert_eq!(m.materials.len(), 1, "only the first theme is applied");
         assert_eq!(m.materials[0].diffuse, [1.0, 0.0, 0.0]);
         assert_eq!(m.textures.len(), 1);
@@ -593,10 +700,16 @@ mod appearance {
     #[test]
     fn appearance_after_objects_is_late() {
         let (m, report) = read_text("app-after", "a.gml", &textured_model("tex/roof.jpg", false));
-        assert!(m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).all(|p| p.material.is_none()));
+        assert!(m.objects[0]
+            .surfaces
+            .iter()
+            .flat_map(|s| &s.polygons)
+            .all(|p| p.material.is_none()));
         assert!(m.late.iter().any(|l| matches!(l, skylit_read::LateAppearance::Material { target, material: 0 } if target == "ws")));
-        assert!(m.late.iter().any(|l| matches!(l, skylit_read::LateAppearance::TexCoords { polygon, ring, uv, .. }
-            if polygon == "roof" && ring == "roof_r" && uv.len() == 4)));
+        assert!(m.late.iter().any(
+            |l| matches!(l, skylit_read::LateAppearance::TexCoords { polygon, ring, uv, .. }
+            if polygon == "roof" && ring == "roof_r" && uv.len() == 4)
+        ));
         assert_eq!(m.textures[0].status, TextureStatus::Missing);
         assert_eq!(report.diagnostics.count_of("texture-missing"), 1);
     }
@@ -606,7 +719,10 @@ mod appearance {
         let dir = temp_dir("app-theme");
         let path = dir.join("a.gml");
         std::fs::write(&path, textured_model("tex/roof.jpg", true)).unwrap();
-        let options = ReadOptions { theme: Some("winter".into()), ..ReadOptions::default() };
+        let options = ReadOptions {
+            theme: Some("winter".into()),
+            ..ReadOptions::default()
+        };
         let (m, _) = read_with(&path, &options);
         assert_eq!(m.materials.len(), 1);
         assert_eq!(m.materials[0].theme, "winter");
@@ -615,7 +731,12 @@ mod appearance {
 
     #[test]
     fn texture_paths_outside_the_folder_are_refused() {
-        for uri in ["../x.jpg", "/etc/passwd", "file:///etc/passwd", "http://example.org/a.jpg"] {
+        for uri in [
+            "../x.jpg",
+            "/etc/passwd",
+            "file:///etc/passwd",
+            "http://example.org/a.jpg",
+        ] {
             let (m, report) = read_text("app-refused", "a.gml", &textured_model(uri, true));
             assert_eq!(m.textures.len(), 1);
             assert_eq!(m.textures[0].status, TextureStatus::Refused, "{uri}");
@@ -649,20 +770,30 @@ mod hostile {
         let text = "<?xml version=\"1.0\"?>\n<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\">\n  <core:cityObjectMember>\n  </core:wrong>\n</core:CityModel>\n";
         let dir = temp_dir("malformed");
         match read_bytes(&dir, text.as_bytes()) {
-            Err(ReadError::Malformed { line, column, file, message }) => {
+            Err(ReadError::Malformed {
+                line,
+                column,
+                file,
+                message,
+            }) => {
                 assert_eq!((line, column), (4, 3), "{message}");
                 assert!(file.to_string_lossy().ends_with("h.gml"));
             }
-            other => panic!("expected Malformed, got {:?}", other.map(|(m, _)| m.objects.len())),
+            other => panic!(
+                "expected Malformed, got {:?}",
+                other.map(|(m, _)| m.objects.len())
+            ),
         }
     }
 
     #[test]
     fn a_broken_object_after_good_ones_is_skipped() {
-        let good = |id: &str| format!(
+        let good = |id: &str| {
+            format!(
             "<core:cityObjectMember><bldg:Building gml:id=\"{id}\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n",
             square(&format!("{id}_p"), 0.0)
-        );
+        )
+        };
         let broken = "<core:cityObjectMember><bldg:Building gml:id=\"broken\"><bldg:lod1MultiSurface><gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n";
         let nan = "<core:cityObjectMember><bldg:Building gml:id=\"nan\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing><gml:posList>0 0 0 1 NaN 0 1 1 0 0 0 0</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>\n";
         let text = citygml2(&format!("{}{broken}{nan}{}", good("a"), good("b")));
@@ -671,7 +802,11 @@ mod hostile {
         assert_eq!(ids, ["a", "nan", "b"]);
         assert_eq!(report.diagnostics.count_of("object-malformed"), 1);
         assert_eq!(report.diagnostics.count_of("ring-bad-coordinates"), 1);
-        let (_, s) = report.diagnostics.kinds().find(|(k, _)| *k == "object-malformed").unwrap();
+        let (_, s) = report
+            .diagnostics
+            .kinds()
+            .find(|(k, _)| *k == "object-malformed")
+            .unwrap();
         assert_eq!(s.examples[0].object.as_deref(), Some("broken"));
         assert!(s.examples[0].line.is_some());
     }
@@ -710,7 +845,9 @@ mod hostile {
         // deeper than the XML parser's namespace scopes go: a clean error
         let dir = temp_dir("deeper");
         match read_bytes(&dir, nested(100_000).as_bytes()) {
-            Err(ReadError::Malformed { message, .. }) => assert!(message.contains("deeper"), "{message}"),
+            Err(ReadError::Malformed { message, .. }) => {
+                assert!(message.contains("deeper"), "{message}")
+            }
             Ok((m, report)) => {
                 assert_eq!(m.objects.len(), 1);
                 assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);

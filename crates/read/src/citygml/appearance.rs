@@ -47,9 +47,15 @@ pub(crate) enum AppRole {
 enum Pending {
     Material(u32),
     /// Coordinates for one ring.
-    RingUv { texture: u32, uv: Vec<[f32; 2]> },
+    RingUv {
+        texture: u32,
+        uv: Vec<[f32; 2]>,
+    },
     /// A world-to-texture matrix (3 rows of 4) for a polygon or surface.
-    TexGen { texture: u32, matrix: [f64; 12] },
+    TexGen {
+        texture: u32,
+        matrix: [f64; 12],
+    },
 }
 
 /// The material being read.
@@ -149,7 +155,10 @@ impl Parser<'_> {
                 A::Texture
             }
             (A::Member, "GeoreferencedTexture") => {
-                self.skip_count("georeferenced-texture-skipped", "GeoreferencedTexture is not read".into());
+                self.skip_count(
+                    "georeferenced-texture-skipped",
+                    "GeoreferencedTexture is not read".into(),
+                );
                 self.skip_subtree();
                 return false;
             }
@@ -206,7 +215,13 @@ impl Parser<'_> {
         frame.role = Role::App(role);
         if matches!(
             role,
-            A::Theme | A::Diffuse | A::Transparency | A::MaterialTarget | A::ImageUri | A::TexCoords | A::WorldToTexture
+            A::Theme
+                | A::Diffuse
+                | A::Transparency
+                | A::MaterialTarget
+                | A::ImageUri
+                | A::TexCoords
+                | A::WorldToTexture
         ) {
             self.start_text();
         }
@@ -232,7 +247,13 @@ impl Parser<'_> {
         use AppRole as A;
         let text_role = matches!(
             role,
-            A::Theme | A::Diffuse | A::Transparency | A::MaterialTarget | A::ImageUri | A::TexCoords | A::WorldToTexture
+            A::Theme
+                | A::Diffuse
+                | A::Transparency
+                | A::MaterialTarget
+                | A::ImageUri
+                | A::TexCoords
+                | A::WorldToTexture
         );
         if text_role {
             self.collecting = false;
@@ -273,7 +294,10 @@ impl Parser<'_> {
                     self.bad_appearance("textureCoordinates need pairs of finite numbers");
                     return;
                 }
-                let uv: Vec<[f32; 2]> = v.chunks_exact(2).map(|c| [c[0] as f32, c[1] as f32]).collect();
+                let uv: Vec<[f32; 2]> = v
+                    .chunks_exact(2)
+                    .map(|c| [c[0] as f32, c[1] as f32])
+                    .collect();
                 match self.app.texture.ring.take() {
                     Some(ring) => self.texcoords_for(ring, uv),
                     None => self.app.texture.coords = Some(uv),
@@ -285,7 +309,8 @@ impl Parser<'_> {
                     self.bad_appearance("worldToTexture needs 12 numbers");
                     return;
                 }
-                let (Some(texture), Some(target)) = (self.app.texture.index, self.app.texture.target.clone())
+                let (Some(texture), Some(target)) =
+                    (self.app.texture.index, self.app.texture.target.clone())
                 else {
                     return;
                 };
@@ -304,7 +329,12 @@ impl Parser<'_> {
     }
 
     fn bad_appearance(&mut self, message: &str) {
-        self.diag(Level::Warning, "appearance-bad-value", self.object_id(), message.to_string());
+        self.diag(
+            Level::Warning,
+            "appearance-bad-value",
+            self.object_id(),
+            message.to_string(),
+        );
     }
 
     fn end_material(&mut self) {
@@ -336,7 +366,10 @@ impl Parser<'_> {
                 Level::Warning,
                 "texture-refused",
                 self.object_id(),
-                format!("texture '{}' would leave the input's folder; not read", shorten(&uri)),
+                format!(
+                    "texture '{}' would leave the input's folder; not read",
+                    shorten(&uri)
+                ),
             ),
             TextureStatus::Missing => self.diag(
                 Level::Warning,
@@ -359,7 +392,9 @@ impl Parser<'_> {
 
     /// Texture coordinates for one ring of the current target polygon.
     fn texcoords_for(&mut self, ring: String, uv: Vec<[f32; 2]>) {
-        let Some(texture) = self.app.texture.index else { return };
+        let Some(texture) = self.app.texture.index else {
+            return;
+        };
         let polygon = self.app.texture.target.clone();
         self.dispatch(ring, polygon, Pending::RingUv { texture, uv });
     }
@@ -423,7 +458,9 @@ impl Parser<'_> {
         }
         // geometry aggregates
         for g in &obj.geoms {
-            let Some(list) = self.app.pending.remove(&g.id) else { continue };
+            let Some(list) = self.app.pending.remove(&g.id) else {
+                continue;
+            };
             let end = (g.end as usize).min(obj.entries.len());
             for e in &mut obj.entries[g.start as usize..end] {
                 if let Entry::Poly { poly, .. } = e {
@@ -433,7 +470,9 @@ impl Parser<'_> {
         }
         // polygons and rings
         for e in &mut obj.entries {
-            let Entry::Poly { poly, .. } = e else { continue };
+            let Entry::Poly { poly, .. } = e else {
+                continue;
+            };
             if let Some(list) = poly.id.as_ref().and_then(|id| self.app.pending.remove(id)) {
                 apply_all(poly, &list);
             }
@@ -468,7 +507,9 @@ impl Parser<'_> {
 
     /// Remembers the ids of an object handed on, for appearance that comes later.
     pub(super) fn record_emitted(&mut self, obj: &ObjectBuild) {
-        let Some(set) = self.app.emitted.as_mut() else { return };
+        let Some(set) = self.app.emitted.as_mut() else {
+            return;
+        };
         for (id, _) in &obj.thematic {
             if let Some(id) = id {
                 set.insert(id_hash(id));
@@ -478,7 +519,9 @@ impl Parser<'_> {
             set.insert(id_hash(&g.id));
         }
         for e in &obj.entries {
-            let Entry::Poly { poly, .. } = e else { continue };
+            let Entry::Poly { poly, .. } = e else {
+                continue;
+            };
             if let Some(id) = &poly.id {
                 set.insert(id_hash(id));
             }
@@ -498,15 +541,20 @@ impl Parser<'_> {
         }
         let first = self.app.pending.keys().min().cloned().unwrap_or_default();
         let file = self.input.ctx.file.clone();
-        self.diags.count(Level::Warning, "appearance-target-missing", n, || Diagnostic {
-            level: Level::Warning,
-            kind: "appearance-target-missing",
-            file,
-            line: None,
-            column: None,
-            object: None,
-            message: format!("appearance targets #{first} (and others), which the file does not have"),
-        });
+        self.diags
+            .count(Level::Warning, "appearance-target-missing", n, || {
+                Diagnostic {
+                    level: Level::Warning,
+                    kind: "appearance-target-missing",
+                    file,
+                    line: None,
+                    column: None,
+                    object: None,
+                    message: format!(
+                        "appearance targets #{first} (and others), which the file does not have"
+                    ),
+                }
+            });
         self.app.pending.clear();
     }
 }
@@ -531,7 +579,12 @@ fn apply_all(poly: &mut Polygon, list: &[Pending]) {
                             let s = m[0] * p.x + m[1] * p.y + m[2] * p.z + m[3];
                             let t = m[4] * p.x + m[5] * p.y + m[6] * p.z + m[7];
                             let q = m[8] * p.x + m[9] * p.y + m[10] * p.z + m[11];
-                            let q = if q.abs() > 1e-300 { q } else { ok = false; 1.0 };
+                            let q = if q.abs() > 1e-300 {
+                                q
+                            } else {
+                                ok = false;
+                                1.0
+                            };
                             [(s / q) as f32, (t / q) as f32]
                         })
                         .collect();

@@ -129,9 +129,18 @@ impl Parser<'_> {
                 frame.role = Role::Aggregate;
                 self.open_geom(a.id, frame);
             }
-            "MultiSurface" | "CompositeSurface" | "Shell" | "Surface" | "TriangulatedSurface"
-            | "Tin" | "MultiSolid" | "CompositeSolid" | "MultiGeometry" | "GeometricComplex"
-            | "CompositeGeometry" | "PolyhedralSurface" => {
+            "MultiSurface"
+            | "CompositeSurface"
+            | "Shell"
+            | "Surface"
+            | "TriangulatedSurface"
+            | "Tin"
+            | "MultiSolid"
+            | "CompositeSolid"
+            | "MultiGeometry"
+            | "GeometricComplex"
+            | "CompositeGeometry"
+            | "PolyhedralSurface" => {
                 frame.role = Role::Aggregate;
                 self.open_geom(a.id, frame);
             }
@@ -200,7 +209,10 @@ impl Parser<'_> {
                 Level::Warning,
                 "xlink-external-ignored",
                 self.object_id(),
-                format!("xlink:href '{}' points outside the file; not followed", super::reader::shorten(href)),
+                format!(
+                    "xlink:href '{}' points outside the file; not followed",
+                    super::reader::shorten(href)
+                ),
             );
             return;
         };
@@ -228,7 +240,7 @@ impl Parser<'_> {
                     Some(d @ 2..=3) => d as usize,
                     // no dimension given: 3, unless the count only fits 2
                     _ if frame.role == Role::Pos && numbers.len() == 2 => 2,
-                    _ if numbers.len() % 3 != 0 && numbers.len() % 2 == 0 => 2,
+                    _ if !numbers.len().is_multiple_of(3) && numbers.len().is_multiple_of(2) => 2,
                     _ => 3,
                 }
             }),
@@ -236,7 +248,7 @@ impl Parser<'_> {
         let obj = self.objects.last_mut().expect("in object");
         if let Some(ring) = obj.ring.as_mut() {
             match parsed {
-                Ok(dim) if numbers.len() % dim == 0 => {
+                Ok(dim) if numbers.len().is_multiple_of(dim) => {
                     for c in numbers.chunks_exact(dim) {
                         let z = if dim == 3 { c[2] } else { 0.0 };
                         ring.points.push(DVec3::new(c[0], c[1], z));
@@ -249,7 +261,8 @@ impl Parser<'_> {
                     ));
                 }
                 Err(token) => {
-                    ring.bad.get_or_insert(format!("'{token}' is not a finite number"));
+                    ring.bad
+                        .get_or_insert(format!("'{token}' is not a finite number"));
                 }
             }
         }
@@ -260,23 +273,23 @@ impl Parser<'_> {
     /// Closes a ring: drops the repeated closing point, checks it has area
     /// enough to be a ring, hands it to the polygon.
     pub(super) fn end_ring(&mut self, _frame: &Frame) {
-        let Some(obj) = self.objects.last_mut() else { return };
+        let Some(obj) = self.objects.last_mut() else {
+            return;
+        };
         let Some(ring) = obj.ring.take() else { return };
         let id = obj.id.clone();
         if obj.polys.is_empty() {
             return;
         }
-        let problem = if let Some(reason) = ring.bad {
-            Some(("ring-bad-coordinates", reason))
-        } else {
-            None
-        };
+        let problem = ring.bad.map(|reason| ("ring-bad-coordinates", reason));
         let mut points = ring.points;
         if points.len() > 1 && points.first() == points.last() {
             points.pop();
         }
         let problem = problem.or_else(|| {
-            points.is_empty().then(|| ("ring-empty", "ring has no points".to_string()))
+            points
+                .is_empty()
+                .then(|| ("ring-empty", "ring has no points".to_string()))
         });
         if problem.is_none() && points.len() < 3 {
             // kept as written: it has no area, so it yields no triangles later
@@ -326,7 +339,10 @@ impl Parser<'_> {
                     "polygon-without-exterior",
                     Some(p.line),
                     Some(id),
-                    format!("polygon {} has no exterior ring; dropped", p.id.as_deref().unwrap_or("")),
+                    format!(
+                        "polygon {} has no exterior ring; dropped",
+                        p.id.as_deref().unwrap_or("")
+                    ),
                 );
             }
             return;
@@ -407,7 +423,9 @@ impl Parser<'_> {
     pub(super) fn end_implicit(&mut self, frame: &Frame) {
         let slot = self.slot_of(frame);
         let obj = self.objects.last_mut().expect("in object");
-        let Some(imp) = obj.implicit.take() else { return };
+        let Some(imp) = obj.implicit.take() else {
+            return;
+        };
         if let Some(id) = &imp.template_ref {
             match self.cross.templates.get(id) {
                 Some(polys) => {

@@ -54,8 +54,14 @@ pub(crate) fn object_default_surface(kind: &str) -> SurfaceType {
         "PlantCover" | "SolitaryVegetationObject" => SurfaceType::Vegetation,
         "ReliefFeature" | "TINRelief" => SurfaceType::Terrain,
         "WaterBody" => SurfaceType::Water,
-        "Road" | "Railway" | "Track" | "Square" | "TransportationComplex" | "Waterway"
-        | "Intersection" | "Section" => SurfaceType::Traffic,
+        "Road"
+        | "Railway"
+        | "Track"
+        | "Square"
+        | "TransportationComplex"
+        | "Waterway"
+        | "Intersection"
+        | "Section" => SurfaceType::Traffic,
         _ => SurfaceType::Unclassified,
     }
 }
@@ -102,7 +108,10 @@ pub(crate) fn object_kind(local: &str) -> Option<&'static str> {
 
 /// Relief components that are read over, each counted.
 pub(crate) fn is_skipped_relief(local: &str) -> bool {
-    matches!(local, "MassPointRelief" | "BreaklineRelief" | "RasterRelief")
+    matches!(
+        local,
+        "MassPointRelief" | "BreaklineRelief" | "RasterRelief"
+    )
 }
 
 /// Spaces inside an object whose surfaces are all interior: LoD4 rooms and
@@ -186,21 +195,42 @@ mod tests {
 
     #[test]
     fn namespaces_classify_by_uri_not_prefix() {
-        assert_eq!(classify_ns("http://www.opengis.net/citygml/building/2.0"), Ns::CityGml(2));
-        assert_eq!(classify_ns("http://www.opengis.net/citygml/1.0"), Ns::CityGml(1));
-        assert_eq!(classify_ns("http://www.opengis.net/citygml/3.0"), Ns::CityGml(3));
+        assert_eq!(
+            classify_ns("http://www.opengis.net/citygml/building/2.0"),
+            Ns::CityGml(2)
+        );
+        assert_eq!(
+            classify_ns("http://www.opengis.net/citygml/1.0"),
+            Ns::CityGml(1)
+        );
+        assert_eq!(
+            classify_ns("http://www.opengis.net/citygml/3.0"),
+            Ns::CityGml(3)
+        );
         assert_eq!(classify_ns("http://www.opengis.net/gml/3.2"), Ns::Gml);
         assert_eq!(classify_ns("http://www.opengis.net/gml"), Ns::Gml);
-        assert_eq!(classify_ns("https://www.geospatial.jp/iur/uro/2.0"), Ns::Other);
+        assert_eq!(
+            classify_ns("https://www.geospatial.jp/iur/uro/2.0"),
+            Ns::Other
+        );
         assert_eq!(classify_ns("urn:oasis:names:tc:ciq:xal:3"), Ns::Helper);
     }
 
     #[test]
     fn lod_properties_parse() {
         assert_eq!(lod_property("lod2Solid"), Some(LodProperty::Geometry(2)));
-        assert_eq!(lod_property("lod2MultiSurface"), Some(LodProperty::Geometry(2)));
-        assert_eq!(lod_property("lod1ImplicitRepresentation"), Some(LodProperty::Implicit(1)));
-        assert_eq!(lod_property("lod2TerrainIntersection"), Some(LodProperty::Ignored));
+        assert_eq!(
+            lod_property("lod2MultiSurface"),
+            Some(LodProperty::Geometry(2))
+        );
+        assert_eq!(
+            lod_property("lod1ImplicitRepresentation"),
+            Some(LodProperty::Implicit(1))
+        );
+        assert_eq!(
+            lod_property("lod2TerrainIntersection"),
+            Some(LodProperty::Ignored)
+        );
         assert_eq!(lod_property("lod2MultiCurve"), Some(LodProperty::Ignored));
         assert_eq!(lod_property("lod"), None);
         assert_eq!(lod_property("lodging"), None);

@@ -46,7 +46,11 @@ pub(crate) fn parse_coordinates(
     let tuples: Box<dyn Iterator<Item = &str>> = if syntax.ts.is_whitespace() {
         Box::new(text.split_whitespace())
     } else {
-        Box::new(text.split(syntax.ts).map(str::trim).filter(|t| !t.is_empty()))
+        Box::new(
+            text.split(syntax.ts)
+                .map(str::trim)
+                .filter(|t| !t.is_empty()),
+        )
     };
     let mut scratch = String::new();
     for tuple in tuples {
@@ -57,7 +61,10 @@ pub(crate) fn parse_coordinates(
                 part
             } else {
                 scratch.clear();
-                scratch.extend(part.chars().map(|c| if c == syntax.decimal { '.' } else { c }));
+                scratch.extend(
+                    part.chars()
+                        .map(|c| if c == syntax.decimal { '.' } else { c }),
+                );
                 scratch.as_str()
             };
             match number.parse::<f64>() {
@@ -98,7 +105,11 @@ mod tests {
         let dim = parse_coordinates("1,2,3 4,5,6", CoordinateSyntax::default(), &mut v).unwrap();
         assert_eq!((dim, v.len()), (3, 6));
         v.clear();
-        let syntax = CoordinateSyntax { cs: ' ', ts: ';', decimal: ',' };
+        let syntax = CoordinateSyntax {
+            cs: ' ',
+            ts: ';',
+            decimal: ',',
+        };
         let dim = parse_coordinates("1,5 2;3 4,25", syntax, &mut v).unwrap();
         assert_eq!((dim, v), (2, vec![1.5, 2.0, 3.0, 4.25]));
         assert!(parse_coordinates("1,2 3", CoordinateSyntax::default(), &mut Vec::new()).is_err());

@@ -210,7 +210,9 @@ struct Resolved {
 impl Parser<'_> {
     /// An object's end tag: finish it, or drop it when it broke.
     pub(super) fn end_object(&mut self) {
-        let Some(obj) = self.objects.pop() else { return };
+        let Some(obj) = self.objects.pop() else {
+            return;
+        };
         if let Some(reason) = self.broken_reason.clone() {
             self.diag_at(
                 Level::Error,
@@ -303,7 +305,9 @@ impl Parser<'_> {
         }
         let mut followed = Vec::new();
         for (i, e) in obj.entries.iter().enumerate() {
-            let Entry::Ref { target, .. } = e else { continue };
+            let Entry::Ref { target, .. } = e else {
+                continue;
+            };
             let mut f = Followed {
                 entry: i,
                 targets: Vec::new(),
@@ -323,7 +327,9 @@ impl Parser<'_> {
                         for k in *s..*end {
                             match &obj.entries[k] {
                                 Entry::Poly { .. } => f.targets.push(k),
-                                Entry::Ref { target, .. } => stack.push((target.as_str(), depth + 1)),
+                                Entry::Ref { target, .. } => {
+                                    stack.push((target.as_str(), depth + 1))
+                                }
                             }
                         }
                     }
@@ -394,7 +400,13 @@ impl Parser<'_> {
             }
         }
         for (kind, line, message) in problems {
-            self.diag_at(Level::Warning, kind, Some(line), Some(obj.id.clone()), message);
+            self.diag_at(
+                Level::Warning,
+                kind,
+                Some(line),
+                Some(obj.id.clone()),
+                message,
+            );
         }
         for (i, e) in obj.entries.iter_mut().enumerate() {
             if let Entry::Poly { poly, .. } = e {

@@ -103,7 +103,10 @@ pub(crate) fn scan(mut reader: impl Read) -> io::Result<RefScan> {
         }
         buf.drain(..limit);
     }
-    out.defined = ids.into_iter().filter(|h| out.refs.contains_key(h)).collect();
+    out.defined = ids
+        .into_iter()
+        .filter(|h| out.refs.contains_key(h))
+        .collect();
     Ok(out)
 }
 

@@ -222,7 +222,13 @@ impl<'a> Parser<'a> {
     }
 
     /// Records a diagnostic at the current line.
-    pub fn diag(&mut self, level: Level, kind: &'static str, object: Option<String>, message: String) {
+    pub fn diag(
+        &mut self,
+        level: Level,
+        kind: &'static str,
+        object: Option<String>,
+        message: String,
+    ) {
         let line = self.line;
         self.diag_at(level, kind, Some(line), object, message);
     }
@@ -414,7 +420,8 @@ impl<'a> Parser<'a> {
                             Level::Error,
                             "xml-unrecoverable",
                             None,
-                            "the XML parser cannot continue; the rest of the file is not read".into(),
+                            "the XML parser cannot continue; the rest of the file is not read"
+                                .into(),
                         );
                         break;
                     }
@@ -501,11 +508,7 @@ impl<'a> Parser<'a> {
             match key.as_ref() {
                 "id" => a.id = Some(value()),
                 "href" => a.href = Some(value()),
-                "srsName" => {
-                    if self.first_srs.is_none() {
-                        a.srs_name = Some(value());
-                    }
-                }
+                "srsName" if self.first_srs.is_none() => a.srs_name = Some(value()),
                 "srsDimension" => a.srs_dim = attr.value.trim().parse::<u8>().ok(),
                 "orientation" => a.reversed = attr.value.trim() == "-",
                 "uri" => a.uri = Some(value()),
@@ -528,7 +531,12 @@ impl<'a> Parser<'a> {
 
     fn attr_error(&mut self, message: String) {
         if self.objects.is_empty() {
-            self.diag(Level::Error, "xml-malformed", None, format!("attribute: {message}"));
+            self.diag(
+                Level::Error,
+                "xml-malformed",
+                None,
+                format!("attribute: {message}"),
+            );
         } else if self.broken_reason.is_none() {
             self.broken_reason = Some(format!("attribute: {message}"));
         }
@@ -588,7 +596,10 @@ impl<'a> Parser<'a> {
                 if in_object {
                     self.skip_count(
                         "ade-element-skipped",
-                        format!("element {} of an extension or unknown schema", e.name().as_ref()),
+                        format!(
+                            "element {} of an extension or unknown schema",
+                            e.name().as_ref()
+                        ),
                     );
                     self.skip_subtree();
                     return Ok(());
@@ -643,10 +654,7 @@ impl<'a> Parser<'a> {
                 "appearanceMember" => {}
                 _ => {
                     if matches!(parent_role, Some(Role::Member) | Some(Role::Root) | None) {
-                        self.skip_count(
-                            "unknown-object-skipped",
-                            format!("{local} is not read"),
-                        );
+                        self.skip_count("unknown-object-skipped", format!("{local} is not read"));
                         self.skip_subtree();
                         return false;
                     }
@@ -655,7 +663,10 @@ impl<'a> Parser<'a> {
             return true;
         }
         if names::is_skipped_relief(local) {
-            self.skip_count("relief-component-skipped", format!("{local} is not read (only TINRelief)"));
+            self.skip_count(
+                "relief-component-skipped",
+                format!("{local} is not read (only TINRelief)"),
+            );
             self.skip_subtree();
             return false;
         }
