@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use skylit_read::{
-    read_path, CityObject, CollectedModel, Format, Level, Lod, ReadError, ReadOptions, ReadReport,
-    SurfaceType, TextureStatus,
+    read_path, CityObject, CollectedModel, Format, Level, Lod, LodChoice, ReadError, ReadOptions,
+    ReadReport, SurfaceType, TextureStatus,
 };
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data");
@@ -456,6 +456,90 @@ mod features {
         assert_eq!(d.count_of("geometry-without-surfaces"), 1);
         assert_eq!(d.count_at(Level::Error) + d.count_at(Level::Warning), 0);
     }
+    #[test]
+    fn lod_choice_keeps_one_level_and_records_all() {
+        let text = br#"{"type":"CityJSON","version":"2.0",
+            "CityObjects":{"b":{"type":"Building","geometry":[
+                {"type":"MultiSurface","lod":"1","boundaries":[[[0,1,2]]]},
+                {"type":"Solid","lod":"2.2","boundaries":[[[[0,1,2]],[[0,2,3]]]]},
+                {"type":"CompositeSolid","lod":"2.1","boundaries":[[[[[0,1,2]]]],[[[[0,2,3]]]]]}]}},
+            "vertices":[[0,0,0],[1,0,0],[1,1,0],[0,1,0]]}"#;
+        let pick = |lod| {
+            let options = ReadOptions {
+                lod,
+                ..ReadOptions::default()
+            };
+            let (model, _) = read_text(text, false, &options).unwrap();
+            model.objects.into_iter().next().unwrap()
+        };
+        let highest = pick(LodChoice::Highest);
+        assert_eq!(
+            highest.lods_present,
+            [
+                Lod::new(1),
+                Lod::parse("2.1").unwrap(),
+                Lod::parse("2.2").unwrap()
+            ]
+        );
+        assert_eq!(highest.surfaces[0].lod, Lod::parse("2.2").unwrap());
+        assert_eq!(highest.surfaces[0].polygons.len(), 2);
+        let one = pick(LodChoice::Exact(Lod::new(1)));
+        assert_eq!(one.surfaces[0].lod, Lod::new(1));
+        let composite = pick(LodChoice::Exact(Lod::parse("2.1").unwrap()));
+        assert_eq!(composite.surfaces[0].polygons.len(), 2);
+        assert!(pick(LodChoice::Exact(Lod::new(3))).surfaces.is_empty());
+    }
+
+    #[test]
+    fn seq_features_bring_their_own_appearance_and_use_header_templates() {
+        let header = r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[0.5,0.5,0.5],"translate":[100,0,0]},
+            "CityObjects":{},"vertices":[],"metadata":{"referenceSystem":"https://www.opengis.net/def/crs/EPSG/0/28992"},
+            "geometry-templates":{"templates":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]]}],
+                                  "vertices-templates":[[0,0,0],[1,0,0],[0,1,0]]}}"#
+            .replace('\n', "");
+        let feature = |id: &str, colour: &str| {
+            format!(
+                r#"{{"type":"CityJSONFeature","id":"{id}","CityObjects":{{"{id}":{{"type":"Building","geometry":[
+                    {{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]],"material":{{"look":{{"value":0}}}}}},
+                    {{"type":"GeometryInstance","template":0,"boundaries":[0],
+                      "transformationMatrix":[1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1]}}]}}}},
+                  "vertices":[[0,0,0],[2,0,0],[0,2,0]],
+                  "appearance":{{"materials":[{{"diffuseColor":{colour}}}]}}}}"#
+            )
+            .replace('\n', "")
+        };
+        let text = format!(
+            "{header}\n{}\n{}\n{}\n",
+            feature("a", "[1,0,0]"),
+            feature("b", "[0,1,0]"),
+            feature("c", "[1,0,0]")
+        );
+        let (model, report) = read_text(text.as_bytes(), true, &ReadOptions::default()).unwrap();
+        assert_eq!(model.header.as_ref().unwrap().crs.epsg, Some(28992));
+        assert_eq!(model.objects.len(), 3);
+        // equal materials of different features share one index
+        assert_eq!(model.materials.len(), 2);
+        let material = |o: &CityObject| o.surfaces[0].polygons[0].material;
+        assert_eq!(material(&model.objects[0]), material(&model.objects[2]));
+        assert_ne!(material(&model.objects[0]), material(&model.objects[1]));
+        // the instance sits at the feature's first vertex, (100, 0, 0)
+        let placed: Vec<_> = model.objects[0]
+            .surfaces
+            .iter()
+            .flat_map(|s| &s.polygons)
+            .collect();
+        assert_eq!(placed.len(), 2);
+        assert_eq!(
+            placed[1].exterior.points[1],
+            glam::DVec3::new(101.0, 0.0, 0.0)
+        );
+        assert_eq!(
+            placed[0].exterior.points[1],
+            glam::DVec3::new(101.0, 0.0, 0.0)
+        );
+        assert_eq!(report.themes, ["look"]);
+        assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
+    }
 }
 
 mod bad_input {
@@ -578,6 +662,29 @@ mod speed {
                 wall.elapsed().as_secs_f64() * 1e3,
                 (cpu_seconds().unwrap_or(0.0) - cpu) * 1e3
             );
+        }
+    }
+
+    /// Prints what each shared file reports: `cargo test -p skylit-read
+    /// --test cityjson -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn shared_data_diagnostics() {
+        for rel in [
+            "cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json",
+            "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json",
+            "cityjson_v2.0_delft_3dfier/delft.json",
+            "cityjsonseq_v2.0_3dbag/3dbag_b2.city.json",
+            "cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl",
+        ] {
+            let Some(path) = data(rel) else {
+                continue;
+            };
+            let (_, report) = read_file(&path, &ReadOptions::default());
+            println!("{rel}:");
+            for (kind, summary) in report.diagnostics.kinds() {
+                println!("  {kind} ({:?}): {}", summary.level, summary.count);
+            }
         }
     }
 }
