@@ -862,6 +862,22 @@ mod real_data {
         assert!(s.triangles.len() > 10_000);
         assert_triangles_face_their_polygons(&s);
         assert_solids_face_outward(&s);
+        // watertightness, measured: directed edges (by f32 bit pattern)
+        // without their reverse, over all triangles
+        let mut edges: std::collections::HashMap<([u32; 3], [u32; 3]), i32> = Default::default();
+        let key = |p: glam::Vec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        for t in &s.triangles {
+            for k in 0..3 {
+                let (a, b) = (key(t.p[k]), key(t.p[(k + 1) % 3]));
+                *edges.entry((a, b)).or_default() += 1;
+                *edges.entry((b, a)).or_default() -= 1;
+            }
+        }
+        let open = edges.values().filter(|&&v| v > 0).count();
+        eprintln!(
+            "  {open} of {} directed edges have no reverse",
+            s.triangles.len() * 3
+        );
     }
 
     #[test]
@@ -964,6 +980,20 @@ mod real_data {
             })
             .count();
         assert!(non_zero > 0);
+        // PLATEAU atlases use [0, 1] texture space
+        let inside = s
+            .polygons
+            .iter()
+            .filter(|p| p.texture.is_some())
+            .flat_map(|p| p.triangles.clone())
+            .flat_map(|t| s.uvs[t as usize])
+            .filter(|uv| (-0.01..=1.01).contains(&uv[0]) && (-0.01..=1.01).contains(&uv[1]))
+            .count();
+        assert!(
+            inside * 100 >= non_zero * 3 * 99,
+            "{inside} of {} corners inside [0, 1]",
+            non_zero * 3
+        );
         assert_triangles_face_their_polygons(&s);
     }
 
