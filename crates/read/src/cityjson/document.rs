@@ -4,9 +4,9 @@
 use std::io::BufRead;
 
 use super::reader::{real_vertices, ObjectReader, Scope};
-use super::schema::{Document, Probe};
+use super::schema::Document;
 use super::{
-    appearance, check_version, finish, header, io_error, malformed, read_objects, templates, utf8,
+    appearance, check_version, finish, header, io_error, parse_error, read_objects, templates, utf8,
 };
 use crate::diagnostics::Level;
 use crate::input::InputContext;
@@ -17,7 +17,7 @@ use crate::{ReadError, ReadOptions, ReadReport};
 /// order, then `finish`.
 pub(crate) fn read_cityjson(
     input: &mut dyn BufRead,
-    ctx: &crate::input::InputContext,
+    ctx: &InputContext,
     options: &ReadOptions,
     sink: &mut dyn ModelSink,
 ) -> Result<ReadReport, ReadError> {
@@ -29,7 +29,7 @@ pub(crate) fn read_cityjson(
     let text = utf8(ctx, &bytes, 1)?;
 
     // parse the members; a shape error in an old version is that version's fault
-    let doc: Document = serde_json::from_str(text).map_err(|e| old_version_or(ctx, text, &e))?;
+    let doc: Document = serde_json::from_str(text).map_err(|e| parse_error(ctx, text, &e, 1))?;
     let mut reader = ObjectReader::new(ctx, options);
     let version = check_version(ctx, doc.kind.as_deref(), doc.version.as_ref(), &mut reader)?;
 
@@ -60,25 +60,3 @@ pub(crate) fn read_cityjson(
     read_objects(&mut reader, &objects, &mut scope, sink);
     Ok(finish(reader, bytes.len() as u64, sink))
 }
-
-/// The error for a document that did not parse: an old version when the
-/// file says so (their shapes differ), else the JSON error with its place.
-fn old_version_or(ctx: &InputContext, text: &str, e: &serde_json::Error) -> ReadError {
-    if let Ok(probe) = serde_json::from_str::<Probe>(text) {
-        let mut scratch = ObjectReader::new(ctx, &NO_OPTIONS);
-        if let Err(old) = check_version(
-            ctx,
-            probe.kind.as_deref(),
-            probe.version.as_ref(),
-            &mut scratch,
-        ) {
-            return old;
-        }
-    }
-    malformed(ctx, e, 1)
-}
-
-static NO_OPTIONS: ReadOptions = ReadOptions {
-    lod: crate::model::LodChoice::Highest,
-    theme: None,
-};

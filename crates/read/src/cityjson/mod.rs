@@ -56,12 +56,27 @@ use crate::{ReadError, ReadReport};
 const UPGRADE_HINT: &str = "skylit reads CityJSON 1.0, 1.1 and 2.0; \
      upgrade it with `cjio FILE upgrade save OUT.json`";
 
-/// Checks `type` and `version`; returns the version as written.
+/// Checks `type` and `version`; returns the version as written. A version
+/// after 2.0 is read as 2.0, with a warning.
 fn check_version(
     ctx: &InputContext,
     kind: Option<&str>,
     version: Option<&VersionText>,
     reader: &mut ObjectReader,
+) -> Result<String, ReadError> {
+    let version = version_of(ctx, kind, version)?;
+    if major(&version).is_some_and(|m| m > 2) {
+        let msg = format!("CityJSON version {version} is newer than 2.0; read as 2.0");
+        reader.report(Level::Warning, "version-unknown", None, None, msg);
+    }
+    Ok(version)
+}
+
+/// `type` must be "CityJSON", `version` 1.x or later.
+fn version_of(
+    ctx: &InputContext,
+    kind: Option<&str>,
+    version: Option<&VersionText>,
 ) -> Result<String, ReadError> {
     match kind {
         Some("CityJSON") => {}
@@ -78,18 +93,32 @@ fn check_version(
     let Some(VersionText(version)) = version else {
         return Err(unsupported(ctx, "(none)"));
     };
-    let major = version
-        .split('.')
-        .next()
-        .and_then(|m| m.trim().parse::<u32>().ok());
-    match major {
-        Some(1 | 2) => Ok(version.clone()),
-        Some(m) if m > 2 => {
-            let msg = format!("CityJSON version {version} is newer than 2.0; read as 2.0");
-            reader.report(Level::Warning, "version-unknown", None, None, msg);
-            Ok(version.clone())
-        }
+    match major(version) {
+        Some(m) if m >= 1 => Ok(version.clone()),
         _ => Err(unsupported(ctx, version)),
+    }
+}
+
+/// The major version number: 2 for "2.0".
+fn major(version: &str) -> Option<u32> {
+    version.split('.').next()?.trim().parse().ok()
+}
+
+/// The error for a text that did not parse as CityJSON: an old version or
+/// another type when the text says so (old shapes differ), else the JSON
+/// error with its place. `first_line` is the file line of the text's start.
+fn parse_error(
+    ctx: &InputContext,
+    text: &str,
+    e: &serde_json::Error,
+    first_line: u32,
+) -> ReadError {
+    match serde_json::from_str::<schema::Probe>(text) {
+        Ok(p) => match version_of(ctx, p.kind.as_deref(), p.version.as_ref()) {
+            Err(wrong) => wrong,
+            Ok(_) => malformed(ctx, e, first_line),
+        },
+        Err(_) => malformed(ctx, e, first_line),
     }
 }
 

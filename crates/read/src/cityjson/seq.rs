@@ -7,9 +7,9 @@
 use std::io::BufRead;
 
 use super::reader::{real_vertices, ObjectReader, Scope};
-use super::schema::{Document, Feature, Probe};
+use super::schema::{Document, Feature};
 use super::{
-    appearance, check_version, finish, header, io_error, malformed, read_objects, templates, utf8,
+    appearance, check_version, finish, header, io_error, parse_error, read_objects, templates, utf8,
 };
 use crate::diagnostics::{Diagnostic, Level};
 use crate::input::InputContext;
@@ -48,15 +48,7 @@ pub(crate) fn read_cityjson_seq(
     let header_line = lines.number;
     let text = utf8(ctx, &header_bytes, header_line)?;
     let doc: Document =
-        serde_json::from_str(text).map_err(|e| match serde_json::from_str::<Probe>(text) {
-            Ok(p) => {
-                let mut scratch = ObjectReader::new(ctx, options);
-                check_version(ctx, p.kind.as_deref(), p.version.as_ref(), &mut scratch)
-                    .err()
-                    .unwrap_or_else(|| malformed(ctx, &e, header_line))
-            }
-            Err(_) => malformed(ctx, &e, header_line),
-        })?;
+        serde_json::from_str(text).map_err(|e| parse_error(ctx, text, &e, header_line))?;
     let mut reader = ObjectReader::new(ctx, options);
     let version = check_version(ctx, doc.kind.as_deref(), doc.version.as_ref(), &mut reader)?;
     let header = header(&mut reader, Format::CityJsonSeq, version, doc.metadata);

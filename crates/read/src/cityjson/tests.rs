@@ -172,3 +172,18 @@ fn deeply_nested_arrays_are_errors_not_stack_overflows() {
     assert_eq!(model.objects.len(), 1);
     assert_eq!(report.diagnostics.count_of("seq-line-malformed"), 1);
 }
+
+#[test]
+fn versions_after_2_0_are_read_with_a_warning() {
+    let text = br#"{"type":"CityJSON","version":"3.0","CityObjects":{},"vertices":[]}"#;
+    let (model, report) = read_text(text, false, &ReadOptions::default()).unwrap();
+    assert_eq!(model.header.unwrap().version, "3.0");
+    assert_eq!(report.diagnostics.count_of("version-unknown"), 1);
+    for old in ["0.9", "0.6", "x", ""] {
+        let text = format!(r#"{{"type":"CityJSON","version":"{old}","CityObjects":{{}}}}"#);
+        assert!(matches!(
+            read_text(text.as_bytes(), false, &ReadOptions::default()),
+            Err(ReadError::UnsupportedVersion { .. })
+        ));
+    }
+}
