@@ -6,6 +6,8 @@
 //!
 //! - [`ao`]: the per-point AO estimator ([`ao::AoEngine`]).
 //! - [`lightmap`]: the per-texel bake of atlas pages ([`lightmap::bake_lightmaps`]).
+//! - [`vertices`]: the per-vertex bake with adaptive subdivision ([`vertices::bake_vertices`]).
 
 pub mod ao;
 pub mod lightmap;
+pub mod vertices;

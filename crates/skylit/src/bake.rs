@@ -14,6 +14,7 @@ use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{AoEngine, AoSettings};
 use skylit_bake::lightmap::{bake_lightmaps, LightMaps, OpenSky};
+use skylit_bake::vertices::{bake_vertices, VertexTriangle};
 use skylit_export::{
     ExportModel, Feature, Generator, GreyImage, ImageDef, ImageMime, MaterialDef, PngDepth,
     Primitive,
@@ -152,23 +153,6 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         .unwrap_or("skylit")
         .to_string();
 
-    // the atlas
-    let t = Instant::now();
-    progress.stage("atlas", 0);
-    let atlas = Atlas::build(&scene, &options.atlas)?;
-    let stats = atlas.stats();
-    summary
-        .seconds
-        .insert("atlas".into(), t.elapsed().as_secs_f64());
-    summary.charts = atlas.charts.len();
-    summary.pages = atlas.pages.len();
-    summary.page_sizes = atlas.pages.iter().map(|p| p.size).collect();
-    summary.utilisation = stats.utilisation;
-    summary.texel_size_m = atlas.texel_size_m;
-    summary
-        .warnings
-        .extend(atlas.warnings.iter().map(|w| w.to_string()));
-
     // the occluders
     let t = Instant::now();
     progress.stage("bvh", 0);
@@ -177,35 +161,79 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     summary
         .seconds
         .insert("bvh".into(), t.elapsed().as_secs_f64());
-
-    // bake every texel; the rays of a texel are split among its samples
-    let samples = options.atlas.samples_per_texel.max(1);
-    let per_sample = AoSettings {
-        rays: options.ao.rays.div_ceil(samples).max(1),
-        ..options.ao
-    };
-    let engine = AoEngine::new(bvh, per_sample)?;
-    let t = Instant::now();
-    progress.stage("baking texels", stats.covered_texels);
     let open_sky = match options.occlusion {
         Occlusion::Absolute => None,
         Occlusion::Relative => Some(OpenSky::new(options.ao.sky)?),
     };
-    let maps = bake_lightmaps(&scene, &atlas, &engine, open_sky.as_ref(), &|done| {
-        progress.set(done)
-    });
-    progress.done();
-    let bake_s = t.elapsed().as_secs_f64();
-    summary.seconds.insert("bake".into(), bake_s);
-    summary.texels = maps.stats.texels;
-    summary.samples = maps.stats.samples;
-    summary.rays = maps.stats.rays;
-    summary.rays_per_second = maps.stats.rays as f64 / bake_s.max(1e-9);
+
+    let model = match options.mode {
+        Mode::Texels => {
+            // the atlas
+            let t = Instant::now();
+            progress.stage("atlas", 0);
+            let atlas = Atlas::build(&scene, &options.atlas)?;
+            let stats = atlas.stats();
+            summary
+                .seconds
+                .insert("atlas".into(), t.elapsed().as_secs_f64());
+            summary.charts = atlas.charts.len();
+            summary.pages = atlas.pages.len();
+            summary.page_sizes = atlas.pages.iter().map(|p| p.size).collect();
+            summary.utilisation = stats.utilisation;
+            summary.texel_size_m = atlas.texel_size_m;
+            summary
+                .warnings
+                .extend(atlas.warnings.iter().map(|w| w.to_string()));
+
+            // bake every texel; the rays of a texel are split among its samples
+            let samples = options.atlas.samples_per_texel.max(1);
+            let per_sample = AoSettings {
+                rays: options.ao.rays.div_ceil(samples).max(1),
+                ..options.ao
+            };
+            let engine = AoEngine::new(bvh, per_sample)?;
+            let t = Instant::now();
+            progress.stage("baking texels", stats.covered_texels);
+            let maps = bake_lightmaps(&scene, &atlas, &engine, open_sky.as_ref(), &|done| {
+                progress.set(done)
+            });
+            progress.done();
+            let bake_s = t.elapsed().as_secs_f64();
+            summary.seconds.insert("bake".into(), bake_s);
+            summary.texels = maps.stats.texels;
+            summary.samples = maps.stats.samples;
+            summary.rays = maps.stats.rays;
+            summary.rays_per_second = maps.stats.rays as f64 / bake_s.max(1e-9);
+            texel_model(&scene, &atlas, &maps, options, &stem, &mut summary)?
+        }
+        Mode::Vertices => {
+            let engine = AoEngine::new(bvh, options.ao)?;
+            let t = Instant::now();
+            progress.stage("baking vertices", summary.baked_triangles as u64);
+            let (triangles, stats) = bake_vertices(
+                &scene,
+                &engine,
+                options.max_edge_m,
+                open_sky.as_ref(),
+                &|done| progress.set(done),
+            );
+            progress.done();
+            let bake_s = t.elapsed().as_secs_f64();
+            summary.seconds.insert("bake".into(), bake_s);
+            summary.samples = stats.samples;
+            summary.rays = stats.rays;
+            summary.rays_per_second = stats.rays as f64 / bake_s.max(1e-9);
+            summary.warnings.push(format!(
+                "per-vertex mode: {} source triangles became {}",
+                stats.source_triangles, stats.triangles
+            ));
+            vertex_model(&scene, &triangles, options, &stem, &mut summary)?
+        }
+    };
 
     // assemble and write
     let t = Instant::now();
     progress.stage("writing", 0);
-    let model = export_model(&scene, &atlas, &maps, options, &stem, &mut summary)?;
     let written = skylit_export::write_glb(
         &out_dir,
         output
@@ -274,8 +302,8 @@ enum Look {
     Semantic(SurfaceType),
 }
 
-/// Builds the export model: one primitive per (page, look).
-fn export_model(
+/// The export model of a texel bake: one primitive per (page, look).
+fn texel_model(
     scene: &Scene,
     atlas: &Atlas,
     maps: &LightMaps,
@@ -283,39 +311,187 @@ fn export_model(
     stem: &str,
     summary: &mut BakeSummary,
 ) -> Result<ExportModel, Error> {
-    let relative = options.occlusion == Occlusion::Relative;
-
-    // light-map pages as images
+    // light-map pages as images, then the facade textures
     let mut images = Vec::new();
+    let depth = if options.png16 {
+        PngDepth::Sixteen
+    } else {
+        PngDepth::Eight
+    };
     for (i, page) in maps.pages.iter().enumerate() {
-        let depth = if options.png16 {
-            PngDepth::Sixteen
-        } else {
-            PngDepth::Eight
+        let image = GreyImage {
+            width: page.size,
+            height: page.size,
+            values: &page.values,
         };
-        let bytes = skylit_export::encode_grey_png(
-            GreyImage {
-                width: page.size,
-                height: page.size,
-                values: &page.values,
-            },
-            depth,
-        )?;
         images.push(ImageDef {
             name: format!("lightmap_{i}"),
             mime: ImageMime::Png,
-            bytes,
+            bytes: skylit_export::encode_grey_png(image, depth)?,
             uri_beside: Some(format!("{stem}_lightmap_{i}.png")),
         });
     }
+    let texture_image = facade_images(scene, &mut images, summary);
 
-    // facade textures that exist, copied into the GLB
-    let mut texture_image: BTreeMap<u32, u32> = BTreeMap::new();
-    for (ti, tex) in scene.textures.iter().enumerate() {
-        if tex.status != TextureStatus::Found {
+    // group baked triangles by page and look
+    let mut groups: BTreeMap<(u32, Look), Primitive> = BTreeMap::new();
+    for (ti, tri) in scene.triangles.iter().enumerate() {
+        let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
             continue;
+        };
+        let look = look_of(scene, tri.polygon, &texture_image);
+        let prim = groups.entry((page, look)).or_default();
+        let corners = std::array::from_fn(|k| Corner {
+            p: tri.p[k],
+            uv_texture: scene.uvs[ti][k],
+            uv_light: Some(uv_light[k]),
+            ao: None,
+        });
+        push_triangle(scene, prim, tri.polygon, look, &corners);
+    }
+    let groups = groups
+        .into_iter()
+        .map(|((page, look), prim)| (look, Some(page), prim));
+    Ok(finish_model(
+        scene,
+        options,
+        stem,
+        groups,
+        images,
+        &texture_image,
+        summary,
+    ))
+}
+
+/// The export model of a vertex bake: one primitive per look, AO as vertex colour.
+fn vertex_model(
+    scene: &Scene,
+    triangles: &[VertexTriangle],
+    options: &BakeOptions,
+    stem: &str,
+    summary: &mut BakeSummary,
+) -> Result<ExportModel, Error> {
+    let mut images = Vec::new();
+    let texture_image = facade_images(scene, &mut images, summary);
+    let mut groups: BTreeMap<Look, Primitive> = BTreeMap::new();
+    for vt in triangles {
+        let tri = &scene.triangles[vt.source as usize];
+        let look = look_of(scene, tri.polygon, &texture_image);
+        let prim = groups.entry(look).or_default();
+        // texture coordinates of subdivided corners by barycentric interpolation
+        let uv_src = scene.uvs[vt.source as usize];
+        let corners = std::array::from_fn(|k| {
+            let w = barycentric(&tri.p, vt.p[k]);
+            let uv =
+                [0, 1].map(|c| w[0] * uv_src[0][c] + w[1] * uv_src[1][c] + w[2] * uv_src[2][c]);
+            Corner {
+                p: vt.p[k],
+                uv_texture: uv,
+                uv_light: None,
+                ao: Some(vt.ao[k]),
+            }
+        });
+        push_triangle(scene, prim, tri.polygon, look, &corners);
+    }
+    let groups = groups.into_iter().map(|(look, prim)| (look, None, prim));
+    Ok(finish_model(
+        scene,
+        options,
+        stem,
+        groups,
+        images,
+        &texture_image,
+        summary,
+    ))
+}
+
+/// One triangle corner on its way into a primitive.
+struct Corner {
+    p: Vec3,
+    uv_texture: [f32; 2],
+    uv_light: Option<[f32; 2]>,
+    ao: Option<f32>,
+}
+
+/// Appends one triangle to `prim`: texture coordinates on TEXCOORD_0 for
+/// textured looks (light map then on TEXCOORD_1), else the light map on
+/// TEXCOORD_0; AO as vertex colour in the vertex mode.
+fn push_triangle(
+    scene: &Scene,
+    prim: &mut Primitive,
+    polygon: u32,
+    look: Look,
+    corners: &[Corner; 3],
+) {
+    let polygon = &scene.polygons[polygon as usize];
+    let object = scene.surfaces[polygon.surface as usize].object;
+    let base = prim.positions_local.len() as u32;
+    for c in corners {
+        prim.positions_local.push(c.p.to_array());
+        prim.normals_local.push(polygon.normal.to_array());
+        if let Look::Texture(_) = look {
+            // CityGML and CityJSON put v = 0 at the image's bottom; glTF at the top.
+            prim.uv0
+                .get_or_insert_with(Vec::new)
+                .push([c.uv_texture[0], 1.0 - c.uv_texture[1]]);
+            if let Some(l) = c.uv_light {
+                prim.uv1.get_or_insert_with(Vec::new).push(l);
+            }
+        } else if let Some(l) = c.uv_light {
+            prim.uv0.get_or_insert_with(Vec::new).push(l);
         }
-        let Some(location) = &tex.location else {
+        if let Some(a) = c.ao {
+            prim.colors
+                .get_or_insert_with(Vec::new)
+                .push([a, a, a, 1.0]);
+        }
+        prim.feature_ids.get_or_insert_with(Vec::new).push(object);
+    }
+    prim.indices.extend([base, base + 1, base + 2]);
+}
+
+/// Barycentric weights of `q` (on the triangle's plane) in triangle `p`.
+fn barycentric(p: &[Vec3; 3], q: Vec3) -> [f32; 3] {
+    let (e0, e1, e2) = (p[1] - p[0], p[2] - p[0], q - p[0]);
+    let (d00, d01, d11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+    let (d20, d21) = (e2.dot(e0), e2.dot(e1));
+    let den = d00 * d11 - d01 * d01;
+    if den.abs() < f32::MIN_POSITIVE {
+        return [1.0, 0.0, 0.0];
+    }
+    let v = (d11 * d20 - d01 * d21) / den;
+    let w = (d00 * d21 - d01 * d20) / den;
+    [1.0 - v - w, v, w]
+}
+
+/// How a polygon looks: its facade texture when the image could be
+/// loaded, else its material, else its semantic colour.
+fn look_of(scene: &Scene, polygon: u32, texture_image: &BTreeMap<u32, u32>) -> Look {
+    let polygon = &scene.polygons[polygon as usize];
+    match (
+        polygon.texture.filter(|t| texture_image.contains_key(t)),
+        polygon.material,
+    ) {
+        (Some(t), _) => Look::Texture(t),
+        (None, Some(m)) => Look::Material(m),
+        (None, None) => Look::Semantic(scene.surfaces[polygon.surface as usize].kind),
+    }
+}
+
+/// Copies the facade textures that exist into `images`; returns scene
+/// texture index → image index.
+fn facade_images(
+    scene: &Scene,
+    images: &mut Vec<ImageDef>,
+    summary: &mut BakeSummary,
+) -> BTreeMap<u32, u32> {
+    let mut texture_image = BTreeMap::new();
+    for (ti, tex) in scene.textures.iter().enumerate() {
+        let Some(location) = tex
+            .location
+            .as_ref()
+            .filter(|_| tex.status == TextureStatus::Found)
+        else {
             continue;
         };
         match load_texture(location) {
@@ -334,69 +510,35 @@ fn export_model(
             )),
         }
     }
+    texture_image
+}
 
-    // group baked triangles by page and look
-    let mut groups: BTreeMap<(u32, Look), Primitive> = BTreeMap::new();
-    for (ti, tri) in scene.triangles.iter().enumerate() {
-        let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
-            continue;
-        };
-        let polygon = &scene.polygons[tri.polygon as usize];
-        let surface = &scene.surfaces[polygon.surface as usize];
-        let look = match (
-            polygon.texture.and_then(|t| texture_image.get(&t)),
-            polygon.material,
-        ) {
-            (Some(_), _) => Look::Texture(polygon.texture.unwrap_or_default()),
-            (None, Some(m)) => Look::Material(m),
-            (None, None) => Look::Semantic(surface.kind),
-        };
-        let prim = groups.entry((page, look)).or_default();
-        let base = prim.positions_local.len() as u32;
-        let n = polygon.normal.to_array();
-        for (k, (corner, light)) in tri.p.iter().zip(uv_light).enumerate() {
-            prim.positions_local.push(corner.to_array());
-            prim.normals_local.push(n);
-            match look {
-                Look::Texture(_) => {
-                    let uv = scene.uvs[ti][k];
-                    // CityGML and CityJSON put v = 0 at the image's bottom; glTF at the top.
-                    prim.uv0
-                        .get_or_insert_with(Vec::new)
-                        .push([uv[0], 1.0 - uv[1]]);
-                    prim.uv1.get_or_insert_with(Vec::new).push(light);
-                }
-                _ => prim.uv0.get_or_insert_with(Vec::new).push(light),
-            }
-            prim.feature_ids
-                .get_or_insert_with(Vec::new)
-                .push(surface.object);
-        }
-        prim.indices.extend([base, base + 1, base + 2]);
-    }
-
-    // one material per (page, look)
+/// Materials for the groups, features and the georeference: the model.
+fn finish_model(
+    scene: &Scene,
+    options: &BakeOptions,
+    stem: &str,
+    groups: impl Iterator<Item = (Look, Option<u32>, Primitive)>,
+    images: Vec<ImageDef>,
+    texture_image: &BTreeMap<u32, u32>,
+    summary: &BakeSummary,
+) -> ExportModel {
     let mut materials = Vec::new();
     let mut primitives = Vec::new();
-    for ((page, look), mut prim) in groups {
-        let light = Some(page);
+    for (look, light, mut prim) in groups {
+        let page = light.map_or(String::new(), |p| format!("_page_{p}"));
         let material = match look {
-            Look::Texture(t) => MaterialDef::textured(
-                &format!("texture_{t}_page_{page}"),
-                texture_image[&t],
-                light,
-            ),
+            Look::Texture(t) => {
+                MaterialDef::textured(&format!("texture_{t}{page}"), texture_image[&t], light)
+            }
             Look::Material(m) => {
                 let mat = &scene.materials[m as usize];
                 let [r, g, b] = mat.diffuse;
-                MaterialDef::untextured(
-                    &format!("material_{m}_page_{page}"),
-                    [r, g, b, 1.0 - mat.transparency],
-                    light,
-                )
+                let colour = [r, g, b, 1.0 - mat.transparency];
+                MaterialDef::untextured(&format!("material_{m}{page}"), colour, light)
             }
             Look::Semantic(kind) => MaterialDef::untextured(
-                &format!("{}_page_{page}", kind.name()),
+                &format!("{}{page}", kind.name()),
                 semantic_colour(kind),
                 light,
             ),
@@ -405,7 +547,6 @@ fn export_model(
         materials.push(material);
         primitives.push(prim);
     }
-
     let features = scene
         .objects
         .iter()
@@ -416,13 +557,28 @@ fn export_model(
         .collect();
     let mut info = BTreeMap::new();
     info.insert("sky".into(), serde_json::json!(summary.sky));
-    info.insert("rays_per_texel".into(), serde_json::json!(options.ao.rays));
-    info.insert("texel_size_m".into(), serde_json::json!(atlas.texel_size_m));
+    info.insert("rays".into(), serde_json::json!(options.ao.rays));
+    info.insert(
+        "mode".into(),
+        serde_json::json!(match options.mode {
+            Mode::Texels => "texels",
+            Mode::Vertices => "vertices",
+        }),
+    );
+    if options.mode == Mode::Texels {
+        info.insert(
+            "texel_size_m".into(),
+            serde_json::json!(summary.texel_size_m),
+        );
+    }
     info.insert(
         "occlusion".into(),
-        serde_json::json!(if relative { "relative" } else { "absolute" }),
+        serde_json::json!(match options.occlusion {
+            Occlusion::Absolute => "absolute",
+            Occlusion::Relative => "relative",
+        }),
     );
-    Ok(ExportModel {
+    ExportModel {
         name: stem.to_string(),
         origin: scene.frame.origin.to_array(),
         crs_name: scene.frame.crs.name.clone(),
@@ -436,7 +592,7 @@ fn export_model(
             version: env!("CARGO_PKG_VERSION").into(),
         },
         info,
-    })
+    }
 }
 
 /// Reads an accepted texture image (from disk or the input's zip archive).
@@ -460,19 +616,21 @@ pub fn render_summary(s: &BakeSummary) -> String {
         "  scene        {} objects, {} triangles ({} baked)",
         s.objects, s.triangles, s.baked_triangles
     );
-    let sizes: Vec<String> = s.page_sizes.iter().map(|p| format!("{p}²")).collect();
+    if s.pages > 0 {
+        let sizes: Vec<String> = s.page_sizes.iter().map(|p| format!("{p}²")).collect();
+        let _ = writeln!(
+            out,
+            "  atlas        {} charts on {} pages ({}), {:.1}% used, texel {:.3} m",
+            s.charts,
+            s.pages,
+            sizes.join(", "),
+            s.utilisation * 100.0,
+            s.texel_size_m
+        );
+    }
     let _ = writeln!(
         out,
-        "  atlas        {} charts on {} pages ({}), {:.1}% used, texel {:.3} m",
-        s.charts,
-        s.pages,
-        sizes.join(", "),
-        s.utilisation * 100.0,
-        s.texel_size_m
-    );
-    let _ = writeln!(
-        out,
-        "  bake         {} texels, {} samples, {} rays ({} per texel, {} sky)",
+        "  bake         {} texels, {} samples, {} rays ({} per texel or vertex, {} sky)",
         s.texels, s.samples, s.rays, s.rays_per_texel, s.sky
     );
     let _ = writeln!(
