@@ -100,7 +100,7 @@ pub fn bake_vertices(
             ctx.subdivide(tri.p, corners, t, max_edge_m, 0, &mut out);
             stats.triangles = out.len() as u64;
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if d % 256 == 0 {
+            if d.is_multiple_of(256) {
                 progress(d);
             }
             (out, stats)
