@@ -903,3 +903,67 @@ mod hostile {
         }
     }
 }
+
+mod dispatch {
+    use super::*;
+    use std::io::Write;
+
+    fn gzip(src: &Path, dst: &Path) {
+        let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(dst).unwrap(), flate2::Compression::fast());
+        enc.write_all(&std::fs::read(src).unwrap()).unwrap();
+        enc.finish().unwrap();
+    }
+
+    #[test]
+    fn json_and_jsonl_by_extension_gzip_or_content() {
+        let (Some(doc), Some(seq)) = (
+            data("cityjsonseq_v2.0_3dbag/3dbag_b2.city.json"),
+            data("cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl"),
+        ) else {
+            return;
+        };
+        let (plain_doc, _) = read(&doc);
+        let (plain_seq, _) = read(&seq);
+        assert_eq!(plain_doc.header.as_ref().unwrap().format, skylit_read::Format::CityJson);
+        assert_eq!(plain_seq.header.as_ref().unwrap().format, skylit_read::Format::CityJsonSeq);
+        let dir = temp_dir("dispatch");
+        for (src, name, format) in [
+            (&doc, "a.city.json.gz", skylit_read::Format::CityJson),
+            (&seq, "a.city.jsonl.gz", skylit_read::Format::CityJsonSeq),
+        ] {
+            let p = dir.join(name);
+            gzip(src, &p);
+            let (m, _) = read(&p);
+            assert_eq!(m.header.unwrap().format, format, "{name}");
+            assert_eq!(m.objects.len(), plain_doc.objects.len(), "{name}");
+        }
+        // unknown extensions: '{' means JSON, a second object line means a sequence
+        for (src, name, format) in [
+            (&doc, "a.model", skylit_read::Format::CityJson),
+            (&seq, "b.model", skylit_read::Format::CityJsonSeq),
+        ] {
+            let p = dir.join(name);
+            std::fs::copy(src, &p).unwrap();
+            assert_eq!(read(&p).0.header.unwrap().format, format, "{name}");
+        }
+        let junk = dir.join("junk.model");
+        std::fs::write(&junk, "hello").unwrap();
+        let mut m = CollectedModel::default();
+        assert!(matches!(
+            read_path(&junk, &ReadOptions::default(), &mut m),
+            Err(ReadError::UnknownFormat { .. })
+        ));
+    }
+
+    #[test]
+    fn xml_without_citygml_is_not_a_city_model() {
+        let dir = temp_dir("not-citygml");
+        let p = dir.join("x.xml");
+        std::fs::write(&p, "<html><body>hi</body></html>").unwrap();
+        let mut m = CollectedModel::default();
+        assert!(matches!(
+            read_path(&p, &ReadOptions::default(), &mut m),
+            Err(ReadError::UnknownFormat { .. })
+        ));
+    }
+}
