@@ -103,8 +103,9 @@ impl Site {
     /// two buildings of height `h` and length `len` (y from −len/2 to
     /// len/2), each max(w, h) thick, in a terrain square reaching 2 ×
     /// max(w, h) beyond them. For the infinite-canyon formulas choose
-    /// `len` ≥ 20 × max(w, h): the open ends then add about
-    /// (w h) / (π (len/2)²) per end, under 0.002 at the floor midpoint.
+    /// `len` ≥ 20 × max(w, h): sky seen through the open ends (a w × h
+    /// window at distance len/2, near the horizon) then adds about
+    /// w h² / (2π (len/2)³) per end at the floor midpoint, under 0.0002.
     /// Probes: [`street_canyon_probes`].
     pub fn street_canyon(&self, w: f64, h: f64, len: f64) -> Scene {
         let t = w.max(h);

@@ -880,6 +880,64 @@ mod real_data {
         );
     }
 
+    /// Replays a collected model into a builder with every coordinate (and
+    /// the envelope) shifted.
+    fn replay_shifted(model: &skylit_read::CollectedModel, shift: glam::DVec3) -> Scene {
+        use skylit_read::ModelSink;
+        let mut b = skylit_scene::SceneBuilder::new();
+        let mut header = model.header.clone().expect("header");
+        if let Some(e) = &mut header.envelope {
+            e.min += shift;
+            e.max += shift;
+        }
+        b.header(&header);
+        for m in &model.materials {
+            b.material(m.clone());
+        }
+        for t in &model.textures {
+            b.texture(t.clone());
+        }
+        for o in &model.objects {
+            let mut o = o.clone();
+            for p in o.surfaces.iter_mut().flat_map(|s| s.polygons.iter_mut()) {
+                for r in std::iter::once(&mut p.exterior).chain(p.interiors.iter_mut()) {
+                    r.points.iter_mut().for_each(|q| *q += shift);
+                }
+            }
+            b.object(o);
+        }
+        for l in &model.late {
+            b.late_appearance(l.clone());
+        }
+        b.finish();
+        b.build()
+    }
+
+    #[test]
+    fn real_file_at_utm_and_shifted_near_zero_gives_the_same_local_triangles() {
+        let Some(path) = data("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
+            return;
+        };
+        let mut model = skylit_read::CollectedModel::default();
+        if let Err(e) = skylit_read::read_path(&path, &ReadOptions::default(), &mut model) {
+            eprintln!("skipping: {e}");
+            return;
+        }
+        let utm = replay_shifted(&model, glam::DVec3::ZERO);
+        let near_zero = replay_shifted(&model, -glam::DVec3::new(334_000.0, 5_730_000.0, 0.0));
+        assert!(utm.frame.origin.x > 300_000.0 && near_zero.frame.origin.x.abs() < 2_000.0);
+        assert_eq!(utm.triangles.len(), near_zero.triangles.len());
+        assert!(utm.triangles.len() > 1000);
+        let mut worst = 0.0f32;
+        for (a, b) in utm.triangles.iter().zip(&near_zero.triangles) {
+            for c in 0..3 {
+                worst = worst.max((a.p[c] - b.p[c]).length());
+            }
+        }
+        eprintln!("  worst corner difference {worst} m");
+        assert!(worst < 1e-3, "{worst} m");
+    }
+
     #[test]
     fn nrw_citygml10_solids_face_outward() {
         let Some(s) = try_load("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
