@@ -93,7 +93,12 @@ pub(crate) fn build(
     let mut root = Root::default();
     let mut bin = BinBuffer::default();
 
-    // check the images and the materials' references to them
+    // check the origin, the images and the materials' references to them
+    if !model.origin.iter().all(|c| c.is_finite()) {
+        return Err(ExportError::NonFiniteOrigin {
+            origin: model.origin,
+        });
+    }
     check_images(&model.images)?;
     for (m, material) in model.materials.iter().enumerate() {
         check_material(m, material, model.images.len())?;

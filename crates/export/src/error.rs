@@ -51,6 +51,12 @@ pub enum ExportError {
         /// Vertex index.
         vertex: usize,
     },
+    /// The model's origin is NaN or infinite.
+    #[error("origin {origin:?} is not finite")]
+    NonFiniteOrigin {
+        /// The origin given.
+        origin: [f64; 3],
+    },
     /// A normal has (almost) zero length and cannot be normalised.
     #[error("primitive {primitive}: vertex {vertex}: normal has zero length")]
     ZeroNormal {

@@ -7,6 +7,8 @@
 
 use std::collections::BTreeMap;
 
+use crate::{encode_grey_png, ExportError, GreyImage, PngDepth};
+
 /// One model to write as one GLB: geometry in a local frame plus the
 /// georeference, materials, images and city objects.
 ///
@@ -70,7 +72,8 @@ pub struct Primitive {
     /// Unit vertex normals in the local frame (east, north, up).
     pub normals_local: Vec<[f32; 3]>,
     /// First texture coordinate set (glTF TEXCOORD_0): u right, v down from
-    /// the image's top-left corner.
+    /// the image's top-left corner. CityGML and CityJSON put the origin at
+    /// the bottom-left, so their coordinates enter as (s, 1 - t).
     pub uv0: Option<Vec<[f32; 2]>>,
     /// Second texture coordinate set (glTF TEXCOORD_1).
     pub uv1: Option<Vec<[f32; 2]>>,
@@ -93,7 +96,8 @@ pub struct Primitive {
 pub struct MaterialDef {
     /// Material name.
     pub name: String,
-    /// Linear RGBA base colour factor.
+    /// Linear RGBA base colour factor; written clamped to 0..=1, with
+    /// non-finite components as 1.
     pub base_color: [f32; 4],
     /// Colour texture (facade, roof photo).
     pub base_color_texture: Option<TextureRef>,
@@ -183,6 +187,23 @@ pub struct ImageDef {
     /// When set, the writer also stores `bytes` under this relative path
     /// in the GLB's folder (a path of plain names, no `..`).
     pub uri_beside: Option<String>,
+}
+
+impl ImageDef {
+    /// A grey PNG (light map) from linear values; see [`encode_grey_png`].
+    pub fn grey_png(
+        name: &str,
+        image: GreyImage<'_>,
+        depth: PngDepth,
+        uri_beside: Option<String>,
+    ) -> Result<Self, ExportError> {
+        Ok(ImageDef {
+            name: name.to_string(),
+            mime: ImageMime::Png,
+            bytes: encode_grey_png(image, depth)?,
+            uri_beside,
+        })
+    }
 }
 
 /// Image encodings glTF 2.0 core allows.

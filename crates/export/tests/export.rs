@@ -87,19 +87,16 @@ mod models {
     }
 
     /// A light-map page: a grey gradient as PNG.
-    pub fn light_map_png(size: u32, depth: PngDepth) -> Vec<u8> {
+    pub fn light_map(name: &str, size: u32, depth: PngDepth, beside: &str) -> ImageDef {
         let values: Vec<f32> = (0..size * size)
             .map(|i| 0.25 + 0.75 * (i % size) as f32 / (size - 1) as f32)
             .collect();
-        encode_grey_png(
-            GreyImage {
-                width: size,
-                height: size,
-                values: &values,
-            },
-            depth,
-        )
-        .unwrap()
+        let image = GreyImage {
+            width: size,
+            height: size,
+            values: &values,
+        };
+        ImageDef::grey_png(name, image, depth, Some(beside.into())).unwrap()
     }
 
     pub fn features(n: usize) -> Vec<Feature> {
@@ -164,18 +161,13 @@ mod models {
                     bytes: tiny_jpeg(),
                     uri_beside: None,
                 },
-                ImageDef {
-                    name: "light map 0".into(),
-                    mime: ImageMime::Png,
-                    bytes: light_map_png(16, PngDepth::Eight),
-                    uri_beside: Some("city_block_lm0.png".into()),
-                },
-                ImageDef {
-                    name: "light map 1".into(),
-                    mime: ImageMime::Png,
-                    bytes: light_map_png(8, PngDepth::Sixteen),
-                    uri_beside: Some("maps/city_block_lm1.png".into()),
-                },
+                light_map("light map 0", 16, PngDepth::Eight, "city_block_lm0.png"),
+                light_map(
+                    "light map 1",
+                    8,
+                    PngDepth::Sixteen,
+                    "maps/city_block_lm1.png",
+                ),
             ],
             features: features(70_001),
             generator: Generator::skylit_export(),
@@ -401,6 +393,17 @@ mod validator {
                     "{file}: {messages:#?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn model_without_triangles_is_valid_gltf() {
+        let dir = out_dir("validator_empty");
+        let mut model = one_triangle([0.0, 1.0, 0.0]);
+        model.primitives[0].indices.clear();
+        write_glb(&dir, "empty.glb", &model).unwrap();
+        if let Some(report) = validate(&dir.join("empty.glb")) {
+            assert_clean(&report);
         }
     }
 
@@ -807,6 +810,10 @@ mod errors {
         let mut m = one_triangle([0.0, 1.0, 0.0]);
         m.primitives[0].normals_local.pop();
         assert!(err(&m).contains("normals_local has 2 values"));
+
+        let mut m = one_triangle([0.0, 1.0, 0.0]);
+        m.origin[1] = f64::NAN;
+        assert!(err(&m).contains("origin [0.0, NaN, 0.0] is not finite"));
 
         let mut m = one_triangle([f32::NAN, 1.0, 0.0]);
         assert_eq!(
