@@ -14,7 +14,7 @@ use crate::{encode_grey_png, ExportError, GreyImage, PngDepth};
 ///
 /// Indices in the lists (`Primitive::material`, [`TextureRef::image`],
 /// `Primitive::feature_ids`) must point into the lists of the same model;
-/// the encoder checks them and reports an [`ExportError`](crate::ExportError).
+/// the encoder checks them and reports an [`ExportError`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExportModel {
     /// Name of the model, used for the glTF node and mesh.
