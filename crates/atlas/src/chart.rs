@@ -25,7 +25,7 @@ use glam::{Vec2, Vec3};
 use skylit_read::SurfaceType;
 use skylit_scene::Scene;
 
-use crate::geom2::min_area_rect_axis;
+use crate::geom2::{min_area_rect_axis, triangles_overlap};
 use crate::{AtlasOptions, AtlasWarning};
 
 /// Building facets join a chart only when their normals differ by at most this (degrees).
@@ -41,10 +41,10 @@ pub const WALL_MAX_NZ: f32 = 0.5;
 
 /// One chart: triangles of one surface, projected onto one plane, placed on a page.
 ///
-/// Plane coordinates of a point p are `a = (p - origin)·axis_u`,
-/// `b = (p - origin)·axis_v` (metres, both ≥ 0 on the chart); chart texel
-/// coordinates are `a / texel_size_m + 0.5` (same for b), so every texel the
-/// chart's triangles touch lies in `0..size`.
+/// Plane coordinates of a point p are `a = (p - origin)·axis_u - plane_offset_m[0]`,
+/// `b = (p - origin)·axis_v - plane_offset_m[1]` (metres, 0 ≤ a ≤ extent on
+/// the chart); chart texel coordinates are `a / texel_m[0] + 0.5` (same for
+/// b), so every texel the chart's triangles touch lies in `0..size`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
     /// Index into `Scene::objects`.
@@ -53,8 +53,10 @@ pub struct Chart {
     pub surface: u32,
     /// Indices into `Scene::triangles`, ascending.
     pub triangles: Vec<u32>,
-    /// A point of the projection plane where a = b = 0 (local metres).
+    /// A vertex of the chart (local metres) that plane coordinates start from.
     pub origin: Vec3,
+    /// Subtracted from the plane coordinates so that the chart starts at 0.
+    pub plane_offset_m: [f32; 2],
     /// Unit u axis in the local frame.
     pub axis_u: Vec3,
     /// Unit v axis in the local frame.
@@ -66,8 +68,9 @@ pub struct Chart {
     /// Nominal texel size of this chart (metres): the atlas's, or coarser
     /// for a chart larger than a page.
     pub texel_size_m: f32,
-    /// Texel size along u and v (metres), at most `texel_size_m`: texels are
-    /// stretched by up to 3 texels a side so the chart fills its slot.
+    /// Texel size along u and v (metres), between half and all of
+    /// `texel_size_m`: a chart gets up to 3 more texels a side so that it
+    /// fills its block-rounded slot.
     pub texel_m: [f32; 2],
     /// Texels the chart may touch, along u and v.
     pub size: [u32; 2],
@@ -86,7 +89,7 @@ impl Chart {
     /// Plane coordinates (metres) of a local point.
     pub fn plane_coords(&self, p_local: Vec3) -> Vec2 {
         let d = p_local - self.origin;
-        Vec2::new(d.dot(self.axis_u), d.dot(self.axis_v))
+        Vec2::new(d.dot(self.axis_u), d.dot(self.axis_v)) - Vec2::from(self.plane_offset_m)
     }
 
     /// Chart texel coordinates (texel i spans i..i+1) of a local point.
@@ -135,10 +138,76 @@ pub(crate) fn build_charts(
     let adjacency = facet_adjacency(scene, &facets);
     let max_extent_m = (options.page_size / 4) as f32 * texel_estimate_m;
     let groups = grow_regions(scene, &facets, &adjacency, max_extent_m);
-    groups
-        .into_iter()
-        .map(|g| make_chart(scene, &facets, &g))
-        .collect()
+    let mut charts = Vec::with_capacity(groups.len());
+    for g in groups {
+        let chart = make_chart(scene, &facets, &g);
+        split_overlaps(scene, chart, &mut charts, warnings);
+    }
+    charts
+}
+
+/// Pushes `chart`, or, when two of its triangles overlap in the plane (a
+/// folded or self-overlapping polygon, duplicated faces), several charts
+/// whose triangles do not overlap, with a warning.
+fn split_overlaps(
+    scene: &Scene,
+    chart: Chart,
+    out: &mut Vec<Chart>,
+    warnings: &mut Vec<AtlasWarning>,
+) {
+    let q: Vec<[Vec2; 3]> = chart
+        .triangles
+        .iter()
+        .map(|&t| scene.triangles[t as usize].p.map(|p| chart.plane_coords(p)))
+        .collect();
+    let boxes: Vec<(Vec2, Vec2)> = q
+        .iter()
+        .map(|t| (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
+        .collect();
+    let hit = |i: usize, j: usize| {
+        let (a, b) = (boxes[i], boxes[j]);
+        a.0.cmplt(b.1).all() && b.0.cmplt(a.1).all() && triangles_overlap(&q[i], &q[j])
+    };
+    // sweep along u for any overlapping pair
+    let mut order: Vec<usize> = (0..q.len()).collect();
+    order.sort_by(|&a, &b| boxes[a].0.x.total_cmp(&boxes[b].0.x).then(a.cmp(&b)));
+    let mut open: Vec<usize> = Vec::new();
+    let mut any = false;
+    'sweep: for &i in &order {
+        open.retain(|&j| boxes[j].1.x > boxes[i].0.x);
+        for &j in &open {
+            if hit(i, j) {
+                any = true;
+                break 'sweep;
+            }
+        }
+        open.push(i);
+    }
+    if !any {
+        out.push(chart);
+        return;
+    }
+    // greedy: each triangle joins the first part it does not overlap
+    let mut parts: Vec<Vec<usize>> = Vec::new();
+    for i in 0..q.len() {
+        match parts.iter_mut().find(|p| p.iter().all(|&j| !hit(i, j))) {
+            Some(p) => p.push(i),
+            None => parts.push(vec![i]),
+        }
+    }
+    warnings.push(AtlasWarning::OverlappingTriangles {
+        object: scene
+            .objects
+            .get(chart.object as usize)
+            .map(|o| o.id.clone())
+            .unwrap_or_default(),
+        triangles: chart.triangles.len() as u32,
+        charts: parts.len() as u32,
+    });
+    for p in parts {
+        let tris: Vec<u32> = p.iter().map(|&i| chart.triangles[i]).collect();
+        out.push(frame_chart(scene, tris, chart.normal, chart.surface));
+    }
 }
 
 /// Collect facets: whole polygons of building surfaces, single triangles of relief.
@@ -434,6 +503,11 @@ fn make_chart(scene: &Scene, facets: &[Facet], group: &[u32]) -> Chart {
         .flat_map(|&f| facets[f as usize].triangles.iter().copied())
         .collect();
     triangles.sort_unstable();
+    frame_chart(scene, triangles, normal, first.surface)
+}
+
+/// Builds a chart over `triangles` projected along `normal`: axes, origin, extent.
+fn frame_chart(scene: &Scene, triangles: Vec<u32>, normal: Vec3, surface: u32) -> Chart {
     let (mut u, mut v) = seed_axes(normal);
     let pts = |u: Vec3, v: Vec3| -> Vec<Vec2> {
         triangles
@@ -468,26 +542,20 @@ fn make_chart(scene: &Scene, facets: &[Facet], group: &[u32]) -> Chart {
             hi = hi.max(p);
         }
     }
-    let offset_n: f32 = {
-        let (mut s, mut w) = (0.0f32, 0.0f32);
-        for &t in &triangles {
-            let p = scene.triangles[t as usize].p;
-            let a = (p[1] - p[0]).cross(p[2] - p[0]).length().max(1e-9);
-            s += ((p[0] + p[1] + p[2]) / 3.0).dot(normal) * a;
-            w += a;
-        }
-        s / w
-    };
-    let surface = first.surface;
-    Chart {
+    // plane coordinates are measured from a vertex of the chart: differences
+    // of nearby f32 points are exact, so scenes far from their local origin
+    // keep sub-millimetre chart coordinates
+    let origin = scene.triangles[triangles[0] as usize].p[0];
+    let mut chart = Chart {
         object: scene.surfaces[surface as usize].object,
         surface,
         triangles,
-        origin: u * lo.x + v * lo.y + normal * offset_n,
+        origin,
+        plane_offset_m: [0.0; 2],
         axis_u: u,
         axis_v: v,
         normal,
-        extent_m: [(hi - lo).x.max(0.0), (hi - lo).y.max(0.0)],
+        extent_m: [0.0; 2],
         texel_size_m: 0.0,
         texel_m: [0.0; 2],
         size: [0, 0],
@@ -495,5 +563,16 @@ fn make_chart(scene: &Scene, facets: &[Facet], group: &[u32]) -> Chart {
         offset: [0, 0],
         slot: [0; 4],
         covered_texels: 0,
+    };
+    let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
+    for &t in &chart.triangles {
+        for p in scene.triangles[t as usize].p {
+            let q = chart.plane_coords(p);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
     }
+    chart.plane_offset_m = [lo.x, lo.y];
+    chart.extent_m = [(hi.x - lo.x).max(0.0), (hi.y - lo.y).max(0.0)];
+    chart
 }

@@ -72,6 +72,35 @@ pub(crate) fn min_area_rect_axis(points: &[Vec2]) -> Vec2 {
     best.1
 }
 
+/// True when two triangles share interior area (overlap deeper than 0.1 mm);
+/// triangles that only touch along an edge or at a corner do not overlap,
+/// nor do triangles without area.
+pub(crate) fn triangles_overlap(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
+    const EPS_M: f32 = 1e-4;
+    for t in [a, b] {
+        if cross2(t[0], t[1], t[2]).abs() < 1e-10 {
+            return false;
+        }
+    }
+    for t in [a, b] {
+        for i in 0..3 {
+            let Some(n) = (t[(i + 1) % 3] - t[i]).perp().try_normalize() else {
+                continue;
+            };
+            let span = |u: &[Vec2; 3]| {
+                u.iter()
+                    .fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.dot(n)), hi.max(p.dot(n))))
+            };
+            let (alo, ahi) = span(a);
+            let (blo, bhi) = span(b);
+            if ahi <= blo + EPS_M || bhi <= alo + EPS_M {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 /// Barycentric weights of `p` in triangle `t`; `None` when it has no area.
 pub(crate) fn barycentric(t: &[Vec2; 3], p: Vec2) -> Option<[f32; 3]> {
     let d = cross2(t[0], t[1], t[2]);
@@ -125,6 +154,19 @@ mod tests {
         let pts = [Vec2::ZERO, u * 10.0, u * 10.0 + v * 3.0, v * 3.0];
         let axis = min_area_rect_axis(&pts);
         assert!(axis.dot(u).abs() > 0.9999 || axis.dot(v).abs() > 0.9999);
+    }
+
+    #[test]
+    fn triangles_sharing_an_edge_do_not_overlap_but_folded_ones_do() {
+        let a = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::new(0.0, 2.0)];
+        let b = [Vec2::new(2.0, 0.0), Vec2::new(2.0, 2.0), Vec2::new(0.0, 2.0)];
+        assert!(!triangles_overlap(&a, &b));
+        let folded = [Vec2::new(2.0, 0.0), Vec2::new(0.5, 0.5), Vec2::new(0.0, 2.0)];
+        assert!(triangles_overlap(&a, &folded));
+        let v = Vec2::new;
+        let a = [v(0.5, 1.8076923), v(187.5, 0.8846154), v(37.899982, 0.5)].map(|p| p * 0.1);
+        let b = [v(37.899982, 0.5), v(187.5, 0.8846154), v(75.29999, 3.5)].map(|p| p * 0.1);
+        assert!(triangles_overlap(&a, &b), "slivers folded over a shared edge");
     }
 
     #[test]

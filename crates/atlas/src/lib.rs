@@ -104,6 +104,16 @@ pub enum AtlasWarning {
         /// The chart's texel size (metres).
         texel_size_m: f32,
     },
+    /// Triangles of one chart overlapped in its plane (a folded or
+    /// self-overlapping polygon, a duplicated face); the chart was split.
+    OverlappingTriangles {
+        /// The object's id.
+        object: String,
+        /// Triangles of the chart before the split.
+        triangles: u32,
+        /// Charts it became.
+        charts: u32,
+    },
     /// Triangle indices of a polygon pointed outside the scene's triangles.
     BadTriangleRange {
         /// Index into `Scene::polygons`.
@@ -130,6 +140,15 @@ impl std::fmt::Display for AtlasWarning {
             } => write!(
                 f,
                 "object {object}: chart {chart} larger than a page; texel size {texel_size_m:.3} m"
+            ),
+            AtlasWarning::OverlappingTriangles {
+                object,
+                triangles,
+                charts,
+            } => write!(
+                f,
+                "object {object}: {triangles} triangles overlap in their plane; split into \
+                 {charts} charts"
             ),
             AtlasWarning::BadTriangleRange { polygon } => {
                 write!(f, "polygon {polygon}: triangle range outside the scene")

@@ -149,7 +149,8 @@ pub(crate) fn apply(
             c.size[k] = size[k];
             if s > size[k] && e > 0.0 {
                 let tk = e / (s - 1) as f32;
-                if (e / tk + 0.5).floor() as u32 + 1 == s && tk <= tc {
+                // at most 2× finer, so slivers stay slivers in texel space
+                if (e / tk + 0.5).floor() as u32 + 1 == s && tk <= tc && tk >= 0.5 * tc {
                     c.texel_m[k] = tk;
                     c.size[k] = s;
                 }

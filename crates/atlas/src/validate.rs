@@ -162,7 +162,8 @@ impl Atlas {
         // UVs inside their chart, and no texel centre inside two triangles
         for (ci, c) in self.charts.iter().enumerate() {
             let size = self.pages[c.page as usize].size as f32;
-            let eps = 1e-3;
+            // f32 local coordinates of a few km carry ~0.1 mm of rounding
+            let eps = 1e-2;
             let (x0, y0) = (c.offset[0] as f32, c.offset[1] as f32);
             let (x1, y1) = (x0 + c.size[0] as f32, y0 + c.size[1] as f32);
             for &t in &c.triangles {
@@ -188,7 +189,7 @@ impl Atlas {
     fn assert_chart_injective(&self, scene: &Scene, ci: usize) {
         let c = &self.charts[ci];
         let (w, h) = (c.size[0] as usize, c.size[1] as usize);
-        let mut hits = vec![0u8; w * h];
+        let mut hits = vec![u32::MAX; w * h];
         for &t in &c.triangles {
             let q = scene.triangles[t as usize]
                 .p
@@ -211,11 +212,12 @@ impl Atlas {
                     };
                     // strictly inside, by a margin: shared edges are not overlaps
                     if b.iter().all(|&v| v > 1e-3) {
-                        hits[y * w + x] += 1;
+                        let other = hits[y * w + x];
                         assert!(
-                            hits[y * w + x] < 2,
-                            "chart {ci}: two triangles cover texel ({x}, {y})"
+                            other == u32::MAX,
+                            "chart {ci}: triangles {other} and {t} cover texel ({x}, {y})"
                         );
+                        hits[y * w + x] = t;
                     }
                 }
             }

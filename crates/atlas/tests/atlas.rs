@@ -758,3 +758,100 @@ mod bench_city {
         assert!(st.utilisation >= 0.70, "utilisation {:.3}", st.utilisation);
     }
 }
+
+mod real_data {
+    use std::path::{Path, PathBuf};
+    use std::time::Instant;
+
+    use skylit_atlas::{Atlas, AtlasOptions};
+
+    use crate::scenes::data_dir;
+
+    fn model_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        let mut entries: Vec<PathBuf> = entries.flatten().map(|e| e.path()).collect();
+        entries.sort();
+        for p in entries {
+            let name = p.file_name().unwrap_or_default().to_string_lossy().to_lowercase();
+            if p.is_dir() {
+                model_files(&p, out);
+            } else if [".gml", ".xml", ".json", ".jsonl", ".zip", ".gz"]
+                .iter()
+                .any(|e| name.ends_with(e))
+            {
+                out.push(p);
+            }
+        }
+    }
+
+    /// Loads a model with the scene builder; `None` (with a note) when the
+    /// reader cannot read it yet.
+    fn load(path: &Path) -> Option<skylit_scene::Scene> {
+        match skylit_scene::load(&[path.to_path_buf()], &Default::default()) {
+            Ok((scene, _)) => Some(scene),
+            Err(e) => {
+                eprintln!("note: {} not loaded: {e}", path.display());
+                None
+            }
+        }
+    }
+
+    #[test]
+    fn every_shared_dataset_makes_a_valid_atlas() {
+        let root = data_dir().join("data");
+        let mut files = Vec::new();
+        model_files(&root, &mut files);
+        if files.is_empty() {
+            eprintln!("note: no shared data at {}; skipped", root.display());
+            return;
+        }
+        let mut checked = 0;
+        for f in &files {
+            let Some(scene) = load(f) else { continue };
+            let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+            atlas.assert_no_overlap(&scene);
+            let st = atlas.stats();
+            eprintln!(
+                "{}: {} triangles, {} charts, {} pages (last {}), texel {:.3} m, utilisation {:.1} %, {} warnings",
+                f.strip_prefix(&root).unwrap_or(f).display(),
+                scene.triangles.len(),
+                st.charts,
+                st.pages,
+                atlas.pages.last().map_or(0, |p| p.size),
+                st.texel_size_m,
+                st.utilisation * 100.0,
+                atlas.warnings.len(),
+            );
+            checked += 1;
+        }
+        eprintln!("{checked} of {} shared models checked", files.len());
+    }
+
+    #[test]
+    fn bench_city_through_the_scene_builder_makes_a_valid_atlas() {
+        let path = data_dir().join("bench/city.gml");
+        if !path.exists() {
+            eprintln!("note: {} missing; skipped", path.display());
+            return;
+        }
+        let Some(scene) = load(&path) else { return };
+        let t0 = Instant::now();
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        let dt = t0.elapsed();
+        atlas.assert_no_overlap(&scene);
+        let st = atlas.stats();
+        eprintln!(
+            "bench city (scene::load): {} triangles, {} charts, {} pages, texel {:.3} m, \
+             utilisation {:.1} %, build {:.0} ms",
+            scene.triangles.len(),
+            st.charts,
+            st.pages,
+            st.texel_size_m,
+            st.utilisation * 100.0,
+            dt.as_secs_f64() * 1e3
+        );
+        assert!(st.utilisation >= 0.70, "utilisation {:.3}", st.utilisation);
+    }
+}
