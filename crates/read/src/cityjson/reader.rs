@@ -108,6 +108,26 @@ impl<'r> ObjectReader<'r> {
         });
     }
 
+    /// Records a problem of one object.
+    fn problem(&mut self, level: Level, kind: &'static str, info: &ObjectInfo, message: String) {
+        self.report(level, kind, Some(info.id), info.line, message);
+    }
+
+    /// Counts something deliberately skipped or repaired; only the first
+    /// occurrence of a kind builds its message.
+    fn note(&mut self, kind: &'static str, info: &ObjectInfo, message: impl FnOnce() -> String) {
+        let file = &self.ctx.file;
+        self.diagnostics.count(Level::Info, kind, 1, || Diagnostic {
+            level: Level::Info,
+            kind,
+            file: file.clone(),
+            line: info.line,
+            column: None,
+            object: Some(info.id.to_string()),
+            message: message(),
+        });
+    }
+
     /// Builds one city object and hands it to the sink. `parent_hint` is
     /// the parent known from another object's `children`.
     pub fn emit(
@@ -118,28 +138,19 @@ impl<'r> ObjectReader<'r> {
         scope: &mut Scope,
         sink: &mut dyn ModelSink,
     ) {
-        let line = scope.line;
-        // extension types (+NoiseBuilding) are outside what skylit knows
-        if object.kind.starts_with('+') {
-            let (file, kind) = (self.ctx.file.clone(), object.kind.to_string());
-            self.diagnostics
-                .count(Level::Info, "extension-object-skipped", 1, || Diagnostic {
-                    level: Level::Info,
-                    kind: "extension-object-skipped",
-                    file,
-                    line,
-                    column: None,
-                    object: Some(id.to_string()),
-                    message: format!("extension object type {kind} skipped"),
-                });
-            return;
-        }
-
         let info = ObjectInfo {
             id,
             kind: &object.kind,
-            line,
+            line: scope.line,
         };
+        // extension types (+NoiseBuilding) are outside what skylit knows
+        if object.kind.starts_with('+') {
+            let kind = &object.kind;
+            self.note("extension-object-skipped", &info, || {
+                format!("extension object type {kind} skipped")
+            });
+            return;
+        }
         let mut surfaces = Vec::new();
         for raw_geometry in object.geometry.iter().flatten() {
             self.add_geometry(&mut surfaces, raw_geometry, &info, scope, sink);
@@ -156,7 +167,7 @@ impl<'r> ObjectReader<'r> {
             parent,
             surfaces,
             lods_present: Vec::new(),
-            line: line.unwrap_or(1),
+            line: info.line.unwrap_or(1),
         };
         city_object.select_lod(self.options.lod);
         sink.object(city_object);
@@ -188,13 +199,7 @@ impl<'r> ObjectReader<'r> {
                         reference.0,
                         vertices.len()
                     );
-                    self.report(
-                        Level::Error,
-                        "vertex-index-out-of-range",
-                        Some(info.id),
-                        info.line,
-                        msg,
-                    );
+                    self.problem(Level::Error, "vertex-index-out-of-range", info, msg);
                     return;
                 };
                 // Take the templates out while their surfaces are added, so
@@ -211,52 +216,26 @@ impl<'r> ObjectReader<'r> {
                     }
                     Some(Err(why)) => {
                         let msg = format!("geometry template {template}: {why}");
-                        self.report(
-                            Level::Error,
-                            "geometry-malformed",
-                            Some(info.id),
-                            info.line,
-                            msg,
-                        );
+                        self.problem(Level::Error, "geometry-malformed", info, msg);
                     }
                     None => {
                         let msg = format!(
                             "GeometryInstance names template {template}, the file has {}",
                             templates.geometries.len()
                         );
-                        self.report(
-                            Level::Error,
-                            "template-index-out-of-range",
-                            Some(info.id),
-                            info.line,
-                            msg,
-                        );
+                        self.problem(Level::Error, "template-index-out-of-range", info, msg);
                     }
                 }
                 self.templates = templates;
             }
             Ok(Geometry::NoSurfaces(kind)) => {
-                let (file, id, line) = (self.ctx.file.clone(), info.id.to_string(), info.line);
-                self.diagnostics
-                    .count(Level::Info, "geometry-without-surfaces", 1, || Diagnostic {
-                        level: Level::Info,
-                        kind: "geometry-without-surfaces",
-                        file,
-                        line,
-                        column: None,
-                        object: Some(id),
-                        message: format!("{kind} has no surfaces to bake; skipped"),
-                    });
+                self.note("geometry-without-surfaces", info, || {
+                    format!("{kind} has no surfaces to bake; skipped")
+                });
             }
             Err(e) => {
                 let msg = format!("geometry skipped: {}", e.0);
-                self.report(
-                    Level::Error,
-                    "geometry-malformed",
-                    Some(info.id),
-                    info.line,
-                    msg,
-                );
+                self.problem(Level::Error, "geometry-malformed", info, msg);
             }
         }
     }
@@ -274,20 +253,14 @@ impl<'r> ObjectReader<'r> {
     ) {
         let Some(lod) = g.lod else {
             let msg = "geometry has no lod; skipped".to_string();
-            self.report(Level::Error, "lod-missing", Some(info.id), info.line, msg);
+            self.problem(Level::Error, "lod-missing", info, msg);
             return;
         };
         if g.misaligned_values > 0 {
             let msg = "semantic or appearance values do not line up with the boundaries; \
                        the missing entries are taken as null"
                 .to_string();
-            self.report(
-                Level::Warning,
-                "values-misaligned",
-                Some(info.id),
-                info.line,
-                msg,
-            );
+            self.problem(Level::Warning, "values-misaligned", info, msg);
         }
 
         // pick the theme's per-polygon materials and textures
@@ -331,13 +304,7 @@ impl<'r> ObjectReader<'r> {
                 polygon.material = appearance.material(m, &theme, &mut self.registry, sink);
                 if polygon.material.is_none() {
                     let msg = format!("material {m} does not exist");
-                    self.report(
-                        Level::Warning,
-                        "material-index-out-of-range",
-                        Some(info.id),
-                        info.line,
-                        msg,
-                    );
+                    self.problem(Level::Warning, "material-index-out-of-range", info, msg);
                 }
             }
             let (slot, kind) = self.semantic_slot(g, p, default_kind, info);
@@ -369,36 +336,17 @@ impl<'r> ObjectReader<'r> {
         match g.semantic_types.get(s as usize) {
             Some(Semantic::Known(kind)) => (s as usize, *kind),
             Some(Semantic::Unknown(name)) => {
-                let (file, id, line, name) = (
-                    self.ctx.file.clone(),
-                    info.id.to_string(),
-                    info.line,
-                    name.clone(),
-                );
-                self.diagnostics
-                    .count(Level::Info, "semantic-type-unknown", 1, || Diagnostic {
-                        level: Level::Info,
-                        kind: "semantic-type-unknown",
-                        file,
-                        line,
-                        column: None,
-                        object: Some(id),
-                        message: format!(
-                            "semantic surface type {name} is unknown; taken as {}",
-                            default_kind.name()
-                        ),
-                    });
+                self.note("semantic-type-unknown", info, || {
+                    format!(
+                        "semantic surface type {name} is unknown; taken as {}",
+                        default_kind.name()
+                    )
+                });
                 (s as usize, default_kind)
             }
             None => {
                 let msg = format!("semantic value {s} is out of range ({} surfaces)", untyped);
-                self.report(
-                    Level::Warning,
-                    "semantic-index-out-of-range",
-                    Some(info.id),
-                    info.line,
-                    msg,
-                );
+                self.problem(Level::Warning, "semantic-index-out-of-range", info, msg);
                 (untyped, default_kind)
             }
         }
@@ -418,13 +366,7 @@ impl<'r> ObjectReader<'r> {
         let mut kept = Vec::with_capacity(rings.len());
         if rings.is_empty() {
             let msg = "polygon has no rings".to_string();
-            self.report(
-                Level::Error,
-                "ring-too-few-points",
-                Some(info.id),
-                info.line,
-                msg,
-            );
+            self.problem(Level::Error, "ring-too-few-points", info, msg);
             return None;
         }
         for (r, ring) in rings.iter().enumerate() {
@@ -432,13 +374,7 @@ impl<'r> ObjectReader<'r> {
                 Ok(p) => p,
                 Err(RingProblem::TooFewPoints(n)) if r > 0 => {
                     let msg = format!("hole has {n} distinct vertices, needs 3; hole dropped");
-                    self.report(
-                        Level::Warning,
-                        "hole-too-few-points",
-                        Some(info.id),
-                        info.line,
-                        msg,
-                    );
+                    self.problem(Level::Warning, "hole-too-few-points", info, msg);
                     continue;
                 }
                 Err(problem) => {
@@ -460,26 +396,14 @@ impl<'r> ObjectReader<'r> {
                             format!("vertex {p} is not finite; polygon skipped"),
                         ),
                     };
-                    self.report(Level::Error, kind, Some(info.id), info.line, msg);
+                    self.problem(Level::Error, kind, info, msg);
                     return None;
                 }
             };
             if dropped_closing {
-                let (file, id, line) = (self.ctx.file.clone(), info.id.to_string(), info.line);
-                self.diagnostics
-                    .count(Level::Info, "ring-closing-point-removed", 1, || {
-                        Diagnostic {
-                            level: Level::Info,
-                            kind: "ring-closing-point-removed",
-                            file,
-                            line,
-                            column: None,
-                            object: Some(id),
-                            message:
-                                "ring repeats its first vertex at the end; the repeat was dropped"
-                                    .into(),
-                        }
-                    });
+                self.note("ring-closing-point-removed", info, || {
+                    "ring repeats its first vertex at the end; the repeat was dropped".into()
+                });
             }
             let ring = Ring {
                 id: None,
@@ -530,13 +454,7 @@ impl<'r> ObjectReader<'r> {
                     rings[k.index].len(),
                     ids.len()
                 );
-                self.report(
-                    Level::Warning,
-                    "texture-coords-mismatch",
-                    Some(info.id),
-                    info.line,
-                    msg,
-                );
+                self.problem(Level::Warning, "texture-coords-mismatch", info, msg);
                 return;
             }
             let uv: Option<Vec<[f32; 2]>> = ids
@@ -549,13 +467,7 @@ impl<'r> ObjectReader<'r> {
                     k.index,
                     appearance.uv.len()
                 );
-                self.report(
-                    Level::Warning,
-                    "texture-coords-mismatch",
-                    Some(info.id),
-                    info.line,
-                    msg,
-                );
+                self.problem(Level::Warning, "texture-coords-mismatch", info, msg);
                 return;
             };
             if k.dropped_closing {
@@ -571,13 +483,7 @@ impl<'r> ObjectReader<'r> {
         };
         let Some(id) = appearance.texture(texture, theme, &mut env, sink) else {
             let msg = format!("texture {texture} does not exist; polygon left untextured");
-            self.report(
-                Level::Warning,
-                "texture-index-out-of-range",
-                Some(info.id),
-                info.line,
-                msg,
-            );
+            self.problem(Level::Warning, "texture-index-out-of-range", info, msg);
             return;
         };
         polygon.texture = Some(id);
