@@ -85,7 +85,7 @@ pub struct Written {
 /// and each image with `uri_beside` as `dir/<uri_beside>`.
 pub fn write_glb(dir: &Path, file_name: &str, model: &ExportModel) -> Result<Written, ExportError> {
     let glb_path = path_inside(dir, file_name)?;
-    let beside = beside_paths(dir, model)?;
+    let beside = beside_paths(dir, model, &[&glb_path])?;
     let doc = build(model, ImagePlacement::Embedded, None)?;
     let glb = glb_from_document(&doc)?;
 
@@ -102,7 +102,7 @@ pub fn write_gltf(dir: &Path, stem: &str, model: &ExportModel) -> Result<Written
     let gltf_path = path_inside(dir, &format!("{stem}.gltf"))?;
     let bin_name = format!("{stem}.bin");
     let bin_path = path_inside(dir, &bin_name)?;
-    let beside = beside_paths(dir, model)?;
+    let beside = beside_paths(dir, model, &[&gltf_path, &bin_path])?;
     let bin_uri = uri_escape(
         bin_path
             .file_name()
@@ -121,19 +121,31 @@ pub fn write_gltf(dir: &Path, stem: &str, model: &ExportModel) -> Result<Written
     Ok(written)
 }
 
-/// Checks every `uri_beside` before anything is written.
-fn beside_paths(dir: &Path, model: &ExportModel) -> Result<Vec<Option<PathBuf>>, ExportError> {
-    model
-        .images
-        .iter()
-        .map(|image| {
-            image
-                .uri_beside
-                .as_deref()
-                .map(|n| path_inside(dir, n))
-                .transpose()
-        })
-        .collect()
+/// Checks every `uri_beside` before anything is written: inside `dir`,
+/// and no two files (images or the document's own `taken` files) on one path.
+fn beside_paths(
+    dir: &Path,
+    model: &ExportModel,
+    taken: &[&Path],
+) -> Result<Vec<Option<PathBuf>>, ExportError> {
+    let mut used: Vec<PathBuf> = taken.iter().map(|p| p.to_path_buf()).collect();
+    let mut out = Vec::with_capacity(model.images.len());
+    for image in &model.images {
+        let Some(name) = image.uri_beside.as_deref() else {
+            out.push(None);
+            continue;
+        };
+        let path = path_inside(dir, name)?;
+        if used.contains(&path) {
+            return Err(ExportError::BadOutputName {
+                name: name.to_string(),
+                reason: "is already used by another output file",
+            });
+        }
+        used.push(path.clone());
+        out.push(Some(path));
+    }
+    Ok(out)
 }
 
 fn write_images_beside(

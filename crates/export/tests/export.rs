@@ -367,6 +367,7 @@ mod validator {
         }
     }
 
+    #[cfg(unix)]
     #[test]
     fn validator_script_loads_nothing_from_outside_the_files_folder() {
         let dir = out_dir("validator_confined");
@@ -758,6 +759,18 @@ mod files {
         let err = write_glb(&dir, "m.glb", &model).unwrap_err();
         assert!(matches!(err, ExportError::BadOutputName { .. }), "{err}");
         assert!(write_glb(&dir, "../m.glb", &city_block()).is_err());
+        let mut model = city_block();
+        model.images[1].uri_beside = Some("m.glb".into());
+        assert!(
+            write_glb(&dir, "m.glb", &model).is_err(),
+            "image onto the GLB"
+        );
+        let mut model = city_block();
+        model.images[2].uri_beside = model.images[1].uri_beside.clone();
+        assert!(
+            write_glb(&dir, "m.glb", &model).is_err(),
+            "two images, one file"
+        );
         assert!(walk(&dir).is_empty(), "nothing written");
     }
 
