@@ -109,8 +109,31 @@ fn write_big(src: &Path, dst: &Path, min_bytes: u64) -> std::io::Result<u64> {
     Ok(written + tail.len() as u64)
 }
 
+/// Reads the big file in this (child) process and prints the numbers, so
+/// the peak memory is the reader's alone.
+fn read_big(path: &Path) {
+    let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let (mbs, cpu_mbs, bytes, sink) = timed_read(path);
+    let peak = peak_rss_kb().unwrap_or(0);
+    println!(
+        "big file {:.0} MB: {mbs:.0} MB/s wall clock, {cpu_mbs:.0} MB per CPU second, one thread; \
+         {} objects, {} polygons, {} vertices; peak RSS {:.1} MB = {:.3} of the file size",
+        size as f64 / 1e6,
+        sink.objects,
+        sink.polygons,
+        sink.vertices,
+        peak as f64 / 1e3,
+        peak as f64 * 1e3 / bytes as f64
+    );
+}
+
 fn main() {
-    let big = std::env::args().any(|a| a == "--big");
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--read-big") {
+        read_big(Path::new(&args[i + 1]));
+        return;
+    }
+    let big = args.iter().any(|a| a == "--big");
     let src = london();
     if !src.exists() {
         eprintln!("skipping: {} is missing", src.display());
@@ -118,19 +141,14 @@ fn main() {
     }
     if big {
         let dst = std::env::temp_dir().join("skylit_bench_big.gml");
-        let size = write_big(&src, &dst, 500_000_000).expect("write big file");
-        let (mbs, cpu_mbs, bytes, sink) = timed_read(&dst);
-        let peak = peak_rss_kb().unwrap_or(0);
-        println!(
-            "big file {:.0} MB: {mbs:.0} MB/s wall clock, {cpu_mbs:.0} MB per CPU second, one thread; \
-             {} objects, {} polygons, {} vertices; peak RSS {:.1} MB = {:.3} of the file size",
-            size as f64 / 1e6,
-            sink.objects,
-            sink.polygons,
-            sink.vertices,
-            peak as f64 / 1e3,
-            peak as f64 * 1e3 / bytes as f64
-        );
+        write_big(&src, &dst, 500_000_000).expect("write big file");
+        let exe = std::env::current_exe().expect("own path");
+        let status = std::process::Command::new(exe)
+            .arg("--read-big")
+            .arg(&dst)
+            .status()
+            .expect("run the reading child");
+        assert!(status.success());
         let _ = std::fs::remove_file(&dst);
         return;
     }
