@@ -67,6 +67,30 @@ enum RingProblem {
     TooFewPoints(usize),
 }
 
+impl RingProblem {
+    /// The diagnostic kind and message for a ring that costs its polygon.
+    fn describe(&self) -> (&'static str, String) {
+        match *self {
+            RingProblem::TooFewPoints(n) => (
+                "ring-too-few-points",
+                format!("ring has {n} distinct vertices, needs 3; polygon skipped"),
+            ),
+            RingProblem::IndexOutOfRange(i) if i == Idx::INVALID.0 => (
+                "vertex-index-out-of-range",
+                "ring has a vertex index that is no unsigned integer; polygon skipped".into(),
+            ),
+            RingProblem::IndexOutOfRange(i) => (
+                "vertex-index-out-of-range",
+                format!("vertex index {i} is out of range; polygon skipped"),
+            ),
+            RingProblem::NotFinite(p) => (
+                "coordinate-not-finite",
+                format!("vertex {p} is not finite; polygon skipped"),
+            ),
+        }
+    }
+}
+
 /// A ring that was kept: which one of the polygon's rings, and whether its
 /// repeated closing point was dropped (its uv must be dropped too).
 #[derive(Clone, Copy)]
@@ -378,24 +402,7 @@ impl<'r> ObjectReader<'r> {
                     continue;
                 }
                 Err(problem) => {
-                    let (kind, msg) = match problem {
-                        RingProblem::TooFewPoints(n) => (
-                            "ring-too-few-points",
-                            format!("ring has {n} distinct vertices, needs 3; polygon skipped"),
-                        ),
-                        RingProblem::IndexOutOfRange(i) => (
-                            "vertex-index-out-of-range",
-                            if i == Idx::INVALID.0 {
-                                "ring has a vertex index that is no unsigned integer; polygon skipped".to_string()
-                            } else {
-                                format!("vertex index {i} is out of range; polygon skipped")
-                            },
-                        ),
-                        RingProblem::NotFinite(p) => (
-                            "coordinate-not-finite",
-                            format!("vertex {p} is not finite; polygon skipped"),
-                        ),
-                    };
+                    let (kind, msg) = problem.describe();
                     self.problem(Level::Error, kind, info, msg);
                     return None;
                 }
