@@ -385,8 +385,22 @@ fn grow_regions(
         assigned[seed] = true;
         let sf = &facets[seed];
         let n0 = sf.normal;
-        let (u0, v0) = seed_axes(n0);
+        let (mut u0, mut v0) = seed_axes(n0);
         let p0 = scene.triangles[sf.triangles[0] as usize].p[0];
+        if n0.z.abs() >= WALL_MAX_NZ {
+            // measure boxes along the seed's own minimal rectangle, so a
+            // rotated roof or street is not judged by its east-north box
+            let pts: Vec<Vec2> = sf
+                .triangles
+                .iter()
+                .flat_map(|&t| scene.triangles[t as usize].p)
+                .map(|x| Vec2::new((x - p0).dot(u0), (x - p0).dot(v0)))
+                .collect();
+            let a = min_area_rect_axis(&pts);
+            let (nu, nv) = (u0 * a.x + v0 * a.y, u0 * -a.y + v0 * a.x);
+            u0 = nu.normalize_or(u0);
+            v0 = nv.normalize_or(v0);
+        }
         let project = |f: &Facet| {
             let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
             let mut off = 0.0f32;
@@ -446,7 +460,9 @@ fn grow_regions(
             let old_box = ((hi - lo).x * (hi - lo).y).max(1e-12);
             if box_area > old_box * 1.0001 && (area + farea) / box_area < MIN_FILL {
                 // the box may grow when free facets of the surface can fill
-                // it (the rest of a terrain row); not across a footprint hole
+                // it (the rest of a terrain row); not across a footprint hole.
+                // Facets only partly inside count with the inside share of
+                // their own box (irregular TINs of long slivers)
                 let (blo, bhi) = (nlo - Vec2::splat(1e-3), nhi + Vec2::splat(1e-3));
                 let corners = [
                     p0 + u0 * blo.x + v0 * blo.y,
@@ -464,9 +480,13 @@ fn grow_regions(
                     if assigned[g as usize] || g == fi || gf.surface != sf.surface {
                         return;
                     }
+                    // a facet counts with the share of its box inside the new box
                     let (glo, ghi, _, garea) = project(gf);
-                    if glo.cmpge(blo).all() && ghi.cmple(bhi).all() {
-                        extra += garea;
+                    let inter = (ghi.min(bhi) - glo.max(blo)).max(Vec2::ZERO);
+                    let own = (ghi - glo).max(Vec2::splat(1e-9));
+                    let share = ((inter.x * inter.y) / (own.x * own.y)).min(1.0);
+                    if share > 0.0 {
+                        extra += garea * share;
                     }
                 });
                 if (area + farea + extra) / box_area < MIN_FILL {
