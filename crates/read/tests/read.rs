@@ -133,6 +133,15 @@ mod real_data {
             .count();
         assert_eq!(unclassified, 0);
         assert!(errors(&report).is_empty(), "{:?}", errors(&report));
+        // lines: the first building starts on line 6, its first polygon on line 308
+        assert_eq!(m.objects[0].line, 6);
+        let first = m.objects[0]
+            .surfaces
+            .iter()
+            .flat_map(|s| &s.polygons)
+            .find(|p| p.id.as_deref() == Some("osgb1000001801369007_32f53f76-e8f6-4602-94b5-6d6f13e96a3a_2_poly"))
+            .unwrap();
+        assert_eq!(first.line, 308);
         let h = m.header.unwrap();
         assert_eq!(h.version, "2.0");
         assert_eq!(h.crs.epsg, Some(27700));
@@ -347,6 +356,22 @@ mod versions {
             "Building_and_garage_LOD2-EPSG25832.gml",
         ] {
             compare(name, name, false);
+        }
+    }
+
+    #[test]
+    fn local_engineering_crs_reaches_the_header() {
+        for v in ["CityGMLv2", "CityGMLv3"] {
+            let Some(p) = data(&format!(
+                "sig3d_building_examples_citygml20_30/{v}/Building_LOD1-LocalEngineeringCRS.gml"
+            )) else {
+                return;
+            };
+            let (m, report) = read(&p);
+            let h = m.header.unwrap();
+            assert_eq!(h.crs.kind, skylit_read::CrsKind::Local, "{v}");
+            assert!(h.envelope.is_some());
+            assert!(report.diagnostics.is_empty(), "{v}: {:?}", report.diagnostics);
         }
     }
 
@@ -712,6 +737,26 @@ mod appearance {
         ));
         assert_eq!(m.textures[0].status, TextureStatus::Missing);
         assert_eq!(report.diagnostics.count_of("texture-missing"), 1);
+    }
+
+    #[test]
+    fn appearance_inside_the_object_is_applied_before_it_is_handed_on() {
+        let text = textured_model("tex/roof.jpg", false)
+            .replace("<app:appearanceMember>", "")
+            .replace("</app:appearanceMember>", "");
+        // move both appearances into the building
+        let start = text.find("<app:Appearance>").unwrap();
+        let end = text.rfind("</app:Appearance>").unwrap() + "</app:Appearance>".len();
+        let appearances = text[start..end].replace("<app:Appearance>", "<app:appearance><app:Appearance>").replace("</app:Appearance>", "</app:Appearance></app:appearance>");
+        let mut text = format!("{}{}", &text[..start], &text[end..]);
+        let at = text.find("<bldg:boundedBy>").unwrap();
+        text.insert_str(at, &appearances);
+        let (m, report) = read_text("app-inside", "a.gml", &text);
+        assert!(m.late.is_empty());
+        let polys: Vec<_> = m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).collect();
+        assert!(polys.iter().any(|p| p.texture == Some(0)));
+        assert!(polys.iter().any(|p| p.material == Some(0)));
+        assert_eq!(report.diagnostics.count_of("appearance-target-missing"), 0);
     }
 
     #[test]

@@ -29,6 +29,7 @@ impl Parser<'_> {
         // outside objects only the root envelope matters
         if self.objects.is_empty() {
             match (local, parent_role) {
+                ("featureMember" | "featureMembers", _) => frame.role = Role::Member,
                 ("boundedBy", Some(Role::Root)) => frame.role = Role::RootBoundedBy,
                 ("Envelope", Some(Role::RootBoundedBy)) => {
                     frame.role = Role::RootEnvelope;

@@ -652,6 +652,11 @@ impl<'a> Parser<'a> {
                     frame.role = Role::Member;
                 }
                 "appearanceMember" => {}
+                // a CRS definition and version history: nothing to draw
+                "engineeringCRS" | "versionMember" | "versionTransitionMember" => {
+                    self.skip_subtree();
+                    return false;
+                }
                 _ => {
                     if matches!(parent_role, Some(Role::Member) | Some(Role::Root) | None) {
                         self.skip_count("unknown-object-skipped", format!("{local} is not read"));
