@@ -35,7 +35,10 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(1_000_000usize);
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/bench/city.gml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/bench/city.gml"
+    );
     let Ok(text) = std::fs::read_to_string(path) else {
         eprintln!("skipped: {path} missing");
         return;
@@ -45,7 +48,12 @@ fn main() {
     let t = Instant::now();
     let scene = parse_city(&text);
     let baked = scene.iter().filter(|t| t.baked).count();
-    println!("scene: {} triangles, {} baked (parsed in {:.2} s)", scene.len(), baked, t.elapsed().as_secs_f64());
+    println!(
+        "scene: {} triangles, {} baked (parsed in {:.2} s)",
+        scene.len(),
+        baked,
+        t.elapsed().as_secs_f64()
+    );
     let triangles: Vec<[Vec3; 3]> = scene.iter().map(|t| t.p).collect();
 
     // build the BVH (best of 5)
@@ -69,11 +77,22 @@ fn main() {
     // area-weighted surface points on the baked triangles, in random order
     let points = surface_points(&scene, points_wanted, 0x5EED);
     let threads = rayon::current_num_threads();
-    println!("points: {} area-weighted, {} directions each, {} threads available", points.len(), DIRECTIONS, threads);
+    println!(
+        "points: {} area-weighted, {} directions each, {} threads available",
+        points.len(),
+        DIRECTIONS,
+        threads
+    );
 
     // tracing only, points in Morton order as the engine traces them
-    let sorted: Vec<(Vec3, Vec3)> = skylit_bake::ao::morton_order(&points).into_iter().map(|i| points[i as usize]).collect();
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("thread pool");
+    let sorted: Vec<(Vec3, Vec3)> = skylit_bake::ao::morton_order(&points)
+        .into_iter()
+        .map(|i| points[i as usize])
+        .collect();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
     let (rays_1, secs_1, stats_1) = one.install(|| trace_only(&bvh, &sorted));
     let (rays_n, secs_n, _) = trace_only(&bvh, &sorted);
     println!(
@@ -83,21 +102,39 @@ fn main() {
         stats_1.nodes_visited as f64 / stats_1.rays as f64,
         stats_1.packs_tested as f64 / stats_1.rays as f64
     );
-    let rate = |n: f64, (wall, cpu): (f64, f64)| (n / wall / 1e6, if cpu > 0.0 { n / cpu / 1e6 } else { f64::NAN });
+    let rate = |n: f64, (wall, cpu): (f64, f64)| {
+        (
+            n / wall / 1e6,
+            if cpu > 0.0 { n / cpu / 1e6 } else { f64::NAN },
+        )
+    };
     let (w1, c1) = rate(rays_1 as f64, secs_1);
     let (wn, cn) = rate(rays_n as f64, secs_n);
     println!("tracing only, 1 thread : {w1:>6.2} M rays/s wall, {c1:>6.2} M rays per CPU-second");
-    println!("tracing only, {threads} threads: {wn:>6.2} M rays/s wall, {cn:>6.2} M rays per CPU-second");
+    println!(
+        "tracing only, {threads} threads: {wn:>6.2} M rays/s wall, {cn:>6.2} M rays per CPU-second"
+    );
 
     // end to end through the engine
-    let engine = AoEngine::new(bvh, AoSettings { rays: DIRECTIONS, ..AoSettings::default() }).expect("settings");
+    let engine = AoEngine::new(
+        bvh,
+        AoSettings {
+            rays: DIRECTIONS,
+            ..AoSettings::default()
+        },
+    )
+    .expect("settings");
     for (label, pool_threads) in [("1 thread ", 1), ("all      ", threads)] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(pool_threads).build().expect("thread pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(pool_threads)
+            .build()
+            .expect("thread pool");
         let t = Stopwatch::start();
         let (estimates, stats) = pool.install(|| engine.estimate_many_counted(&points));
         let secs = t.read();
         let samples = points.len() as f64 * f64::from(DIRECTIONS);
-        let mean = estimates.iter().map(|e| f64::from(e.value)).sum::<f64>() / estimates.len() as f64;
+        let mean =
+            estimates.iter().map(|e| f64::from(e.value)).sum::<f64>() / estimates.len() as f64;
         let (sw, sc) = rate(samples, secs);
         let (rw, rc) = rate(stats.rays as f64, secs);
         println!(
@@ -116,7 +153,12 @@ fn cpu_seconds() -> f64 {
     // fields after the ")" that closes the command name; utime, stime are 14, 15
     let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
     let fields: Vec<&str> = after.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|s| s.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
     (ticks(11) + ticks(12)) / 100.0
 }
 
@@ -128,7 +170,10 @@ struct Stopwatch {
 
 impl Stopwatch {
     fn start() -> Stopwatch {
-        Stopwatch { wall: Instant::now(), cpu: cpu_seconds() }
+        Stopwatch {
+            wall: Instant::now(),
+            cpu: cpu_seconds(),
+        }
     }
     /// (wall seconds, CPU seconds) since start.
     fn read(&self) -> (f64, f64) {
@@ -157,13 +202,22 @@ fn parse_city(text: &str) -> Vec<SceneTriangle> {
         } else if rest.starts_with("<gml:posList") {
             let start = rest.find('>').map_or(rest.len(), |j| j + 1);
             let end = rest.find("</gml:posList>").unwrap_or(rest.len());
-            let numbers: Vec<f64> = rest[start..end].split_ascii_whitespace().filter_map(|s| s.parse().ok()).collect();
-            let mut ring: Vec<Vec3> = numbers.chunks_exact(3).map(|c| (DVec3::new(c[0], c[1], c[2]) - origin).as_vec3()).collect();
+            let numbers: Vec<f64> = rest[start..end]
+                .split_ascii_whitespace()
+                .filter_map(|s| s.parse().ok())
+                .collect();
+            let mut ring: Vec<Vec3> = numbers
+                .chunks_exact(3)
+                .map(|c| (DVec3::new(c[0], c[1], c[2]) - origin).as_vec3())
+                .collect();
             if ring.len() > 1 && ring.first() == ring.last() {
                 ring.pop();
             }
             for k in 1..ring.len().saturating_sub(1) {
-                out.push(SceneTriangle { p: [ring[0], ring[k], ring[k + 1]], baked: !in_ground });
+                out.push(SceneTriangle {
+                    p: [ring[0], ring[k], ring[k + 1]],
+                    baked: !in_ground,
+                });
             }
             rest = &rest[end..];
         }
@@ -216,7 +270,10 @@ fn trace_only(bvh: &Bvh, points: &[(Vec3, Vec3)]) -> (u64, (f64, f64), TraceStat
             .par_iter()
             .flat_map_iter(|&(p, n)| {
                 let origin = offset_ray_origin(p, n);
-                lattice.directions(p, n).filter(|d| d.z > 0.0).map(move |dir| Ray { origin, dir })
+                lattice
+                    .directions(p, n)
+                    .filter(|d| d.z > 0.0)
+                    .map(move |dir| Ray { origin, dir })
             })
             .collect();
         let mut hits = vec![false; rays.len()];

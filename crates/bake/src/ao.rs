@@ -28,6 +28,9 @@ use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 /// Interleaved subsets for the standard error.
 const SUBSETS: usize = 8;
 
+/// Directions generated and traced together (one traversal stack each).
+const BUNDLE: usize = 64;
+
 /// Points per rayon task in [`AoEngine::estimate_many`]: large enough to
 /// amortise scheduling, small enough to balance 2 to 64 threads.
 const POINTS_PER_TASK: usize = 64;
@@ -208,6 +211,8 @@ impl AoEngine {
 
     /// Per-point lattice: subset k sums `L(d)` of the unblocked directions
     /// above the horizon in `num`, and counts its directions in `den`.
+    /// Directions are generated and traced in bundles of [`BUNDLE`], which
+    /// share one traversal stack.
     #[inline]
     fn trace_lattice(
         &self,
@@ -224,20 +229,34 @@ impl AoEngine {
             traced: 0,
         };
         let k = SUBSETS.min(lattice.len());
+        let mut dirs = [Vec3::ZERO; BUNDLE];
+        let mut subset_of = [0usize; BUNDLE];
+        let mut occluded = [false; BUNDLE];
         let mut subset = 0;
-        for i in 0..lattice.len() {
-            let d = lattice.direction(&frame, i);
-            sums.den[subset] += 1.0;
-            // reject directions below the horizon: dark, not traced
-            if d.z > 0.0 {
-                sums.traced += 1;
-                if !self.bvh.occluded_counted(origin, d, t_max, stats) {
-                    sums.num[subset] += radiance(d);
+        for start in (0..lattice.len()).step_by(BUNDLE) {
+            // generate; reject directions below the horizon: dark, not traced
+            let mut m = 0;
+            for i in start..lattice.len().min(start + BUNDLE) {
+                let d = lattice.direction(&frame, i);
+                sums.den[subset] += 1.0;
+                if d.z > 0.0 {
+                    dirs[m] = d;
+                    subset_of[m] = subset;
+                    m += 1;
+                }
+                subset += 1;
+                if subset == k {
+                    subset = 0;
                 }
             }
-            subset += 1;
-            if subset == k {
-                subset = 0;
+            // trace, then add up the unblocked ones
+            self.bvh
+                .occluded_bundle(origin, &dirs[..m], t_max, &mut occluded[..m], stats);
+            sums.traced += m as u32;
+            for j in 0..m {
+                if !occluded[j] {
+                    sums.num[subset_of[j]] += radiance(dirs[j]);
+                }
             }
         }
         sums
@@ -260,14 +279,30 @@ impl AoEngine {
             traced: 0,
         };
         let k = SUBSETS.min(set.len());
-        for (i, (&d, &w)) in set.dirs().iter().zip(set.weights()).enumerate() {
-            let subset = i % k;
-            sums.den[subset] += w * d.z;
-            let cos = d.dot(n);
-            if cos > 0.0 {
-                sums.traced += 1;
-                if !self.bvh.occluded_counted(origin, d, t_max, stats) {
-                    sums.num[subset] += w * cos;
+        let mut dirs = [Vec3::ZERO; BUNDLE];
+        let mut contribution = [(0usize, 0.0f32); BUNDLE];
+        let mut occluded = [false; BUNDLE];
+        let all: Vec<usize> = (0..set.len()).collect();
+        for chunk in all.chunks(BUNDLE) {
+            // directions in front of the surface
+            let mut m = 0;
+            for &i in chunk {
+                let (d, w) = (set.dirs()[i], set.weights()[i]);
+                sums.den[i % k] += w * d.z;
+                let cos = d.dot(n);
+                if cos > 0.0 {
+                    dirs[m] = d;
+                    contribution[m] = (i % k, w * cos);
+                    m += 1;
+                }
+            }
+            // trace, then add up the unblocked ones
+            self.bvh
+                .occluded_bundle(origin, &dirs[..m], t_max, &mut occluded[..m], stats);
+            sums.traced += m as u32;
+            for j in 0..m {
+                if !occluded[j] {
+                    sums.num[contribution[j].0] += contribution[j].1;
                 }
             }
         }

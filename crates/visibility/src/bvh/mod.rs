@@ -112,7 +112,11 @@ impl Bvh {
 
     /// Mean number of used child slots per node (of 4).
     pub fn mean_children(&self) -> f32 {
-        let used: usize = self.nodes.iter().map(|n| n.child.iter().filter(|&&c| c != EMPTY).count()).sum();
+        let used: usize = self
+            .nodes
+            .iter()
+            .map(|n| n.child.iter().filter(|&&c| c != EMPTY).count())
+            .sum();
         used as f32 / self.nodes.len().max(1) as f32
     }
 
@@ -124,8 +128,16 @@ impl Bvh {
     /// Box of the whole scene, `(min, max)`; empty (min > max) without triangles.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let r = &self.nodes[0].bounds;
-        let lo = Vec3::new(fold(&r[0], f32::min), fold(&r[2], f32::min), fold(&r[4], f32::min));
-        let hi = Vec3::new(fold(&r[1], f32::max), fold(&r[3], f32::max), fold(&r[5], f32::max));
+        let lo = Vec3::new(
+            fold(&r[0], f32::min),
+            fold(&r[2], f32::min),
+            fold(&r[4], f32::min),
+        );
+        let hi = Vec3::new(
+            fold(&r[1], f32::max),
+            fold(&r[3], f32::max),
+            fold(&r[5], f32::max),
+        );
         (lo, hi)
     }
 }

@@ -39,16 +39,35 @@ impl PreparedRay {
         let mut far = [0; 3];
         for axis in 0..3 {
             let c = dir[axis];
-            let c = if c.abs() < MIN_DIR_COMPONENT { MIN_DIR_COMPONENT.copysign(c) } else { c };
+            let c = if c.abs() < MIN_DIR_COMPONENT {
+                MIN_DIR_COMPONENT.copysign(c)
+            } else {
+                c
+            };
             let r = 1.0 / c;
             inv[axis] = f32x4::splat(r);
             let negative = usize::from(r < 0.0);
             near[axis] = 2 * axis + negative;
             far[axis] = 2 * axis + 1 - negative;
         }
-        let o = [f32x4::splat(origin.x), f32x4::splat(origin.y), f32x4::splat(origin.z)];
-        let d = [f32x4::splat(dir.x), f32x4::splat(dir.y), f32x4::splat(dir.z)];
-        PreparedRay { o, d, inv, near, far, t_max }
+        let o = [
+            f32x4::splat(origin.x),
+            f32x4::splat(origin.y),
+            f32x4::splat(origin.z),
+        ];
+        let d = [
+            f32x4::splat(dir.x),
+            f32x4::splat(dir.y),
+            f32x4::splat(dir.z),
+        ];
+        PreparedRay {
+            o,
+            d,
+            inv,
+            near,
+            far,
+            t_max,
+        }
     }
 
     /// Slab test against the 4 child boxes: bit i set when the ray enters
@@ -65,7 +84,9 @@ impl PreparedRay {
         let t1z = (row(self.far[2]) - self.o[2]) * self.inv[2];
         // no NaN reaches these (see MIN_DIR_COMPONENT), so the plain max/min do
         let enter = t0x.fast_max(t0y).fast_max(t0z.fast_max(f32x4::ZERO));
-        let exit = t1x.fast_min(t1y).fast_min(t1z.fast_min(f32x4::splat(self.t_max)));
+        let exit = t1x
+            .fast_min(t1y)
+            .fast_min(t1z.fast_min(f32x4::splat(self.t_max)));
         let hit = enter.cmp_le(exit * f32x4::splat(ROBUST_EXIT));
         (hit.move_mask() as u32, enter)
     }
@@ -125,16 +146,48 @@ impl Bvh {
         t_max: f32,
         stats: &mut TraceStats,
     ) -> bool {
-        let ray = PreparedRay::new(origin, dir, t_max);
-        stats.rays += 1;
         let mut stack = [0u32; STACK_SIZE];
+        self.occluded_with(&PreparedRay::new(origin, dir, t_max), &mut stack, stats)
+    }
+
+    /// [`Bvh::occluded`] for rays that share one origin (the directions of
+    /// one surface point): `out[i]` gets the answer for `dirs[i]` (extra
+    /// entries on either side are ignored). One traversal stack serves all.
+    pub fn occluded_bundle(
+        &self,
+        origin: Vec3,
+        dirs: &[Vec3],
+        t_max: f32,
+        out: &mut [bool],
+        stats: &mut TraceStats,
+    ) {
+        let mut stack = [0u32; STACK_SIZE];
+        for (&dir, o) in dirs.iter().zip(out.iter_mut()) {
+            *o = self.occluded_with(&PreparedRay::new(origin, dir, t_max), &mut stack, stats);
+        }
+    }
+
+    /// The any-hit traversal. Leaves are tested as soon as their box is
+    /// hit; inner children go onto the stack nearest last, so the nearest is
+    /// visited first: an occluded ray then tends to find its occluder early.
+    #[inline]
+    fn occluded_with(
+        &self,
+        ray: &PreparedRay,
+        stack: &mut [u32; STACK_SIZE],
+        stats: &mut TraceStats,
+    ) -> bool {
+        stats.rays += 1;
         let mut sp = 0usize;
         let mut node = 0u32;
         loop {
-            // test the 4 children; leaves at once, inner nodes onto the stack
+            // test the 4 children; leaves at once, inner nodes in order onto the stack
             let n = &self.nodes[node as usize];
             stats.nodes_visited += 1;
-            let (mut mask, _) = ray.hit_children(n);
+            let (mut mask, t_near) = ray.hit_children(n);
+            let t_near = t_near.to_array();
+            let mut inner = [(0.0f32, 0u32); LANES];
+            let mut count = 0;
             while mask != 0 {
                 let slot = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -144,7 +197,21 @@ impl Bvh {
                     if ray.hit_pack(&self.packs[(link & !LEAF_BIT) as usize]).0 != 0 {
                         return true;
                     }
-                } else if sp < STACK_SIZE {
+                } else {
+                    inner[count] = (t_near[slot], link);
+                    count += 1;
+                }
+            }
+            // far to near (insertion sort of at most 4)
+            for i in 1..count {
+                let mut j = i;
+                while j > 0 && inner[j - 1].0 < inner[j].0 {
+                    inner.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            for &(_, link) in &inner[..count] {
+                if sp < STACK_SIZE {
                     stack[sp] = link;
                     sp += 1;
                 }
@@ -243,8 +310,13 @@ impl Bvh {
     /// entries on either side are ignored). Returns the work done.
     pub fn occluded_batch(&self, rays: &[Ray], t_max: f32, out: &mut [bool]) -> TraceStats {
         let mut stats = TraceStats::default();
+        let mut stack = [0u32; STACK_SIZE];
         for (ray, o) in rays.iter().zip(out.iter_mut()) {
-            *o = self.occluded_counted(ray.origin, ray.dir, t_max, &mut stats);
+            *o = self.occluded_with(
+                &PreparedRay::new(ray.origin, ray.dir, t_max),
+                &mut stack,
+                &mut stats,
+            );
         }
         stats
     }
