@@ -398,6 +398,17 @@ mod features {
         assert_eq!(model.materials.len(), 1);
         assert_eq!(model.materials[0].diffuse, [0.0, 0.0, 1.0]);
 
+        // a declared default wins over the first theme seen
+        let declared = String::from_utf8(THEMES.to_vec()).unwrap().replace(
+            r#""appearance":{"#,
+            r#""appearance":{"default-theme-material":"winter","#,
+        );
+        let (model, report) =
+            read_text(declared.as_bytes(), false, &ReadOptions::default()).unwrap();
+        assert_eq!(report.themes, ["summer", "winter"]);
+        assert_eq!(model.materials.len(), 1);
+        assert_eq!(model.materials[0].theme, "winter");
+
         let none = ReadOptions {
             theme: Some("autumn".into()),
             ..ReadOptions::default()

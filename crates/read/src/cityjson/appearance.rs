@@ -16,7 +16,8 @@ use crate::model::{Material, ModelSink, Texture, TextureStatus};
 /// The theme to apply and every theme seen.
 #[derive(Debug, Default)]
 pub(super) struct Themes {
-    /// The one applied: the caller's, else the first one seen.
+    /// The one applied: the caller's, else the file's declared default,
+    /// else the first one seen.
     pub chosen: Option<String>,
     /// All themes, in the order first seen.
     pub seen: Vec<String>,
@@ -28,6 +29,14 @@ impl Themes {
         Themes {
             chosen: wanted.map(str::to_string),
             seen: Vec::new(),
+        }
+    }
+
+    /// Takes a file's declared default theme, unless the caller chose one
+    /// or a geometry already used another.
+    pub fn prefer(&mut self, default: Option<&str>) {
+        if self.chosen.is_none() {
+            self.chosen = default.map(str::to_string);
         }
     }
 
@@ -51,6 +60,8 @@ pub(super) struct Appearance {
     pub uv: Vec<[f32; 2]>,
     material_ids: Vec<Option<u32>>,
     texture_ids: Vec<Option<u32>>,
+    /// The theme the member declares as default (texture before material).
+    pub default_theme: Option<String>,
 }
 
 impl Appearance {
@@ -71,7 +82,12 @@ impl Appearance {
             .into_iter()
             .map(|[u, v]| [u as f32, v as f32])
             .collect();
+        let default_theme = json
+            .default_theme_texture
+            .or(json.default_theme_material)
+            .map(|t| t.into_owned());
         Appearance {
+            default_theme,
             material_ids: vec![None; materials.len()],
             texture_ids: vec![None; textures.len()],
             materials,

@@ -18,7 +18,8 @@
 //!   PlantCover: vegetation, …).
 //! - Appearance ([`mod@appearance`]): materials (diffuse colour, transparency)
 //!   and textures with `vertices-texture`, of one theme: the caller's, else
-//!   the first one the file uses. Texture images are never read here; their
+//!   the file's `default-theme-texture` / `default-theme-material`, else the
+//!   first one the file uses. Texture images are never read here; their
 //!   URIs are only checked.
 //! - Left out: `+Extension` object types (Info count), extension members and
 //!   attributes (ignored), inner shells of solids, versions before 1.0
@@ -220,7 +221,11 @@ fn header(
 fn appearance(reader: &mut ObjectReader, raw: Option<&RawValue>, line: Option<u32>) -> Appearance {
     match raw.map(|a| serde_json::from_str::<AppearanceJson>(a.get())) {
         None => Appearance::default(),
-        Some(Ok(a)) => Appearance::new(a),
+        Some(Ok(a)) => {
+            let a = Appearance::new(a);
+            reader.themes.prefer(a.default_theme.as_deref());
+            a
+        }
         Some(Err(e)) => {
             let msg = format!("appearance ignored: {}", geometry::strip_position(&e));
             reader.report(Level::Warning, "appearance-malformed", None, line, msg);

@@ -121,6 +121,12 @@ pub(super) struct AppearanceJson<'a> {
     /// UV coordinates that rings index into.
     #[serde(rename = "vertices-texture", default)]
     pub vertices_texture: Option<Vec<[f64; 2]>>,
+    /// The theme the file wants for textures (optional since 1.0).
+    #[serde(rename = "default-theme-texture", borrow, default)]
+    pub default_theme_texture: Option<Cow<'a, str>>,
+    /// The theme the file wants for materials.
+    #[serde(rename = "default-theme-material", borrow, default)]
+    pub default_theme_material: Option<Cow<'a, str>>,
 }
 
 /// One entry of `appearance.materials`.
