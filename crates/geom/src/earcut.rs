@@ -1,5 +1,7 @@
 //! Ear clipping with hole bridging, after mapbox/earcut (ISC licence, v3
-//! logic) ported to f64 and an index arena, without the z-order hash.
+//! logic) ported to f64 and an index arena. Rings of more than 80 vertices
+//! use earcut's z-order hash for the ear test (a 50 000-vertex ring takes
+//! tens of milliseconds instead of tens of seconds).
 //!
 //! Rings come in as 2D points tagged with their original vertex index; the
 //! exterior is walked counter-clockwise and holes clockwise whatever their
@@ -23,7 +25,22 @@ struct Node {
     y: f64,
     prev: usize,
     next: usize,
+    /// z-order curve value (0 until indexed).
+    z: u32,
+    prev_z: usize,
+    next_z: usize,
     removed: bool,
+}
+
+/// No node (end of the z-order list).
+const NONE: usize = usize::MAX;
+
+/// Maps coordinates onto the 15-bit grid of the z-order curve.
+#[derive(Debug, Clone, Copy)]
+struct Hash {
+    min_x: f64,
+    min_y: f64,
+    inv_size: f64,
 }
 
 struct Arena {
@@ -33,6 +50,7 @@ struct Arena {
     /// pathological input; a clean polygon needs far fewer).
     budget: u64,
     failed: bool,
+    hash: Option<Hash>,
 }
 
 /// Triangulates `rings` (exterior first, then holes). Returns index
@@ -45,6 +63,7 @@ pub fn earcut(rings: &[Vec<(u32, DVec2)>]) -> Option<Vec<[u32; 3]>> {
         out: Vec::with_capacity(total),
         budget: 16 * (total as u64 + 16) * (total as u64 + 16),
         failed: false,
+        hash: None,
     };
     let outer = a.linked_list(rings.first()?, true)?;
     if a.n[outer].next == a.n[outer].prev {
@@ -55,6 +74,22 @@ pub fn earcut(rings: &[Vec<(u32, DVec2)>]) -> Option<Vec<[u32; 3]>> {
     } else {
         outer
     };
+    if total > 80 {
+        let ext = &rings[0];
+        let (mut lo, mut hi) = (ext[0].1, ext[0].1);
+        for &(_, p) in ext {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        let size = (hi.x - lo.x).max(hi.y - lo.y);
+        if size > 0.0 && size.is_finite() {
+            a.hash = Some(Hash {
+                min_x: lo.x,
+                min_y: lo.y,
+                inv_size: 32767.0 / size,
+            });
+        }
+    }
     a.run(outer);
     (!a.failed).then_some(a.out)
 }
@@ -83,6 +118,19 @@ fn point_in_triangle(
     (cx - px) * (ay - py) >= (ax - px) * (cy - py)
         && (ax - px) * (by - py) >= (bx - px) * (ay - py)
         && (bx - px) * (cy - py) >= (cx - px) * (by - py)
+}
+
+/// Interleaves the bits of the grid coordinates (holes and later rings may
+/// stray slightly outside the exterior's box: clamped).
+fn z_order(x: f64, y: f64, h: &Hash) -> u32 {
+    let spread = |v: f64| -> u32 {
+        let mut v = ((v * h.inv_size).clamp(0.0, 32767.0)) as u32;
+        v = (v | (v << 8)) & 0x00FF_00FF;
+        v = (v | (v << 4)) & 0x0F0F_0F0F;
+        v = (v | (v << 2)) & 0x3333_3333;
+        (v | (v << 1)) & 0x5555_5555
+    };
+    spread(x - h.min_x) | (spread(y - h.min_y) << 1)
 }
 
 fn sign(v: f64) -> i8 {
@@ -146,6 +194,9 @@ impl Arena {
             y: p.y,
             prev: id,
             next: id,
+            z: 0,
+            prev_z: NONE,
+            next_z: NONE,
             removed: false,
         };
         if let Some(l) = last {
@@ -165,7 +216,137 @@ impl Arena {
         let (pr, nx) = (self.n[p].prev, self.n[p].next);
         self.n[nx].prev = pr;
         self.n[pr].next = nx;
+        let (pz, nz) = (self.n[p].prev_z, self.n[p].next_z);
+        if pz != NONE {
+            self.n[pz].next_z = nz;
+        }
+        if nz != NONE {
+            self.n[nz].prev_z = pz;
+        }
         self.n[p].removed = true;
+    }
+
+    /// Sorts the ring's nodes into a z-order list (earcut's indexCurve).
+    fn index_curve(&mut self, start: usize, h: &Hash) {
+        let mut p = start;
+        loop {
+            if self.n[p].z == 0 {
+                self.n[p].z = z_order(self.n[p].x, self.n[p].y, h);
+            }
+            self.n[p].prev_z = self.n[p].prev;
+            self.n[p].next_z = self.n[p].next;
+            p = self.n[p].next;
+            if p == start {
+                break;
+            }
+        }
+        let pz = self.n[p].prev_z;
+        self.n[pz].next_z = NONE;
+        self.n[p].prev_z = NONE;
+        self.sort_linked(p);
+    }
+
+    /// Simon Tatham's merge sort of the z list by z value.
+    fn sort_linked(&mut self, list: usize) {
+        let mut list = list;
+        let mut in_size = 1usize;
+        loop {
+            let mut p = list;
+            list = NONE;
+            let mut tail = NONE;
+            let mut merges = 0;
+            while p != NONE {
+                merges += 1;
+                let mut q = p;
+                let mut p_size = 0;
+                for _ in 0..in_size {
+                    p_size += 1;
+                    q = self.n[q].next_z;
+                    if q == NONE {
+                        break;
+                    }
+                }
+                let mut q_size = in_size;
+                while p_size > 0 || (q_size > 0 && q != NONE) {
+                    let e;
+                    if p_size != 0 && (q_size == 0 || q == NONE || self.n[p].z <= self.n[q].z) {
+                        e = p;
+                        p = self.n[p].next_z;
+                        p_size -= 1;
+                    } else {
+                        e = q;
+                        q = self.n[q].next_z;
+                        q_size -= 1;
+                    }
+                    if tail != NONE {
+                        self.n[tail].next_z = e;
+                    } else {
+                        list = e;
+                    }
+                    self.n[e].prev_z = tail;
+                    tail = e;
+                }
+                p = q;
+            }
+            if tail != NONE {
+                self.n[tail].next_z = NONE;
+            }
+            in_size *= 2;
+            if merges <= 1 {
+                return;
+            }
+        }
+    }
+
+    /// The ear test through the z-order hash: only points whose z value
+    /// lies within the triangle's box are looked at.
+    fn is_ear_hashed(&self, ear: usize, h: &Hash) -> bool {
+        let (a, b, c) = (self.prev(ear), ear, self.next(ear));
+        if self.area3(a, b, c) >= 0.0 {
+            return false;
+        }
+        let (na, nb, nc) = (self.node(a), self.node(b), self.node(c));
+        let (x0, x1) = (na.x.min(nb.x).min(nc.x), na.x.max(nb.x).max(nc.x));
+        let (y0, y1) = (na.y.min(nb.y).min(nc.y), na.y.max(nb.y).max(nc.y));
+        let min_z = z_order(x0, y0, h);
+        let max_z = z_order(x1, y1, h);
+        let blocks = |p: usize| -> bool {
+            let np = self.node(p);
+            np.x >= x0
+                && np.x <= x1
+                && np.y >= y0
+                && np.y <= y1
+                && p != a
+                && p != c
+                && !(na.x == np.x && na.y == np.y)
+                && point_in_triangle(na.x, na.y, nb.x, nb.y, nc.x, nc.y, np.x, np.y)
+                && self.area3(np.prev, p, np.next) >= 0.0
+        };
+        let mut p = nb.prev_z;
+        let mut n = nb.next_z;
+        while p != NONE && self.n[p].z >= min_z && n != NONE && self.n[n].z <= max_z {
+            if blocks(p) {
+                return false;
+            }
+            p = self.n[p].prev_z;
+            if blocks(n) {
+                return false;
+            }
+            n = self.n[n].next_z;
+        }
+        while p != NONE && self.n[p].z >= min_z {
+            if blocks(p) {
+                return false;
+            }
+            p = self.n[p].prev_z;
+        }
+        while n != NONE && self.n[n].z <= max_z {
+            if blocks(n) {
+                return false;
+            }
+            n = self.n[n].next_z;
+        }
+        true
     }
 
     /// Builds a circular list, counter-clockwise for the exterior and
@@ -237,13 +418,22 @@ impl Arena {
             if self.failed {
                 return;
             }
+            if pass == 0 {
+                if let Some(h) = self.hash {
+                    self.index_curve(ear, &h);
+                }
+            }
             let mut stop = ear;
             while self.prev(ear) != self.next(ear) {
                 if !self.tick() {
                     return;
                 }
                 let (pr, nx) = (self.prev(ear), self.next(ear));
-                if self.is_ear(ear) {
+                let is_ear = match self.hash {
+                    Some(h) => self.is_ear_hashed(ear, &h),
+                    None => self.is_ear(ear),
+                };
+                if is_ear {
                     self.out.push([self.n[pr].i, self.n[ear].i, self.n[nx].i]);
                     self.remove(ear);
                     ear = self.next(nx);
@@ -442,12 +632,16 @@ impl Arena {
         self.n.push(Node {
             prev: b2,
             next: an,
+            prev_z: NONE,
+            next_z: NONE,
             removed: false,
             ..na
         });
         self.n.push(Node {
             prev: bp,
             next: a2,
+            prev_z: NONE,
+            next_z: NONE,
             removed: false,
             ..nb
         });
