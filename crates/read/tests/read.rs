@@ -453,6 +453,17 @@ mod inputs {
     }
 
     #[test]
+    fn prefixes_do_not_matter_only_namespaces() {
+        // odd prefixes, a default namespace, and a prefix rebound to an ADE inside
+        let text = r#"<m:CityModel xmlns:m="http://www.opengis.net/citygml/2.0" xmlns="http://www.opengis.net/citygml/building/2.0" xmlns:g="http://www.opengis.net/gml">
+<m:cityObjectMember><Building g:id="b"><lod1MultiSurface><g:MultiSurface><g:surfaceMember><g:Polygon><g:exterior><g:LinearRing><g:posList>0 0 0 1 0 0 1 1 0</g:posList></g:LinearRing></g:exterior></g:Polygon></g:surfaceMember></g:MultiSurface></lod1MultiSurface>
+<x:thing xmlns:x="https://example.org/ade" xmlns:g="https://example.org/not-gml"><g:Polygon/></x:thing></Building></m:cityObjectMember></m:CityModel>"#;
+        let (m, report) = read_text("prefixes", "p.gml", text);
+        assert_eq!(polygons(&m), 1);
+        assert_eq!(report.diagnostics.count_of("ade-element-skipped"), 1);
+    }
+
+    #[test]
     fn byte_order_mark_is_accepted() {
         let text = format!("\u{feff}{}", citygml2(&format!(
             "<core:cityObjectMember><bldg:Building gml:id=\"b\"><bldg:lod1MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod1MultiSurface></bldg:Building></core:cityObjectMember>",
@@ -887,18 +898,9 @@ mod hostile {
         let (m, report) = read_text("deep", "deep.gml", &nested(10_000));
         assert_eq!(m.objects.len(), 1);
         assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);
-        // deeper than the XML parser's namespace scopes go: a clean error
-        let dir = temp_dir("deeper");
-        match read_bytes(&dir, nested(100_000).as_bytes()) {
-            Err(ReadError::Malformed { message, .. }) => {
-                assert!(message.contains("deeper"), "{message}")
-            }
-            Ok((m, report)) => {
-                assert_eq!(m.objects.len(), 1);
-                assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);
-            }
-            Err(e) => panic!("{e}"),
-        }
+        let (m, report) = read_text("deeper", "deeper.gml", &nested(100_000));
+        assert_eq!(m.objects.len(), 1);
+        assert_eq!(report.diagnostics.count_of("nesting-too-deep"), 1);
     }
 
     #[test]

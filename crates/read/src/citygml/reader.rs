@@ -6,8 +6,7 @@
 use std::io::BufRead;
 
 use quick_xml::events::{BytesStart, Event};
-use quick_xml::name::ResolveResult;
-use quick_xml::NsReader;
+use quick_xml::Reader;
 
 use super::appearance::AppState;
 use super::lines::{count_newlines, line_column_of, LineCounting};
@@ -163,8 +162,8 @@ pub(super) struct Parser<'a> {
     // counts
     pub emitted: u64,
     pub anon: u64,
-    /// Namespace URI → family, a small cache.
-    ns_cache: Vec<(String, Ns)>,
+    /// Namespace declarations in scope.
+    scopes: Scopes,
     /// First error of the object being read, if it broke.
     pub broken_reason: Option<String>,
 }
@@ -216,7 +215,7 @@ impl<'a> Parser<'a> {
             saw_citygml: false,
             emitted: 0,
             anon: 0,
-            ns_cache: Vec::new(),
+            scopes: Scopes::default(),
             broken_reason: None,
         }
     }
@@ -294,27 +293,9 @@ impl<'a> Parser<'a> {
         self.sink.header(&header);
     }
 
-    fn classify(&mut self, res: &ResolveResult) -> Ns {
-        match res {
-            ResolveResult::Bound(ns) => {
-                let uri = ns.0;
-                if let Some((_, c)) = self.ns_cache.iter().find(|(u, _)| u == uri) {
-                    return *c;
-                }
-                let c = classify_ns(uri);
-                if self.ns_cache.len() < 64 {
-                    self.ns_cache.push((uri.to_string(), c));
-                }
-                c
-            }
-            ResolveResult::Unbound => Ns::None,
-            ResolveResult::Unknown(_) => Ns::Other,
-        }
-    }
-
     /// The event loop.
     fn run(&mut self, stream: Box<dyn BufRead>) -> Result<ReadReport, ReadError> {
-        let mut reader = NsReader::from_reader(LineCounting::new(stream));
+        let mut reader = Reader::from_reader(LineCounting::new(stream));
         {
             let config = reader.config_mut();
             config.check_end_names = true;
@@ -331,19 +312,23 @@ impl<'a> Parser<'a> {
             let line_after = reader.get_ref().line();
             match event {
                 Ok(Event::Start(e)) => {
-                    let ns = self.classify(&reader.resolver().resolve_element(e.name()).0);
+                    self.scopes.open(&e);
+                    let ns = self.scopes.resolve(e.name().as_ref());
                     self.line = line_after.saturating_sub(count_newlines(e.as_bytes()) as u32);
                     self.on_start(ns, &e)?;
                 }
                 Ok(Event::Empty(e)) => {
-                    let ns = self.classify(&reader.resolver().resolve_element(e.name()).0);
+                    self.scopes.open(&e);
+                    let ns = self.scopes.resolve(e.name().as_ref());
                     self.line = line_after.saturating_sub(count_newlines(e.as_bytes()) as u32);
                     self.on_start(ns, &e)?;
                     self.on_end();
+                    self.scopes.close();
                 }
                 Ok(Event::End(_)) => {
                     self.line = line_after;
                     self.on_end();
+                    self.scopes.close();
                 }
                 Ok(Event::Text(t)) => {
                     if self.collecting {
@@ -414,6 +399,7 @@ impl<'a> Parser<'a> {
                     ) {
                         // the parser closed the element: so do we
                         self.on_end();
+                        self.scopes.close();
                     }
                     if stuck >= MAX_STUCK_ERRORS || total_errors > 1_000_000 {
                         self.diag(
@@ -843,6 +829,57 @@ impl<'a> Parser<'a> {
             }
         }
         a
+    }
+}
+
+/// Namespace declarations in scope, kept here rather than by the XML
+/// parser: the parser's resolver caps nesting at 65535 levels and costs more
+/// than this list, which real files fill once at the root.
+#[derive(Debug, Default)]
+struct Scopes {
+    /// Prefix ("" for the default namespace), its family, the depth that declared it.
+    bindings: Vec<(Box<str>, Ns, u32)>,
+    depth: u32,
+}
+
+impl Scopes {
+    /// An element opens: one level deeper, with its own declarations.
+    fn open(&mut self, e: &BytesStart) {
+        self.depth += 1;
+        if !e.attributes_raw().contains("xmlns") {
+            return;
+        }
+        for attr in e.attributes().with_checks(false).flatten() {
+            let key: &str = attr.key.as_ref();
+            let prefix = if key == "xmlns" {
+                ""
+            } else if let Some(p) = key.strip_prefix("xmlns:") {
+                p
+            } else {
+                continue;
+            };
+            let uri = attr.value.trim();
+            let ns = if uri.is_empty() { Ns::None } else { classify_ns(uri) };
+            self.bindings.push((prefix.into(), ns, self.depth));
+        }
+    }
+
+    /// The family of an element name's namespace.
+    fn resolve(&self, qname: &str) -> Ns {
+        let prefix = qname.split_once(':').map_or("", |(p, _)| p);
+        match self.bindings.iter().rev().find(|(p, _, _)| &**p == prefix) {
+            Some((_, ns, _)) => *ns,
+            None if prefix.is_empty() => Ns::None,
+            None => Ns::Other,
+        }
+    }
+
+    /// An element closes: its declarations go out of scope.
+    fn close(&mut self) {
+        while self.bindings.last().is_some_and(|(_, _, d)| *d >= self.depth) {
+            self.bindings.pop();
+        }
+        self.depth = self.depth.saturating_sub(1);
     }
 }
 
