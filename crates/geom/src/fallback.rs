@@ -9,21 +9,35 @@
 //! vertex. Clipping a vertex off a closed ring keeps the ring's vector area
 //! exactly, so the triangles always sum to the polygon's Newell vector; for
 //! broken input some may overlap or face backwards. Cost O(n²) per hole and
-//! O(n²) for the clipping (O(n³) worst case).
+//! O(n²) for the clipping (O(n³) worst case), so above [`CAREFUL_LIMIT`]
+//! vertices holes bridge to the nearest vertex and the ring is cut as a fan
+//! (O(n h)): broken giant rings cost time linear in their size.
 
 use glam::DVec2;
 
+/// Above this many vertices the fallback stops looking for good bridges and
+/// ears.
+pub const CAREFUL_LIMIT: usize = 2_000;
+
 /// Triangulates `rings` (exterior counter-clockwise first, holes clockwise).
 pub fn fallback(rings: &[Vec<(u32, DVec2)>]) -> Vec<[u32; 3]> {
+    let careful = rings.iter().map(Vec::len).sum::<usize>() <= CAREFUL_LIMIT;
     let mut ring: Vec<(u32, DVec2)> = rings.first().cloned().unwrap_or_default();
     // Bridge the holes, rightmost first so bridges rarely cross later holes.
     let mut holes: Vec<&Vec<(u32, DVec2)>> =
         rings.iter().skip(1).filter(|h| !h.is_empty()).collect();
     holes.sort_by(|a, b| max_x(b).total_cmp(&max_x(a)));
     for (k, hole) in holes.iter().enumerate() {
-        bridge(&mut ring, hole, &holes[k + 1..]);
+        let later = if careful { &holes[k + 1..] } else { &[][..] };
+        bridge(&mut ring, hole, later, careful);
     }
-    clip(ring)
+    if careful {
+        clip(ring)
+    } else {
+        (1..ring.len().saturating_sub(1))
+            .map(|k| [ring[0].0, ring[k].0, ring[k + 1].0])
+            .collect()
+    }
 }
 
 fn max_x(r: &[(u32, DVec2)]) -> f64 {
@@ -54,7 +68,12 @@ fn segment_hits_ring(a: DVec2, b: DVec2, ring: &[(u32, DVec2)]) -> bool {
 
 /// Splices `hole` into `ring` through a two-way bridge from its rightmost
 /// vertex.
-fn bridge(ring: &mut Vec<(u32, DVec2)>, hole: &[(u32, DVec2)], later: &[&Vec<(u32, DVec2)>]) {
+fn bridge(
+    ring: &mut Vec<(u32, DVec2)>,
+    hole: &[(u32, DVec2)],
+    later: &[&Vec<(u32, DVec2)>],
+    careful: bool,
+) {
     let h = (0..hole.len())
         .max_by(|&a, &b| {
             hole[a]
@@ -65,6 +84,18 @@ fn bridge(ring: &mut Vec<(u32, DVec2)>, hole: &[(u32, DVec2)], later: &[&Vec<(u3
         })
         .unwrap_or(0);
     let hp = hole[h].1;
+    if !careful {
+        let m = (0..ring.len())
+            .min_by(|&a, &b| {
+                ring[a]
+                    .1
+                    .distance_squared(hp)
+                    .total_cmp(&ring[b].1.distance_squared(hp))
+            })
+            .unwrap_or(0);
+        splice(ring, m, hole, h);
+        return;
+    }
     let mut order: Vec<usize> = (0..ring.len()).collect();
     order.sort_by(|&a, &b| {
         ring[a]
@@ -84,7 +115,11 @@ fn bridge(ring: &mut Vec<(u32, DVec2)>, hole: &[(u32, DVec2)], later: &[&Vec<(u3
         })
         .or(order.first().copied())
         .unwrap_or(0);
-    // ring[..=m], hole[h..], hole[..=h], ring[m..]
+    splice(ring, m, hole, h);
+}
+
+/// ring[..=m], hole[h..], hole[..=h], ring[m..]: a two-way bridge m–h.
+fn splice(ring: &mut Vec<(u32, DVec2)>, m: usize, hole: &[(u32, DVec2)], h: usize) {
     let mut spliced = Vec::with_capacity(ring.len() + hole.len() + 2);
     spliced.extend_from_slice(&ring[..=m]);
     spliced.extend_from_slice(&hole[h..]);

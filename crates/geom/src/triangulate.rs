@@ -729,6 +729,27 @@ mod tests {
     }
 
     #[test]
+    fn giant_broken_ring_falls_back_quickly_and_keeps_the_area_vector() {
+        let mut rng = Rng(99);
+        let mut ext = star(&mut rng, DVec3::ZERO, 900.0, 1000.0, 5000, false);
+        // a self-intersection: swap two vertices on opposite sides
+        ext.swap(10, 2510);
+        let hole = star(&mut rng, DVec3::ZERO, 50.0, 60.0, 20, true);
+        let t = triangulate(&ext, &[&hole]).unwrap();
+        assert!(t.repairs.contains(&Repair::FallbackUsed));
+        let pts = all_points(&ext, &[&hole]);
+        let sum: DVec3 = t
+            .triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = tri.map(|i| pts[i as usize]);
+                (b - a).cross(c - a) / 2.0
+            })
+            .sum();
+        assert!((sum - t.area_vector).length() < 1e-6 * t.area_vector.length());
+    }
+
+    #[test]
     fn fallback_alone_covers_random_polygons_with_holes() {
         let mut rng = Rng(42);
         for _ in 0..50 {
