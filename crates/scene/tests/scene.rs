@@ -939,6 +939,33 @@ mod real_data {
     }
 
     #[test]
+    fn lod3_doors_and_windows_are_kept_and_lod4_interiors_dropped() {
+        use skylit_read::SurfaceType;
+        let dir = "sig3d_building_examples_citygml20_30";
+        for v in ["CityGMLv2", "CityGMLv3"] {
+            let Some(s) = try_load(&format!("{dir}/{v}/Building_LOD3-EPSG25832.gml")) else {
+                return;
+            };
+            s.assert_well_formed();
+            for kind in [SurfaceType::Door, SurfaceType::Window] {
+                assert!(
+                    s.triangles
+                        .iter()
+                        .any(|t| s.surface_of(t).kind == kind && s.is_baked(t)),
+                    "{v}: no baked {} triangles",
+                    kind.name()
+                );
+            }
+        }
+        let Some(s) = try_load(&format!("{dir}/CityGMLv2/Building_LOD4-EPSG25832.gml")) else {
+            return;
+        };
+        s.assert_well_formed();
+        assert!(s.diagnostics.count_of("interior-surface-dropped") > 0);
+        assert!(s.surfaces.iter().all(|x| x.kind != SurfaceType::Interior));
+    }
+
+    #[test]
     fn nrw_citygml10_solids_face_outward() {
         let Some(s) = try_load("nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml") else {
             return;
@@ -1187,10 +1214,27 @@ mod triangulation_on_real_data {
             "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json",
             "cityjson_v2.0_delft_3dfier/delft.json",
             "cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl",
+            "ogc_citygml30_buildings/BuildingUnits_Storeys_xlink.gml",
+            "ogc_citygml30_buildings/Building_CityGML3.0_LOD2_with_several_attributes.gml",
+            "sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD3-EPSG25832.gml",
+            "sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD4-EPSG25832.gml",
+            "sig3d_building_examples_citygml20_30/CityGMLv2/Building_and_garage_LOD2-EPSG25832.gml",
+            "sig3d_building_examples_citygml20_30/CityGMLv3/Building_LOD3-EPSG25832.gml",
+            "sig3d_building_examples_citygml20_30/CityGMLv3/Building_LOD1-LocalEngineeringCRS.gml",
+            "/work/shared/bench/city.gml",
         ];
         for f in files {
-            let Some(path) = super::common::data(f) else {
-                continue;
+            let path = if f.starts_with('/') {
+                let p = std::path::PathBuf::from(f);
+                if !p.exists() {
+                    continue;
+                }
+                p
+            } else {
+                let Some(path) = super::common::data(f) else {
+                    continue;
+                };
+                path
             };
             let mut check = Check::default();
             if let Err(e) = skylit_read::read_path(&path, &ReadOptions::default(), &mut check) {
