@@ -617,6 +617,8 @@ mod bad_input {
                                                      {"type":"Solid","lod":"2","boundaries":[[[[0,1,2]]]],
                                                       "semantics":{"surfaces":[],"values":[[5]]}}]},
               "typ":{"type":5},
+              "sem":{"type":"Building","geometry":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]],
+                     "semantics":{"surfaces":5},"material":{"m":{"values":"x"}}}]},
               "nolod":{"type":"Building","geometry":[{"type":"MultiSurface","boundaries":[[[0,1,2]]]}]}},
             "vertices":[[0,0,0],[0,1,0],[0,0,1],[1e10,0,0]]}"#;
         let (model, report) = read_text(text, false, &ReadOptions::default()).unwrap();
@@ -633,6 +635,10 @@ mod bad_input {
         assert_eq!(d.count_of("semantic-index-out-of-range"), 1);
         assert_eq!(d.count_of("object-malformed"), 1);
         assert_eq!(d.count_of("lod-missing"), 1);
+        // broken semantics and materials cost themselves, not the polygon
+        let sem = model.objects.iter().find(|o| o.id == "sem").unwrap();
+        assert_eq!(sem.surfaces[0].polygons.len(), 1);
+        assert_eq!(d.count_of("values-malformed"), 2);
         let example = &d
             .kinds()
             .find(|(k, _)| *k == "vertex-index-out-of-range")

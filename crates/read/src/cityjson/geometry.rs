@@ -7,10 +7,14 @@
 //! solid's exterior shell), and GeometryInstance (template, reference point,
 //! matrix). MultiPoint and MultiLineString carry no surfaces and are skipped.
 
+use std::borrow::Cow;
+
 use serde::de::DeserializeOwned;
 use serde_json::value::RawValue;
 
-use super::schema::{GeometryJson, Idx, Leaf};
+use super::schema::{
+    GeometryJson, Idx, Leaf, MaterialRefJson, OrderedMap, SemanticsJson, TextureRefJson,
+};
 use crate::model::{Lod, SurfaceType};
 
 /// One polygon as indices: exterior ring first, then holes.
@@ -45,6 +49,9 @@ pub(super) struct SurfaceGeometry {
     pub textures: Vec<(String, Vec<Option<RingTextures>>)>,
     /// How many `values` entries did not line up with the polygons.
     pub misaligned_values: u32,
+    /// Semantics or appearance members that could not be read (the
+    /// polygons are kept without them).
+    pub value_errors: Vec<String>,
 }
 
 /// What a geometry object turned out to be.
@@ -110,46 +117,93 @@ pub(super) fn parse_geometry(raw: &RawValue) -> Result<Geometry, GeometryError> 
         ..SurfaceGeometry::default()
     };
 
-    // semantic surfaces, then which polygon has which
-    if let Some(sem) = &g.semantics {
-        out.semantic_types = sem
-            .surfaces
-            .iter()
-            .flatten()
-            .map(|s| match surface_type(&s.kind) {
-                Some(t) => Semantic::Known(t),
-                None => Semantic::Unknown(s.kind.to_string()),
-            })
-            .collect();
-        if let Some(values) = sem.values {
-            let leaves: Vec<Leaf> =
-                per_polygon(values, shape, &groups, &mut out.misaligned_values)?;
-            out.semantics = leaves.into_iter().map(|l| l.0).collect();
+    // semantics, materials, textures: a broken one costs itself, not the polygons
+    if let Some(raw) = g.semantics {
+        if let Err(e) = read_semantics(raw, shape, &groups, &mut out) {
+            out.value_errors.push(format!("semantics ignored: {}", e.0));
         }
     }
+    if let Some(raw) = g.material {
+        if let Err(e) = read_materials(raw, shape, &groups, &mut out) {
+            out.value_errors.push(format!("material ignored: {}", e.0));
+        }
+    }
+    if let Some(raw) = g.texture {
+        if let Err(e) = read_textures(raw, shape, &groups, &mut out) {
+            out.value_errors.push(format!("texture ignored: {}", e.0));
+        }
+    }
+    Ok(Geometry::Surfaces(out))
+}
 
-    // materials and textures of every theme
-    for (theme, m) in g.material.iter().flat_map(|m| &m.0) {
+/// `semantics`: the surfaces, then which polygon has which.
+fn read_semantics(
+    raw: &RawValue,
+    shape: Shape,
+    groups: &[usize],
+    out: &mut SurfaceGeometry,
+) -> Result<(), GeometryError> {
+    let sem: SemanticsJson = serde_json::from_str(raw.get()).map_err(shape_error)?;
+    let types = sem
+        .surfaces
+        .iter()
+        .flatten()
+        .map(|s| match surface_type(&s.kind) {
+            Some(t) => Semantic::Known(t),
+            None => Semantic::Unknown(s.kind.to_string()),
+        })
+        .collect();
+    if let Some(values) = sem.values {
+        let leaves: Vec<Leaf> = per_polygon(values, shape, groups, &mut out.misaligned_values)?;
+        out.semantics = leaves.into_iter().map(|l| l.0).collect();
+    }
+    out.semantic_types = types;
+    Ok(())
+}
+
+/// `material`: per theme, one material per polygon or one for all.
+fn read_materials(
+    raw: &RawValue,
+    shape: Shape,
+    groups: &[usize],
+    out: &mut SurfaceGeometry,
+) -> Result<(), GeometryError> {
+    let themes: OrderedMap<Cow<str>, MaterialRefJson> =
+        serde_json::from_str(raw.get()).map_err(shape_error)?;
+    for (theme, m) in themes.0 {
+        let n = out.polygons.len();
         let per: Vec<Option<u32>> = match (m.values, m.value) {
             (Some(values), _) => {
-                per_polygon::<Leaf>(values, shape, &groups, &mut out.misaligned_values)?
+                per_polygon::<Leaf>(values, shape, groups, &mut out.misaligned_values)?
                     .into_iter()
                     .map(|l| l.0)
                     .collect()
             }
-            (None, Some(one)) => vec![one.0; out.polygons.len()],
-            (None, None) => vec![None; out.polygons.len()],
+            (None, Some(one)) => vec![one.0; n],
+            (None, None) => vec![None; n],
         };
-        out.materials.push((theme.to_string(), per));
+        out.materials.push((theme.into_owned(), per));
     }
-    for (theme, t) in g.texture.iter().flat_map(|t| &t.0) {
+    Ok(())
+}
+
+/// `texture`: per theme, per polygon, per ring `[texture, uv…]`.
+fn read_textures(
+    raw: &RawValue,
+    shape: Shape,
+    groups: &[usize],
+    out: &mut SurfaceGeometry,
+) -> Result<(), GeometryError> {
+    let themes: OrderedMap<Cow<str>, TextureRefJson> =
+        serde_json::from_str(raw.get()).map_err(shape_error)?;
+    for (theme, t) in themes.0 {
         let per: Vec<Option<RingTextures>> = match t.values {
-            Some(values) => per_polygon(values, shape, &groups, &mut out.misaligned_values)?,
+            Some(values) => per_polygon(values, shape, groups, &mut out.misaligned_values)?,
             None => vec![None; out.polygons.len()],
         };
-        out.textures.push((theme.to_string(), per));
+        out.textures.push((theme.into_owned(), per));
     }
-    Ok(Geometry::Surfaces(out))
+    Ok(())
 }
 
 /// A GeometryInstance: `template`, `boundaries: [reference point]`,

@@ -280,6 +280,9 @@ impl<'r> ObjectReader<'r> {
             self.problem(Level::Error, "lod-missing", info, msg);
             return;
         };
+        for why in &g.value_errors {
+            self.problem(Level::Warning, "values-malformed", info, why.clone());
+        }
         if g.misaligned_values > 0 {
             let msg = "semantic or appearance values do not line up with the boundaries; \
                        the missing entries are taken as null"

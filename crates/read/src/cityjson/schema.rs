@@ -199,15 +199,16 @@ pub(super) struct GeometryJson<'a> {
     /// Nested vertex indices.
     #[serde(borrow, default)]
     pub boundaries: Option<&'a RawValue>,
-    /// Semantic surfaces and which polygon has which.
+    /// Semantic surfaces and which polygon has which ([`SemanticsJson`]);
+    /// raw so that a broken one costs the semantics, not the polygons.
     #[serde(borrow, default)]
-    pub semantics: Option<SemanticsJson<'a>>,
-    /// Materials per theme.
+    pub semantics: Option<&'a RawValue>,
+    /// Materials per theme ([`MaterialRefJson`]), raw likewise.
     #[serde(borrow, default)]
-    pub material: Option<OrderedMap<Cow<'a, str>, MaterialRefJson<'a>>>,
-    /// Textures per theme.
+    pub material: Option<&'a RawValue>,
+    /// Textures per theme ([`TextureRefJson`]), raw likewise.
     #[serde(borrow, default)]
-    pub texture: Option<OrderedMap<Cow<'a, str>, TextureRefJson<'a>>>,
+    pub texture: Option<&'a RawValue>,
     /// GeometryInstance: index into the templates.
     #[serde(default)]
     pub template: Option<Leaf>,
