@@ -25,8 +25,13 @@ pub(crate) struct RefScan {
 
 /// FNV-1a, 64 bit: stable across runs and platforms.
 pub(crate) fn id_hash(id: &str) -> u64 {
+    id_hash_bytes(id.as_bytes())
+}
+
+/// [`id_hash`] of raw bytes.
+pub(crate) fn id_hash_bytes(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in id.as_bytes() {
+    for &b in bytes {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }

@@ -619,6 +619,11 @@ impl<'a> Parser<'a> {
         if let Some(Role::App(r)) = parent_role {
             return self.start_appearance_child(r, local, e, frame);
         }
+        // generic attributes are most elements of many files: out first
+        if local.ends_with("Attribute") && !self.objects.is_empty() {
+            self.skip_subtree();
+            return false;
+        }
         if local == "Appearance" {
             return self.start_appearance(frame);
         }
@@ -733,10 +738,6 @@ impl<'a> Parser<'a> {
                 self.skip_subtree();
                 return false;
             }
-            _ if local.ends_with("Attribute") => {
-                self.skip_subtree();
-                return false;
-            }
             _ => {}
         }
         true
@@ -837,9 +838,23 @@ impl<'a> Parser<'a> {
 /// than this list, which real files fill once at the root.
 #[derive(Debug, Default)]
 struct Scopes {
-    /// Prefix ("" for the default namespace), its family, the depth that declared it.
-    bindings: Vec<(Box<str>, Ns, u32)>,
+    /// Prefix key ("" for the default namespace), its family, the depth that declared it.
+    bindings: Vec<(u128, Ns, u32)>,
     depth: u32,
+}
+
+/// A prefix as one number, so a lookup compares integers: up to 15 bytes
+/// verbatim plus the length; longer prefixes (rare) are hashed into it.
+fn prefix_key(prefix: &[u8]) -> u128 {
+    let mut bytes = [0u8; 16];
+    if prefix.len() <= 15 {
+        bytes[..prefix.len()].copy_from_slice(prefix);
+        bytes[15] = prefix.len() as u8;
+    } else {
+        bytes[..8].copy_from_slice(&super::prescan::id_hash_bytes(prefix).to_le_bytes());
+        bytes[15] = 0xff;
+    }
+    u128::from_le_bytes(bytes)
 }
 
 impl Scopes {
@@ -860,14 +875,16 @@ impl Scopes {
             };
             let uri = attr.value.trim();
             let ns = if uri.is_empty() { Ns::None } else { classify_ns(uri) };
-            self.bindings.push((prefix.into(), ns, self.depth));
+            self.bindings.push((prefix_key(prefix.as_bytes()), ns, self.depth));
         }
     }
 
     /// The family of an element name's namespace.
     fn resolve(&self, qname: &str) -> Ns {
-        let prefix = qname.split_once(':').map_or("", |(p, _)| p);
-        match self.bindings.iter().rev().find(|(p, _, _)| &**p == prefix) {
+        let bytes = qname.as_bytes();
+        let prefix = memchr::memchr(b':', bytes).map_or(&bytes[..0], |i| &bytes[..i]);
+        let key = prefix_key(prefix);
+        match self.bindings.iter().rev().find(|(p, _, _)| *p == key) {
             Some((_, ns, _)) => *ns,
             None if prefix.is_empty() => Ns::None,
             None => Ns::Other,
