@@ -37,8 +37,8 @@ use skylit_read::{
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// A file could not be read at all (not one broken object: those are
-    /// diagnostics).
-    #[error("{}: {source}", file.display())]
+    /// diagnostics). The reader's message already names the file.
+    #[error("{source}")]
     Read {
         /// The file.
         file: PathBuf,
