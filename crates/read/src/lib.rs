@@ -6,6 +6,13 @@
 //! `.zip` holding the model and its textures). Out: calls on a
 //! [`ModelSink`], plus a [`ReadReport`] with [`Diagnostics`]. Readers stream:
 //! one city object at a time is in memory, never the document tree.
+//!
+//! Map: [`read_path`] opens the input (`open`: plain, gzip, zip member;
+//! format by name or first byte) and hands it to the CityGML reader
+//! (`citygml`: a quick-xml event loop with an explicit frame stack) or the
+//! CityJSON readers (`cityjson`). [`model`] holds the output types and the
+//! sink, [`crs`] names reference systems, [`input`] checks texture paths,
+//! [`diagnostics`] counts what was skipped or repaired.
 
 mod citygml;
 mod cityjson;

@@ -139,7 +139,10 @@ mod real_data {
             .surfaces
             .iter()
             .flat_map(|s| &s.polygons)
-            .find(|p| p.id.as_deref() == Some("osgb1000001801369007_32f53f76-e8f6-4602-94b5-6d6f13e96a3a_2_poly"))
+            .find(|p| {
+                p.id.as_deref()
+                    == Some("osgb1000001801369007_32f53f76-e8f6-4602-94b5-6d6f13e96a3a_2_poly")
+            })
             .unwrap();
         assert_eq!(first.line, 308);
         let h = m.header.unwrap();
@@ -371,7 +374,11 @@ mod versions {
             let h = m.header.unwrap();
             assert_eq!(h.crs.kind, skylit_read::CrsKind::Local, "{v}");
             assert!(h.envelope.is_some());
-            assert!(report.diagnostics.is_empty(), "{v}: {:?}", report.diagnostics);
+            assert!(
+                report.diagnostics.is_empty(),
+                "{v}: {:?}",
+                report.diagnostics
+            );
         }
     }
 
@@ -641,6 +648,91 @@ mod geometry {
     }
 
     #[test]
+    fn other_themes_get_their_kinds_and_surface_types() {
+        let ms = |lod: u8, id: &str| {
+            format!(
+                "<gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface>",
+                square(id, lod as f64)
+            )
+        };
+        let members = format!(
+            r#"<core:cityObjectMember><tran:Road gml:id="road"><tran:trafficArea><tran:TrafficArea><tran:lod2MultiSurface>{}</tran:lod2MultiSurface></tran:TrafficArea></tran:trafficArea><tran:lod1MultiSurface>{}</tran:lod1MultiSurface></tran:Road></core:cityObjectMember>
+<core:cityObjectMember><wtr:WaterBody gml:id="lake"><wtr:lod1MultiSurface>{}</wtr:lod1MultiSurface></wtr:WaterBody></core:cityObjectMember>
+<core:cityObjectMember><veg:PlantCover gml:id="park"><veg:lod1MultiSurface>{}</veg:lod1MultiSurface></veg:PlantCover></core:cityObjectMember>
+<core:cityObjectMember><brid:Bridge gml:id="bridge"><brid:consistsOfBridgePart><brid:BridgePart gml:id="bp"><brid:outerBridgeConstruction><brid:BridgeConstructionElement gml:id="bce"><brid:lod2Geometry>{}</brid:lod2Geometry></brid:BridgeConstructionElement></brid:outerBridgeConstruction></brid:BridgePart></brid:consistsOfBridgePart></brid:Bridge></core:cityObjectMember>
+<core:cityObjectMember><frn:CityFurniture gml:id="bench"><frn:lod2Geometry>{}</frn:lod2Geometry></frn:CityFurniture></core:cityObjectMember>
+<core:cityObjectMember><luse:LandUse gml:id="plot"><luse:lod1MultiSurface>{}</luse:lod1MultiSurface></luse:LandUse></core:cityObjectMember>
+<core:cityObjectMember><gen:GenericCityObject gml:id="thing"><gen:lod1Geometry>{}</gen:lod1Geometry></gen:GenericCityObject></core:cityObjectMember>
+<core:cityObjectMember><dem:ReliefFeature gml:id="relief"><dem:lod>2</dem:lod><dem:reliefComponent><dem:MassPointRelief gml:id="mp"/></dem:reliefComponent></dem:ReliefFeature></core:cityObjectMember>
+<core:cityObjectMember><grp:CityObjectGroup gml:id="group"/></core:cityObjectMember>"#,
+            ms(2, "ta"),
+            ms(1, "road1"),
+            ms(1, "water"),
+            ms(1, "veg"),
+            ms(2, "bce_p"),
+            ms(2, "bench_p"),
+            ms(1, "plot_p"),
+            ms(1, "thing_p")
+        );
+        let text = citygml2(&members).replace(
+            "xmlns:gen=",
+            "xmlns:tran=\"http://www.opengis.net/citygml/transportation/2.0\" xmlns:wtr=\"http://www.opengis.net/citygml/waterbody/2.0\" xmlns:veg=\"http://www.opengis.net/citygml/vegetation/2.0\" xmlns:brid=\"http://www.opengis.net/citygml/bridge/2.0\" xmlns:frn=\"http://www.opengis.net/citygml/cityfurniture/2.0\" xmlns:luse=\"http://www.opengis.net/citygml/landuse/2.0\" xmlns:dem=\"http://www.opengis.net/citygml/relief/2.0\" xmlns:grp=\"http://www.opengis.net/citygml/cityobjectgroup/2.0\" xmlns:gen=",
+        );
+        let (m, report) = read_text("themes", "t.gml", &text);
+        let summary: Vec<(String, String, Option<String>, Vec<SurfaceType>)> = m
+            .objects
+            .iter()
+            .map(|o| {
+                (
+                    o.id.clone(),
+                    o.kind.clone(),
+                    o.parent.clone(),
+                    o.surfaces.iter().map(|s| s.kind).collect(),
+                )
+            })
+            .collect();
+        let expect = |id: &str, kind: &str, parent: Option<&str>, types: &[SurfaceType]| {
+            let found = summary
+                .iter()
+                .find(|s| s.0 == id)
+                .unwrap_or_else(|| panic!("{id} missing: {summary:?}"));
+            assert_eq!(
+                (found.1.as_str(), found.2.as_deref(), found.3.as_slice()),
+                (kind, parent, types),
+                "{id}"
+            );
+        };
+        expect("road", "Road", None, &[SurfaceType::Traffic]);
+        expect("lake", "WaterBody", None, &[SurfaceType::Water]);
+        expect("park", "PlantCover", None, &[SurfaceType::Vegetation]);
+        expect(
+            "bce",
+            "BridgeConstructionElement",
+            Some("bp"),
+            &[SurfaceType::Unclassified],
+        );
+        expect("bp", "BridgePart", Some("bridge"), &[]);
+        expect("bridge", "Bridge", None, &[]);
+        expect("bench", "CityFurniture", None, &[SurfaceType::Unclassified]);
+        expect("plot", "LandUse", None, &[SurfaceType::Unclassified]);
+        expect(
+            "thing",
+            "GenericCityObject",
+            None,
+            &[SurfaceType::Unclassified],
+        );
+        expect("relief", "ReliefFeature", None, &[]);
+        assert_eq!(report.diagnostics.count_of("relief-component-skipped"), 1);
+        assert_eq!(report.diagnostics.count_of("unknown-object-skipped"), 1);
+        // the road's highest LoD is its traffic area
+        let road = m.objects.iter().find(|o| o.id == "road").unwrap();
+        assert_eq!(
+            road.lods_present,
+            vec![skylit_read::Lod::new(1), skylit_read::Lod::new(2)]
+        );
+    }
+
+    #[test]
     fn lod_choice_keeps_one_lod() {
         let Some(p) =
             data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
@@ -758,13 +850,19 @@ mod appearance {
         // move both appearances into the building
         let start = text.find("<app:Appearance>").unwrap();
         let end = text.rfind("</app:Appearance>").unwrap() + "</app:Appearance>".len();
-        let appearances = text[start..end].replace("<app:Appearance>", "<app:appearance><app:Appearance>").replace("</app:Appearance>", "</app:Appearance></app:appearance>");
+        let appearances = text[start..end]
+            .replace("<app:Appearance>", "<app:appearance><app:Appearance>")
+            .replace("</app:Appearance>", "</app:Appearance></app:appearance>");
         let mut text = format!("{}{}", &text[..start], &text[end..]);
         let at = text.find("<bldg:boundedBy>").unwrap();
         text.insert_str(at, &appearances);
         let (m, report) = read_text("app-inside", "a.gml", &text);
         assert!(m.late.is_empty());
-        let polys: Vec<_> = m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).collect();
+        let polys: Vec<_> = m.objects[0]
+            .surfaces
+            .iter()
+            .flat_map(|s| &s.polygons)
+            .collect();
         assert!(polys.iter().any(|p| p.texture == Some(0)));
         assert!(polys.iter().any(|p| p.material == Some(0)));
         assert_eq!(report.diagnostics.count_of("appearance-target-missing"), 0);
@@ -956,7 +1054,10 @@ mod dispatch {
     use std::io::Write;
 
     fn gzip(src: &Path, dst: &Path) {
-        let mut enc = flate2::write::GzEncoder::new(std::fs::File::create(dst).unwrap(), flate2::Compression::fast());
+        let mut enc = flate2::write::GzEncoder::new(
+            std::fs::File::create(dst).unwrap(),
+            flate2::Compression::fast(),
+        );
         enc.write_all(&std::fs::read(src).unwrap()).unwrap();
         enc.finish().unwrap();
     }
@@ -971,8 +1072,14 @@ mod dispatch {
         };
         let (plain_doc, _) = read(&doc);
         let (plain_seq, _) = read(&seq);
-        assert_eq!(plain_doc.header.as_ref().unwrap().format, skylit_read::Format::CityJson);
-        assert_eq!(plain_seq.header.as_ref().unwrap().format, skylit_read::Format::CityJsonSeq);
+        assert_eq!(
+            plain_doc.header.as_ref().unwrap().format,
+            skylit_read::Format::CityJson
+        );
+        assert_eq!(
+            plain_seq.header.as_ref().unwrap().format,
+            skylit_read::Format::CityJsonSeq
+        );
         let dir = temp_dir("dispatch");
         for (src, name, format) in [
             (&doc, "a.city.json.gz", skylit_read::Format::CityJson),

@@ -874,8 +874,13 @@ impl Scopes {
                 continue;
             };
             let uri = attr.value.trim();
-            let ns = if uri.is_empty() { Ns::None } else { classify_ns(uri) };
-            self.bindings.push((prefix_key(prefix.as_bytes()), ns, self.depth));
+            let ns = if uri.is_empty() {
+                Ns::None
+            } else {
+                classify_ns(uri)
+            };
+            self.bindings
+                .push((prefix_key(prefix.as_bytes()), ns, self.depth));
         }
     }
 
@@ -893,7 +898,11 @@ impl Scopes {
 
     /// An element closes: its declarations go out of scope.
     fn close(&mut self) {
-        while self.bindings.last().is_some_and(|(_, _, d)| *d >= self.depth) {
+        while self
+            .bindings
+            .last()
+            .is_some_and(|(_, _, d)| *d >= self.depth)
+        {
             self.bindings.pop();
         }
         self.depth = self.depth.saturating_sub(1);
