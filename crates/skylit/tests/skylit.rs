@@ -1,0 +1,688 @@
+//! End-to-end checks of the commands: bake (light maps against the engine,
+//! seams, placement, validator), probe (reference values, determinism,
+//! errors) and info, on the repository's example city, tiny models written
+//! here, and the shared datasets.
+
+mod common {
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    use skylit::bake::{BakeOptions, BakeSummary, Mode, Occlusion};
+    use skylit::progress::Quiet;
+    use skylit_atlas::AtlasOptions;
+    use skylit_bake::ao::AoSettings;
+
+    /// The repository root.
+    pub fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    /// The example city (CityGML).
+    pub fn example_gml() -> PathBuf {
+        repo().join("examples/district.gml")
+    }
+
+    /// `<repo>/../shared/data/<rel>`, or `None` with a note when missing.
+    pub fn shared(rel: &str) -> Option<PathBuf> {
+        let p = repo().join("../shared/data").join(rel);
+        if p.exists() {
+            Some(p)
+        } else {
+            eprintln!("note: {} missing; skipped", p.display());
+            None
+        }
+    }
+
+    /// A fresh temporary folder for one test.
+    pub fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("skylit-test-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Bake options for tests: coarse and few rays, 16-bit pages.
+    pub fn quick_bake(
+        inputs: Vec<PathBuf>,
+        output: PathBuf,
+        texel_m: f32,
+        rays: u32,
+    ) -> BakeOptions {
+        BakeOptions {
+            inputs,
+            output: Some(output),
+            read: skylit::ReadOptions::default(),
+            atlas: AtlasOptions {
+                texel_size_m: Some(texel_m),
+                ..AtlasOptions::default()
+            },
+            ao: AoSettings {
+                rays,
+                ..AoSettings::default()
+            },
+            mode: Mode::Texels,
+            max_edge_m: None,
+            occlusion: Occlusion::Absolute,
+            png16: true,
+        }
+    }
+
+    /// Runs a bake quietly.
+    pub fn run_bake(options: &BakeOptions) -> BakeSummary {
+        skylit::bake::bake(options, &Quiet).expect("bake")
+    }
+
+    /// Decodes a 16-bit grey PNG page into values 0..1.
+    pub fn read_page(path: &Path) -> (u32, Vec<f32>) {
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Grayscale);
+        assert_eq!(info.bit_depth, png::BitDepth::Sixteen);
+        let values = buf[..info.buffer_size()]
+            .chunks_exact(2)
+            .map(|c| u16::from_be_bytes([c[0], c[1]]) as f32 / 65535.0)
+            .collect();
+        (info.width, values)
+    }
+
+    /// The Khronos glTF validator on `file`: number of errors. Fails the
+    /// test when node or the npm package are missing (scripts/test installs
+    /// them), unless SKYLIT_SKIP_NODE=1.
+    pub fn gltf_errors(file: &Path) -> Option<u64> {
+        if std::env::var("SKYLIT_SKIP_NODE").as_deref() == Ok("1") {
+            eprintln!(
+                "SKYLIT_SKIP_NODE=1: validator skipped for {}",
+                file.display()
+            );
+            return None;
+        }
+        let out = Command::new("node")
+            .arg(repo().join("scripts/validate-gltf.mjs"))
+            .arg(file)
+            .arg("--json")
+            .output()
+            .expect("node not found: run scripts/test (it installs node packages), or set SKYLIT_SKIP_NODE=1");
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+            panic!(
+                "validator gave no JSON ({e}); run `npm ci` in the repository root\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        });
+        let errors = report["issues"]["numErrors"].as_u64().expect("numErrors");
+        if errors > 0 {
+            eprintln!(
+                "{}",
+                serde_json::to_string_pretty(&report["issues"]).unwrap()
+            );
+        }
+        Some(errors)
+    }
+
+    /// A CityGML 2.0 file with boxes (x0, y0, w, d, h) on open ground at
+    /// `offset`, flat roofs split into two polygons along x, and gml:ids.
+    pub fn boxes_gml(offset: [f64; 3], boxes: &[[f64; 5]]) -> String {
+        let mut s = String::from(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<core:CityModel xmlns:core="http://www.opengis.net/citygml/2.0" xmlns:bldg="http://www.opengis.net/citygml/building/2.0" xmlns:gml="http://www.opengis.net/gml">
+"#,
+        );
+        let p = |x: f64, y: f64, z: f64| {
+            format!(
+                "{:.3} {:.3} {:.3}",
+                x + offset[0],
+                y + offset[1],
+                z + offset[2]
+            )
+        };
+        let poly = |s: &mut String, id: &str, kind: &str, ring: &[(f64, f64, f64)]| {
+            let mut pts: Vec<String> = ring.iter().map(|&(x, y, z)| p(x, y, z)).collect();
+            pts.push(pts[0].clone());
+            s.push_str(&format!(
+                "<bldg:boundedBy><bldg:{kind}><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:Polygon gml:id=\"{id}\"><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"3\">{}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:{kind}></bldg:boundedBy>\n",
+                pts.join(" ")
+            ));
+        };
+        for (i, &[x0, y0, w, d, h]) in boxes.iter().enumerate() {
+            s.push_str(&format!(
+                "<core:cityObjectMember><bldg:Building gml:id=\"B{i}\">\n"
+            ));
+            let (x1, y1) = (x0 + w, y0 + d);
+            let xm = x0 + w / 2.0;
+            let id = |n: &str| format!("B{i}_{n}");
+            poly(
+                &mut s,
+                &id("roof_a"),
+                "RoofSurface",
+                &[(x0, y0, h), (xm, y0, h), (xm, y1, h), (x0, y1, h)],
+            );
+            poly(
+                &mut s,
+                &id("roof_b"),
+                "RoofSurface",
+                &[(xm, y0, h), (x1, y0, h), (x1, y1, h), (xm, y1, h)],
+            );
+            poly(
+                &mut s,
+                &id("ground"),
+                "GroundSurface",
+                &[(x0, y0, 0.0), (x0, y1, 0.0), (x1, y1, 0.0), (x1, y0, 0.0)],
+            );
+            poly(
+                &mut s,
+                &id("wall_s"),
+                "WallSurface",
+                &[(x0, y0, 0.0), (x1, y0, 0.0), (x1, y0, h), (x0, y0, h)],
+            );
+            poly(
+                &mut s,
+                &id("wall_e"),
+                "WallSurface",
+                &[(x1, y0, 0.0), (x1, y1, 0.0), (x1, y1, h), (x1, y0, h)],
+            );
+            poly(
+                &mut s,
+                &id("wall_n"),
+                "WallSurface",
+                &[(x1, y1, 0.0), (x0, y1, 0.0), (x0, y1, h), (x1, y1, h)],
+            );
+            poly(
+                &mut s,
+                &id("wall_w"),
+                "WallSurface",
+                &[(x0, y1, 0.0), (x0, y0, 0.0), (x0, y0, h), (x0, y1, h)],
+            );
+            s.push_str("</bldg:Building></core:cityObjectMember>\n");
+        }
+        s.push_str("</core:CityModel>\n");
+        s
+    }
+}
+
+mod bake {
+    use glam::Vec3;
+    use skylit_atlas::Atlas;
+
+    use super::common::*;
+
+    #[test]
+    fn example_city_bake_is_valid_gltf_and_writes_its_pages() {
+        let dir = temp_dir("example");
+        let out = dir.join("district.glb");
+        let summary = run_bake(&quick_bake(vec![example_gml()], out.clone(), 1.0, 16));
+        assert!(out.is_file());
+        assert!(summary.pages >= 1 && summary.texels > 10_000, "{summary:?}");
+        assert!(
+            summary.utilisation >= 0.5,
+            "utilisation {}",
+            summary.utilisation
+        );
+        for i in 0..summary.pages {
+            assert!(dir.join(format!("district_lightmap_{i}.png")).is_file());
+        }
+        // nothing half-written is left behind
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names
+                .iter()
+                .all(|n| n.ends_with(".glb") || n.ends_with(".png")),
+            "{names:?}"
+        );
+        if let Some(errors) = gltf_errors(&out) {
+            assert_eq!(errors, 0);
+        }
+    }
+
+    #[test]
+    fn the_same_bake_gives_the_same_bytes() {
+        let dir = temp_dir("determinism");
+        std::fs::create_dir_all(dir.join("a")).unwrap();
+        std::fs::create_dir_all(dir.join("b")).unwrap();
+        let a = dir.join("a/d.glb");
+        let b = dir.join("b/d.glb");
+        run_bake(&quick_bake(vec![example_gml()], a.clone(), 2.0, 8));
+        // the second run on a one-thread pool: thread count must not matter
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| run_bake(&quick_bake(vec![example_gml()], b.clone(), 2.0, 8)));
+        assert!(
+            std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+            "GLBs differ"
+        );
+        let page = |d: &str| std::fs::read(dir.join(d).join("d_lightmap_0.png")).unwrap();
+        assert!(page("a") == page("b"), "PNG pages differ");
+    }
+
+    /// Texel values against `skylit probe` at the same surface points.
+    #[test]
+    fn light_map_values_match_the_probe_at_their_surface_points() {
+        let dir = temp_dir("vs-probe");
+        let out = dir.join("district.glb");
+        let options = quick_bake(vec![example_gml()], out, 1.0, 64);
+        run_bake(&options);
+        let (size, page) = read_page(&dir.join("district_lightmap_0.png"));
+
+        // the same atlas (deterministic) tells where each texel's points are
+        let (scene, _) = skylit_scene::load(&options.inputs, &options.read).unwrap();
+        let atlas = Atlas::build(&scene, &options.atlas).unwrap();
+        let mut picked = Vec::new();
+        let mut k = 0u32;
+        for chart in atlas.charts_on_page(0) {
+            atlas.for_each_texel(&scene, chart, |t, samples| {
+                k = k.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                if k.is_multiple_of(97) && picked.len() < 150 {
+                    picked.push((t, samples.to_vec()));
+                }
+            });
+        }
+        assert!(picked.len() >= 100, "{} texels picked", picked.len());
+
+        // the probe at those points, many rays, in the model's own CRS
+        let mut csv = String::from("id,x,y,z,nx,ny,nz\n");
+        for (i, (_, samples)) in picked.iter().enumerate() {
+            for s in samples {
+                let p = scene.frame.to_source(s.p.as_dvec3());
+                csv.push_str(&format!(
+                    "t{i},{:.4},{:.4},{:.4},{},{},{}\n",
+                    p.x, p.y, p.z, s.n.x, s.n.y, s.n.z
+                ));
+            }
+        }
+        let points = dir.join("points.csv");
+        std::fs::write(&points, csv).unwrap();
+        let probe = skylit::probe::probe(
+            &skylit::probe::ProbeOptions {
+                models: options.inputs.clone(),
+                points,
+                read: options.read.clone(),
+                ao: skylit_bake::ao::AoSettings {
+                    rays: 512,
+                    ..options.ao
+                },
+            },
+            &skylit::progress::Quiet,
+        )
+        .unwrap();
+
+        // texel = mean of its samples; compare within the noise of both
+        let per = options.atlas.samples_per_texel as usize;
+        let mut outside = 0;
+        for (i, (t, _)) in picked.iter().enumerate() {
+            let e = &probe.estimates[i * per..(i + 1) * per];
+            let reference = e.iter().map(|e| e.value).sum::<f32>() / per as f32;
+            let texel = page[(t.y * size + t.x) as usize];
+            // 64 rays per texel: σ ≈ 0.5/√64 ≈ 0.06 at worst; 4σ plus quantisation
+            if (texel - reference).abs() > 0.25 {
+                outside += 1;
+            }
+        }
+        assert!(
+            outside * 100 <= picked.len() * 2,
+            "{outside} of {} texels off",
+            picked.len()
+        );
+    }
+
+    #[test]
+    fn courtyard_floor_is_darker_than_open_ground_and_roofs() {
+        let dir = temp_dir("courtyard");
+        let options = quick_bake(vec![example_gml()], dir.join("d.glb"), 1.0, 32);
+        run_bake(&options);
+        let (scene, _) = skylit_scene::load(&options.inputs, &options.read).unwrap();
+        let atlas = Atlas::build(&scene, &options.atlas).unwrap();
+        let (size, page) = read_page(&dir.join("d_lightmap_0.png"));
+        // value the viewer shows at a local point on a terrain or roof chart
+        let lookup = |p_source: glam::DVec3, up_only: bool| -> f32 {
+            let p = scene.frame.to_local(p_source);
+            let (ti, _) = scene
+                .triangles
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| scene.is_baked(t))
+                .filter(|(_, t)| !up_only || scene.polygons[t.polygon as usize].normal.z > 0.9)
+                .min_by(|a, b| {
+                    let da = dist_to_triangle(p, &a.1.p);
+                    let db = dist_to_triangle(p, &b.1.p);
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            let chart = &atlas.charts[atlas.chart_of(ti as u32).unwrap() as usize];
+            let [x, y] = chart.page_texel_coords(p);
+            let (x, y) = (x as u32, y as u32);
+            page[(y * size + x) as usize]
+        };
+        let z = |x: f64, y: f64| 34.2 + 0.004 * x + 0.0025 * y;
+        let court = lookup(
+            glam::DVec3::new(391_230.0, 5_820_060.0, z(230.0, 60.0)),
+            true,
+        );
+        let open = lookup(
+            glam::DVec3::new(391_310.0, 5_820_005.0, z(310.0, 5.0)),
+            true,
+        );
+        let canyon = lookup(
+            glam::DVec3::new(391_100.0, 5_820_150.0, z(100.0, 150.0)),
+            true,
+        );
+        assert!(open > 0.9, "open ground {open}");
+        // square courtyard 30 m, 18 m high: (4/π) s atan s with a = L/2H
+        let a: f32 = 30.0 / 36.0;
+        let s = a / (1.0 + a * a).sqrt();
+        let expected = 4.0 / std::f32::consts::PI * s * s.atan();
+        assert!(
+            (court - expected).abs() < 0.08,
+            "courtyard {court}, formula {expected}"
+        );
+        assert!(
+            court < open - 0.3 && canyon < open - 0.3,
+            "court {court} canyon {canyon} open {open}"
+        );
+    }
+
+    fn dist_to_triangle(p: Vec3, t: &[Vec3; 3]) -> f32 {
+        // distance to the centroid is enough to find the triangle under a point
+        // on large flat charts; refine with the plane distance
+        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+        let inside = {
+            let s = |a: Vec3, b: Vec3| (b - a).cross(p - a).dot(n) >= -1e-3;
+            s(t[0], t[1]) && s(t[1], t[2]) && s(t[2], t[0])
+        };
+        let plane = (p - t[0]).dot(n).abs();
+        if inside {
+            plane
+        } else {
+            plane + 1000.0 + (p - (t[0] + t[1] + t[2]) / 3.0).length()
+        }
+    }
+
+    #[test]
+    fn walls_of_an_open_building_see_half_the_sky_and_its_roof_has_no_seams() {
+        let dir = temp_dir("open-box");
+        let model = dir.join("box.gml");
+        std::fs::write(
+            &model,
+            boxes_gml(
+                [390_000.0, 5_819_000.0, 30.0],
+                &[[0.0, 0.0, 20.0, 10.0, 12.0]],
+            ),
+        )
+        .unwrap();
+        let options = quick_bake(vec![model], dir.join("box.glb"), 0.25, 128);
+        run_bake(&options);
+        let (scene, _) = skylit_scene::load(&options.inputs, &options.read).unwrap();
+        let atlas = Atlas::build(&scene, &options.atlas).unwrap();
+        let (size, page) = read_page(&dir.join("box_lightmap_0.png"));
+        let maps_value = |p: Vec3, normal_z_min: f32, normal_z_max: f32| {
+            let (ti, _) = scene
+                .triangles
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| {
+                    let nz = scene.polygons[t.polygon as usize].normal.z;
+                    scene.is_baked(t) && nz >= normal_z_min && nz <= normal_z_max
+                })
+                .min_by(|a, b| dist_to_triangle(p, &a.1.p).total_cmp(&dist_to_triangle(p, &b.1.p)))
+                .unwrap();
+            let chart = &atlas.charts[atlas.chart_of(ti as u32).unwrap() as usize];
+            let [x, y] = chart.page_texel_coords(p);
+            // bilinear, as a viewer samples
+            let fx = (x - 0.5).clamp(0.0, size as f32 - 1.0);
+            let fy = (y - 0.5).clamp(0.0, size as f32 - 1.0);
+            let (x0, y0) = (fx.floor() as u32, fy.floor() as u32);
+            let (x1, y1) = ((x0 + 1).min(size - 1), (y0 + 1).min(size - 1));
+            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+            let at = |x: u32, y: u32| page[(y * size + x) as usize];
+            (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
+                + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay
+        };
+        let origin = scene
+            .frame
+            .to_local(glam::DVec3::new(390_000.0, 5_819_000.0, 30.0));
+        // walls at mid-height, away from the corners: 0.5 within noise
+        for p in [
+            Vec3::new(10.0, 0.0, 6.0),
+            Vec3::new(20.0, 5.0, 6.0),
+            Vec3::new(10.0, 10.0, 6.0),
+        ] {
+            let v = maps_value(origin + p, -0.1, 0.1);
+            assert!((v - 0.5).abs() < 0.05, "wall at {p}: {v}");
+        }
+        // across the roof, over the edge shared by its two polygons: open, no dark seam
+        for i in 0..=80 {
+            let x = 0.3 + 19.4 * i as f32 / 80.0;
+            for y in [0.3f32, 5.0, 9.7] {
+                let v = maps_value(origin + Vec3::new(x, y, 12.0), 0.9, 1.1);
+                assert!(v > 0.97, "roof at ({x}, {y}): {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn utm_and_shifted_placement_give_the_same_light_maps() {
+        let dir = temp_dir("placement");
+        let boxes = [
+            [0.0, 0.0, 20.0, 10.0, 12.0],
+            [0.0, 16.0, 20.0, 10.0, 18.0],
+            [26.0, 0.0, 8.0, 26.0, 9.0],
+        ];
+        let utm = dir.join("utm.gml");
+        let near = dir.join("near.gml");
+        std::fs::write(&utm, boxes_gml([390_000.0, 5_819_000.0, 34.0], &boxes)).unwrap();
+        std::fs::write(&near, boxes_gml([0.0, 0.0, 0.0], &boxes)).unwrap();
+        run_bake(&quick_bake(vec![utm], dir.join("utm.glb"), 0.5, 64));
+        run_bake(&quick_bake(vec![near], dir.join("near.glb"), 0.5, 64));
+        let (sa, a) = read_page(&dir.join("utm_lightmap_0.png"));
+        let (sb, b) = read_page(&dir.join("near_lightmap_0.png"));
+        assert_eq!(sa, sb);
+        let mean = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32;
+        assert!(mean < 0.02, "mean difference {mean}");
+    }
+
+    #[test]
+    fn vertex_mode_writes_vertex_colours_and_subdivides_where_light_varies() {
+        let dir = temp_dir("vertices");
+        let out = dir.join("v.glb");
+        let mut options = quick_bake(vec![example_gml()], out.clone(), 1.0, 32);
+        options.mode = skylit::bake::Mode::Vertices;
+        let coarse = run_bake(&options);
+        options.max_edge_m = Some(4.0);
+        let fine = run_bake(&options);
+        assert!(
+            fine.samples > coarse.samples * 2,
+            "{} vs {}",
+            fine.samples,
+            coarse.samples
+        );
+        let glb = std::fs::read(&out).unwrap();
+        let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        let json: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+        let prim = &json["meshes"][0]["primitives"][0];
+        assert!(prim["attributes"]["COLOR_0"].is_number(), "{prim}");
+        if let Some(errors) = gltf_errors(&out) {
+            assert_eq!(errors, 0);
+        }
+    }
+
+    /// Every shared dataset bakes into a GLB the validator accepts.
+    #[test]
+    fn every_shared_dataset_bakes_to_a_valid_glb() {
+        let sets: &[&[&str]] = &[
+            &["london_lod2_citygml20/London_LOD2.gml"],
+            &["nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml"],
+            &[
+                "plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+                "plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml",
+            ],
+            &["ogc_citygml30_buildings/Opera-Lyon_CityGML3.0_LOD2_with_xAL3_FullyStructured.gml"],
+            &["cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json"],
+            &["cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json"],
+            &["cityjson_v2.0_delft_3dfier/delft.json"],
+            &["cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl"],
+            &["sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD2-EPSG25832.gml"],
+            &["sig3d_building_examples_citygml20_30/CityGMLv3/Building_LOD3-EPSG25832.gml"],
+        ];
+        let dir = temp_dir("shared");
+        for (i, set) in sets.iter().enumerate() {
+            let Some(inputs) = set.iter().map(|r| shared(r)).collect::<Option<Vec<_>>>() else {
+                continue;
+            };
+            let out = dir.join(format!("set{i}.glb"));
+            let mut options = quick_bake(inputs, out.clone(), 2.0, 4);
+            options.atlas.texel_size_m = None;
+            options.atlas.texel_budget = 1 << 20;
+            options.atlas.samples_per_texel = 1;
+            let summary = skylit::bake::bake(&options, &skylit::progress::Quiet)
+                .unwrap_or_else(|e| panic!("{set:?}: {e}"));
+            assert!(summary.texels > 0, "{set:?}");
+            if let Some(errors) = gltf_errors(&out) {
+                assert_eq!(errors, 0, "{set:?}");
+            }
+        }
+    }
+}
+
+mod probe {
+    use skylit::points::parse_points;
+
+    use super::common::*;
+
+    fn probe_csv(
+        models: Vec<std::path::PathBuf>,
+        csv: &str,
+        rays: u32,
+    ) -> skylit::probe::ProbeResult {
+        let dir = temp_dir(&format!("probe-{}", csv.len()));
+        let points = dir.join("p.csv");
+        std::fs::write(&points, csv).unwrap();
+        skylit::probe::probe(
+            &skylit::probe::ProbeOptions {
+                models,
+                points,
+                read: skylit::ReadOptions::default(),
+                ao: skylit_bake::ao::AoSettings {
+                    rays,
+                    ..Default::default()
+                },
+            },
+            &skylit::progress::Quiet,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn probe_gives_sky_view_factors_at_sensor_points_of_the_example_city() {
+        let z = |x: f64, y: f64| 34.2 + 0.004 * x + 0.0025 * y;
+        let csv = format!(
+            "id,x,y,z\nopen,391310,5820005,{:.3}\ncourt,391230,5820060,{:.3}\nunder,391230,5820045,{:.3}\n",
+            z(310.0, 5.0) + 0.01,
+            z(230.0, 60.0) + 0.01,
+            z(230.0, 38.0) - 1.0,
+        );
+        let r = probe_csv(vec![example_gml()], &csv, 1024);
+        let v: Vec<f32> = r.estimates.iter().map(|e| e.value).collect();
+        assert!((v[0] - 1.0).abs() < 0.02, "open ground {}", v[0]);
+        assert!(v[1] > 0.2 && v[1] < 0.6, "courtyard {}", v[1]);
+        assert!(v[2] < 0.05, "under the ground {}", v[2]);
+        assert!(r
+            .estimates
+            .iter()
+            .all(|e| e.std_error.is_finite() && e.std_error < 0.05));
+        let lines: Vec<&str> = r.csv.lines().collect();
+        assert_eq!(lines[0], "id,x,y,z,ao,std_error");
+        assert!(lines[1].starts_with("open,391310,5820005,"), "{}", lines[1]);
+        assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn probe_output_is_the_same_with_one_and_two_threads() {
+        let csv = "x,y,z,nx,ny,nz\n391100,5820150,35.0,0,0,1\n391100,5820144.5,40,0,1,0\n391230,5820060,35.3,0,0,1\n";
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| probe_csv(vec![example_gml()], csv, 256));
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| probe_csv(vec![example_gml()], csv, 256));
+        assert_eq!(one.csv, two.csv);
+    }
+
+    #[test]
+    fn probe_reads_geographic_models_in_their_axis_order() {
+        let Some(bldg) =
+            shared("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let Some(dem) =
+            shared("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
+        else {
+            return;
+        };
+        // lat, lon, h: high above the model sees the whole sky
+        let r = probe_csv(vec![bldg, dem], "x,y,z\n35.2600,139.7390,300\n", 256);
+        assert!(
+            (r.estimates[0].value - 1.0).abs() < 0.01,
+            "{:?}",
+            r.estimates[0]
+        );
+    }
+
+    #[test]
+    fn a_malformed_points_line_is_an_error_naming_the_line() {
+        let e = parse_points("p.csv", "x,y,z\n1,2,3\n4,5\n").unwrap_err();
+        assert_eq!(e.line, 3);
+    }
+}
+
+mod info {
+    use super::common::*;
+
+    #[test]
+    fn info_counts_the_example_city() {
+        let r = skylit::info::info_file(&example_gml(), &skylit::ReadOptions::default()).unwrap();
+        assert_eq!(r.format, "CityGML");
+        assert_eq!(r.version, "2.0");
+        assert!(r.objects["Building"] >= 30, "{:?}", r.objects);
+        assert_eq!(r.objects["TINRelief"], 1);
+        assert!(r.triangles > r.polygons);
+        assert!(
+            r.diagnostics
+                .iter()
+                .all(|d| d.level != skylit_read::Level::Error),
+            "{:?}",
+            r.diagnostics
+        );
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json["objects"]["Building"].is_number());
+    }
+
+    #[test]
+    fn info_counts_london_as_computed_independently() {
+        let Some(london) = shared("london_lod2_citygml20/London_LOD2.gml") else {
+            return;
+        };
+        let r = skylit::info::info_file(&london, &skylit::ReadOptions::default()).unwrap();
+        assert_eq!(r.objects["Building"], 425);
+        assert_eq!(r.polygons, 7389);
+        let total = skylit::info::total(&[r.clone(), r]);
+        assert_eq!(total.objects["Building"], 850);
+    }
+
+    #[test]
+    fn info_fails_on_a_file_that_is_no_city_model() {
+        let dir = temp_dir("not-a-model");
+        let f = dir.join("x.gml");
+        std::fs::write(&f, "this is not xml").unwrap();
+        assert!(skylit::info::info_file(&f, &skylit::ReadOptions::default()).is_err());
+    }
+}
