@@ -20,7 +20,8 @@ pub fn dilate(values: &mut [f32], covered: &[bool], size: u32, passes: u32) {
 }
 
 /// Ring-by-ring fill of a `w × h` image, at most `passes` rings; returns
-/// which texels hold a value (covered or filled).
+/// which texels hold a value (covered or filled). Each ring is computed from
+/// the texels filled before it, so the result does not depend on scan order.
 fn dilate_rect(values: &mut [f32], covered: &[bool], w: usize, h: usize, passes: u32) -> Vec<bool> {
     assert_eq!(values.len(), w * h, "dilate: values must be width × height");
     assert_eq!(
@@ -29,68 +30,76 @@ fn dilate_rect(values: &mut [f32], covered: &[bool], w: usize, h: usize, passes:
         "dilate: coverage must be width × height"
     );
     let mut filled = covered.to_vec();
-    let neighbours = |i: usize| {
-        let (x, y) = ((i % w) as i64, (i / w) as i64);
-        (-1i64..=1)
-            .flat_map(move |dy| (-1i64..=1).map(move |dx| (x + dx, y + dy)))
-            .filter(move |&(nx, ny)| {
-                (nx, ny) != (x, y) && nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64
-            })
-            .map(move |(nx, ny)| ny as usize * w + nx as usize)
+    // visits the 8-neighbours of texel i
+    let for_neighbours = |i: usize, f: &mut dyn FnMut(usize)| {
+        let (x, y) = (i % w, i / w);
+        let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+        let (y0, y1) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for ny in y0..=y1 {
+            for nx in x0..=x1 {
+                if nx != x || ny != y {
+                    f(ny * w + nx);
+                }
+            }
+        }
     };
-    // the first ring: unfilled neighbours of covered texels
-    let mut ring: Vec<usize> = Vec::new();
+    // the first ring: empty texels next to a covered one
     let mut queued = filled.clone();
-    for (i, _) in filled.iter().enumerate().filter(|(_, &f)| f) {
-        for j in neighbours(i) {
-            if !queued[j] {
-                queued[j] = true;
-                ring.push(j);
+    let mut ring: Vec<usize> = Vec::new();
+    for i in 0..w * h {
+        if !filled[i] {
+            let mut near = false;
+            for_neighbours(i, &mut |j| near |= filled[j]);
+            if near {
+                queued[i] = true;
+                ring.push(i);
             }
         }
     }
     let mut new_values = Vec::new();
+    let mut next = Vec::new();
     for _ in 0..passes {
         if ring.is_empty() {
             break;
         }
-        ring.sort_unstable();
         new_values.clear();
         for &i in &ring {
             let (mut sum, mut n) = (0.0f32, 0u32);
-            for j in neighbours(i) {
+            for_neighbours(i, &mut |j| {
                 if filled[j] {
                     sum += values[j];
                     n += 1;
                 }
-            }
+            });
             new_values.push(sum / n.max(1) as f32);
         }
         for (&i, &v) in ring.iter().zip(&new_values) {
             values[i] = v;
             filled[i] = true;
         }
-        let mut next = Vec::new();
+        next.clear();
         for &i in &ring {
-            for j in neighbours(i) {
+            for_neighbours(i, &mut |j| {
                 if !queued[j] {
                     queued[j] = true;
                     next.push(j);
                 }
-            }
+            });
         }
-        ring = next;
+        std::mem::swap(&mut ring, &mut next);
     }
     filled
 }
 
 /// Texels not `filled` get the mean of the `covered` ones (0 if none).
 fn fill_rest(values: &mut [f32], covered: &[bool], filled: &[bool]) {
-    let (sum, n) = values
-        .iter()
-        .zip(covered)
-        .filter(|(_, &c)| c)
-        .fold((0.0f64, 0u64), |(s, n), (v, _)| (s + *v as f64, n + 1));
+    let (mut sum, mut n) = (0.0f64, 0u64);
+    for (v, &c) in values.iter().zip(covered) {
+        if c {
+            sum += *v as f64;
+            n += 1;
+        }
+    }
     let mean = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
     for (v, f) in values.iter_mut().zip(filled) {
         if !f {

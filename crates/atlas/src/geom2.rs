@@ -88,8 +88,9 @@ pub(crate) fn triangles_overlap(a: &[Vec2; 3], b: &[Vec2; 3]) -> bool {
                 continue;
             };
             let span = |u: &[Vec2; 3]| {
-                u.iter()
-                    .fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.dot(n)), hi.max(p.dot(n))))
+                u.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+                    (lo.min(p.dot(n)), hi.max(p.dot(n)))
+                })
             };
             let (alo, ahi) = span(a);
             let (blo, bhi) = span(b);
@@ -159,14 +160,25 @@ mod tests {
     #[test]
     fn triangles_sharing_an_edge_do_not_overlap_but_folded_ones_do() {
         let a = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::new(0.0, 2.0)];
-        let b = [Vec2::new(2.0, 0.0), Vec2::new(2.0, 2.0), Vec2::new(0.0, 2.0)];
+        let b = [
+            Vec2::new(2.0, 0.0),
+            Vec2::new(2.0, 2.0),
+            Vec2::new(0.0, 2.0),
+        ];
         assert!(!triangles_overlap(&a, &b));
-        let folded = [Vec2::new(2.0, 0.0), Vec2::new(0.5, 0.5), Vec2::new(0.0, 2.0)];
+        let folded = [
+            Vec2::new(2.0, 0.0),
+            Vec2::new(0.5, 0.5),
+            Vec2::new(0.0, 2.0),
+        ];
         assert!(triangles_overlap(&a, &folded));
         let v = Vec2::new;
         let a = [v(0.5, 1.8076923), v(187.5, 0.8846154), v(37.899982, 0.5)].map(|p| p * 0.1);
         let b = [v(37.899982, 0.5), v(187.5, 0.8846154), v(75.29999, 3.5)].map(|p| p * 0.1);
-        assert!(triangles_overlap(&a, &b), "slivers folded over a shared edge");
+        assert!(
+            triangles_overlap(&a, &b),
+            "slivers folded over a shared edge"
+        );
     }
 
     #[test]

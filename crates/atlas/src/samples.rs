@@ -96,16 +96,19 @@ impl Atlas {
         });
     }
 
-    /// Calls `f` once per covered texel of `chart` (page coordinates), without samples.
+    /// Calls `f` once per covered texel of `chart` (page coordinates), without
+    /// samples, row by row.
     pub fn for_each_covered_texel<F: FnMut(TexelRef)>(&self, scene: &Scene, chart: u32, mut f: F) {
         let c = &self.charts[chart as usize];
         let (page, off) = (c.page, c.offset);
-        self.visit(scene, chart, |x, y, _, _| {
-            f(TexelRef {
-                page,
-                x: off[0] + x,
-                y: off[1] + y,
-            })
+        self.for_each_covered_span(scene, chart, |y, x0, x1| {
+            for x in x0..=x1 {
+                f(TexelRef {
+                    page,
+                    x: off[0] + x,
+                    y: off[1] + y,
+                });
+            }
         });
     }
 
@@ -123,21 +126,34 @@ impl Atlas {
 
     pub(crate) fn count_covered(&self, scene: &Scene, chart: u32) -> u32 {
         let mut n = 0;
+        self.for_each_covered_span(scene, chart, |_, x0, x1| n += x1 - x0 + 1);
+        n
+    }
+
+    /// Calls `f(y, x0, x1)` for each run of covered chart texels of each row,
+    /// runs disjoint and left to right.
+    fn for_each_covered_span<F: FnMut(u32, u32, u32)>(&self, scene: &Scene, chart: u32, mut f: F) {
         let mut spans: Vec<(u32, u32)> = Vec::new();
-        self.sweep_rows(scene, chart, |_, _, hits| {
+        self.sweep_rows(scene, chart, |y, _, hits| {
             spans.clear();
             spans.extend(hits.iter().map(|h| (h.0, h.1)));
             spans.sort_unstable();
-            let mut end: Option<u32> = None; // last counted texel
+            let mut run: Option<(u32, u32)> = None;
             for &(x0, x1) in &spans {
-                let from = end.map_or(x0, |e| x0.max(e + 1));
-                if x1 >= from {
-                    n += x1 - from + 1;
-                    end = Some(x1);
+                match &mut run {
+                    Some((_, e)) if x0 <= *e + 1 => *e = (*e).max(x1),
+                    _ => {
+                        if let Some((a, b)) = run {
+                            f(y, a, b);
+                        }
+                        run = Some((x0, x1));
+                    }
                 }
             }
+            if let Some((a, b)) = run {
+                f(y, a, b);
+            }
         });
-        n
     }
 
     /// Calls `f(x, y, tris, candidates)` per covered chart texel, candidates

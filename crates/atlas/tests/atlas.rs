@@ -774,7 +774,11 @@ mod real_data {
         let mut entries: Vec<PathBuf> = entries.flatten().map(|e| e.path()).collect();
         entries.sort();
         for p in entries {
-            let name = p.file_name().unwrap_or_default().to_string_lossy().to_lowercase();
+            let name = p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_lowercase();
             if p.is_dir() {
                 model_files(&p, out);
             } else if [".gml", ".xml", ".json", ".jsonl", ".zip", ".gz"]
