@@ -569,6 +569,20 @@ mod geometry {
     }
 
     #[test]
+    fn xlink_to_a_thematic_surface_takes_its_polygons_once() {
+        let body = format!(
+            r##"<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface><gml:surfaceMember xlink:href="#rs"/></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>
+<bldg:boundedBy><bldg:RoofSurface gml:id="rs"><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>"##,
+            square("r1", 3.0),
+            square("r2", 4.0)
+        );
+        let (m, report) = read_text("surface-ref", "s.gml", &citygml2(&building("b", &body)));
+        assert_eq!(polygons(&m), 2);
+        assert!(m.objects[0].surfaces.iter().all(|s| s.kind == SurfaceType::Roof));
+        assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
+    }
+
+    #[test]
     fn xlinks_across_objects_forward_and_backward() {
         let first = building(
             "b1",

@@ -161,6 +161,10 @@ pub(crate) struct CrossRefs {
     pub templates: HashMap<String, Vec<Polygon>>,
     /// Objects waiting for geometry defined later.
     pub deferred: Vec<ObjectBuild>,
+    /// Grows whenever `store` gets geometry: waiting objects are retried
+    /// only then.
+    pub store_version: u64,
+    retried_at: u64,
 }
 
 impl CrossRefs {
@@ -195,6 +199,8 @@ impl CrossRefs {
 enum Local {
     Poly(usize),
     Range(usize, usize),
+    /// A thematic surface instance: all its polygons.
+    Surface(u32),
 }
 
 /// Where every polygon of an object ends up.
@@ -230,7 +236,8 @@ impl Parser<'_> {
         // when this one has to wait for theirs
         self.export_shared(&obj);
         self.finish_object(obj, false);
-        if !self.cross.deferred.is_empty() {
+        if !self.cross.deferred.is_empty() && self.cross.retried_at != self.cross.store_version {
+            self.cross.retried_at = self.cross.store_version;
             self.flush_deferred(false);
         }
     }
@@ -295,6 +302,11 @@ impl Parser<'_> {
                 .entry(g.id.as_str())
                 .or_insert(Local::Range(g.start as usize, end));
         }
+        for (ti, (id, _)) in obj.thematic.iter().enumerate() {
+            if let Some(id) = id {
+                local.entry(id.as_str()).or_insert(Local::Surface(ti as u32));
+            }
+        }
 
         // follow every reference
         struct Followed {
@@ -329,6 +341,15 @@ impl Parser<'_> {
                                 Entry::Poly { .. } => f.targets.push(k),
                                 Entry::Ref { target, .. } => {
                                     stack.push((target.as_str(), depth + 1))
+                                }
+                            }
+                        }
+                    }
+                    Some(Local::Surface(ti)) => {
+                        for (k, e) in obj.entries.iter().enumerate() {
+                            if let Entry::Poly { slot, .. } = e {
+                                if obj.slots[*slot as usize].thematic == Some(*ti) {
+                                    f.targets.push(k);
                                 }
                             }
                         }
@@ -428,6 +449,7 @@ impl Parser<'_> {
             {
                 if self.cross.is_referenced(id) {
                     self.cross.store.insert(id.clone(), vec![poly.clone()]);
+                    self.cross.store_version += 1;
                 }
             }
         }
@@ -442,6 +464,7 @@ impl Parser<'_> {
                     })
                     .collect();
                 self.cross.store.insert(g.id.clone(), polys);
+                self.cross.store_version += 1;
             }
         }
     }
