@@ -224,6 +224,10 @@ fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet>
             warnings.push(AtlasWarning::BadTriangleRange { polygon: pi as u32 });
             continue;
         }
+        let finite = |t: &u32| scene.triangles[*t as usize].p.iter().all(|p| p.is_finite());
+        if !poly.triangles.clone().all(|t| finite(&t)) {
+            warnings.push(AtlasWarning::NonFiniteTriangles { polygon: pi as u32 });
+        }
         let relief = is_relief(surface.kind);
         let tri_normal = |t: u32| {
             let p = scene.triangles[t as usize].p;
@@ -232,11 +236,11 @@ fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet>
         let fallback = if poly.normal.is_finite() && poly.normal.length_squared() > 0.5 {
             poly.normal.normalize()
         } else {
-            let n: Vec3 = poly.triangles.clone().map(tri_normal).sum();
+            let n: Vec3 = poly.triangles.clone().filter(finite).map(tri_normal).sum();
             n.try_normalize().unwrap_or(Vec3::Z)
         };
         if relief {
-            for t in poly.triangles.clone() {
+            for t in poly.triangles.clone().filter(finite) {
                 let n2 = tri_normal(t);
                 facets.push(Facet {
                     triangles: vec![t],
@@ -246,14 +250,15 @@ fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet>
                     area: n2.length() * 0.5,
                 });
             }
-        } else if !poly.triangles.is_empty() {
+        } else if poly.triangles.clone().any(|t| finite(&t)) {
             let area = poly
                 .triangles
                 .clone()
+                .filter(finite)
                 .map(|t| tri_normal(t).length() * 0.5)
                 .sum();
             facets.push(Facet {
-                triangles: poly.triangles.clone().collect(),
+                triangles: poly.triangles.clone().filter(finite).collect(),
                 normal: fallback,
                 surface: poly.surface,
                 relief,

@@ -114,6 +114,11 @@ pub enum AtlasWarning {
         /// Charts it became.
         charts: u32,
     },
+    /// Triangles of a polygon had non-finite coordinates; they get no texels.
+    NonFiniteTriangles {
+        /// Index into `Scene::polygons`.
+        polygon: u32,
+    },
     /// Triangle indices of a polygon pointed outside the scene's triangles.
     BadTriangleRange {
         /// Index into `Scene::polygons`.
@@ -150,6 +155,12 @@ impl std::fmt::Display for AtlasWarning {
                 "object {object}: {triangles} triangles overlap in their plane; split into \
                  {charts} charts"
             ),
+            AtlasWarning::NonFiniteTriangles { polygon } => {
+                write!(
+                    f,
+                    "polygon {polygon}: triangles with non-finite coordinates left out"
+                )
+            }
             AtlasWarning::BadTriangleRange { polygon } => {
                 write!(f, "polygon {polygon}: triangle range outside the scene")
             }

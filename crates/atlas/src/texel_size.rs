@@ -24,6 +24,7 @@ pub(crate) fn estimate(scene: &Scene, options: &AtlasOptions) -> f32 {
                 .is_some_and(|s| s.kind.is_baked())
         })
         .map(|t| ((t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]).length() * 0.5) as f64)
+        .filter(|a| a.is_finite())
         .sum();
     let t = (area / (options.texel_budget as f64 * 0.6)).sqrt() as f32;
     t.clamp(MIN_TEXEL_SIZE_M, MAX_TEXEL_SIZE_M)

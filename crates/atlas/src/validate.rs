@@ -68,7 +68,8 @@ impl Atlas {
     }
 
     /// Panics unless the atlas is a unique parameterization of `scene`'s baked
-    /// triangles: each baked triangle in exactly one chart and no other
+    /// triangles: each baked triangle (with finite corners) in exactly one
+    /// chart and no other
     /// triangle in any; slots block aligned, inside their page and disjoint;
     /// every chart at least half a gutter from its slot's edges (so
     /// `gutter_texels` between charts); every baked triangle's UVs inside its
@@ -98,7 +99,8 @@ impl Atlas {
             }
         }
         for (t, tri) in scene.triangles.iter().enumerate() {
-            if scene.is_baked(tri) {
+            // triangles with non-finite corners are left out (with a warning)
+            if scene.is_baked(tri) && tri.p.iter().all(|p| p.is_finite()) {
                 assert!(owner[t] != u32::MAX, "baked triangle {t} in no chart");
             }
         }

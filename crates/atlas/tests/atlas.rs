@@ -401,6 +401,26 @@ mod validator {
     }
 
     #[test]
+    fn non_finite_triangles_get_no_texels_and_a_warning() {
+        let mut scene = boxes_on_terrain();
+        let roof = scene
+            .polygons
+            .iter()
+            .position(|p| scene.surfaces[p.surface as usize].kind == SurfaceType::Roof)
+            .unwrap();
+        let t = scene.polygons[roof].triangles.start as usize;
+        scene.triangles[t].p[1].z = f32::NAN;
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        atlas.assert_no_overlap(&scene);
+        assert!(atlas.triangle_uv(t as u32).is_none());
+        assert!(atlas.triangle_uv(t as u32 + 1).is_some());
+        assert!(atlas
+            .warnings
+            .iter()
+            .any(|w| matches!(w, AtlasWarning::NonFiniteTriangles { polygon } if *polygon as usize == roof)));
+    }
+
+    #[test]
     fn bad_options_are_errors() {
         let scene = boxes_on_terrain();
         for opts in [
