@@ -20,6 +20,18 @@
 //!
 //! Page texel `(x, y)` is row `y` of a row-major image (row 0 first, as PNG
 //! and glTF store them); its centre has UV `((x + 0.5) / size, (y + 0.5) / size)`.
+//!
+//! Gutters: each chart sits in a slot with `gutter_texels / 2` texels on every
+//! side, slots aligned to [`BLOCK_TEXELS`]. After [`Atlas::dilate_page`],
+//! bilinear filtering of mip levels 0 and 1 never reads another chart, and no
+//! texel of mip level 2 mixes two charts; `gutter_texels = 8` keeps bilinear
+//! filtering of mip level 2 clean too.
+//!
+//! Memory: the atlas holds nothing per texel — per chart about 150 bytes plus
+//! 4 bytes per triangle, and 28 bytes per scene triangle (chart index and
+//! UVs). Sample points are generated chart by chart ([`Atlas::for_each_texel`]
+//! keeps one row of candidate lists), so a bake needs only its own output per
+//! texel (one f32: 64 MiB for a 4096² page).
 
 mod chart;
 mod dilate;
