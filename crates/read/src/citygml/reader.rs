@@ -300,7 +300,10 @@ impl<'a> Parser<'a> {
             let config = reader.config_mut();
             config.check_end_names = true;
             config.expand_empty_elements = false;
-            config.trim_text(false);
+            // whitespace between tags is no event at all; trailing spaces
+            // stay so text around an entity reference does not run together
+            config.trim_text_start = true;
+            config.trim_text_end = false;
         }
         let mut buf: Vec<u8> = Vec::with_capacity(64 * 1024);
         let mut last_error_pos = u64::MAX;
@@ -345,12 +348,16 @@ impl<'a> Parser<'a> {
                     if self.collecting {
                         match resolve_reference(&r) {
                             Some(c) => self.text.push(c),
-                            None => self.diag(
-                                Level::Warning,
-                                "xml-unknown-entity",
-                                self.object_id(),
-                                format!("entity reference &{}; is not expanded", shorten(&r)),
-                            ),
+                            None => {
+                                // a separator, so numbers around it stay apart
+                                self.text.push(' ');
+                                self.diag(
+                                    Level::Warning,
+                                    "xml-unknown-entity",
+                                    self.object_id(),
+                                    format!("entity reference &{}; is not expanded", shorten(&r)),
+                                );
+                            }
                         }
                     }
                 }
