@@ -243,7 +243,8 @@ pub(crate) fn pack(
             todo = std::mem::take(&mut deferred);
         }
     }
-    if page_charts.last().is_some_and(|p| p.is_empty()) && page_charts.len() > 1 {
+    if page_charts.last().is_some_and(|p| p.is_empty()) {
+        // no charts at all, or a last page nothing went to
         page_charts.pop();
     }
 

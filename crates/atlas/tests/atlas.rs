@@ -421,6 +421,24 @@ mod validator {
     }
 
     #[test]
+    fn a_scene_without_baked_surfaces_has_no_pages() {
+        let mut b = Builder::new();
+        let o = b.object("floor", "Building", None);
+        let s = b.surface(o, SurfaceType::Ground);
+        let v = Vec3::new;
+        b.polygon(
+            s,
+            &[v(0., 0., 0.), v(0., 5., 0.), v(5., 5., 0.), v(5., 0., 0.)],
+        );
+        let scene = b.scene;
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        atlas.assert_no_overlap(&scene);
+        let st = atlas.stats();
+        assert_eq!((st.pages, st.charts, st.utilisation), (0, 0, 0.0));
+        assert!(atlas.triangle_uv(0).is_none());
+    }
+
+    #[test]
     fn bad_options_are_errors() {
         let scene = boxes_on_terrain();
         for opts in [
