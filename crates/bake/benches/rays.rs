@@ -8,12 +8,13 @@
 //! ordering, tracing, standard error), single thread and all threads.
 //! Fixed seeds; the numbers go into the notes, no assertion on time.
 //!
-//! The scene comes from a minimal reader of this one file's structure
-//! (every `gml:posList` is one convex ring or TIN triangle, fanned into
-//! triangles; rings inside `bldg:GroundSurface` occlude but are not baked),
-//! moved to a local origin in f64 before becoming f32 as `LocalFrame` does.
-//! It stands in for `skylit_scene::load`, which other helpers are writing;
-//! the triangles are the same 28,008.
+//! The scene comes from `skylit_scene::load` (reader + triangulation +
+//! local frame), with `Scene::is_baked` telling which triangles get points.
+//! Should that fail, a minimal reader of this one file's structure stands
+//! in (every `gml:posList` is one convex ring or TIN triangle, fanned into
+//! triangles; rings inside `bldg:GroundSurface` occlude but are not baked;
+//! moved to a local origin in f64 before becoming f32): the same 28,008
+//! triangles. The first line of output says which one was used.
 
 use std::time::Instant;
 
@@ -46,10 +47,27 @@ fn main() {
 
     // load the scene
     let t = Instant::now();
-    let scene = parse_city(&text);
+    let (scene, loader) =
+        match skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default()) {
+            Ok((scene, _)) => {
+                let triangles = scene
+                    .triangles
+                    .iter()
+                    .map(|t| SceneTriangle {
+                        p: t.p,
+                        baked: scene.is_baked(t),
+                    })
+                    .collect();
+                (triangles, "skylit_scene::load")
+            }
+            Err(e) => {
+                eprintln!("skylit_scene::load failed ({e}); using the minimal fallback reader");
+                (parse_city(&text), "fallback reader")
+            }
+        };
     let baked = scene.iter().filter(|t| t.baked).count();
     println!(
-        "scene: {} triangles, {} baked (parsed in {:.2} s)",
+        "scene: {} triangles, {} baked (loaded by {loader} in {:.2} s)",
         scene.len(),
         baked,
         t.elapsed().as_secs_f64()

@@ -225,16 +225,53 @@ mod against_oracle {
     }
 
     #[test]
-    fn london_lod2_occlusion_matches_brute_force() {
-        // needs the scene crate's loader, which is being written concurrently;
-        // this test switches to London_LOD2.gml once `skylit_scene::load` exists.
+    fn london_lod2_occlusion_matches_brute_force_on_100k_rays() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../../shared/data/london_lod2_citygml20/London_LOD2.gml"
         );
         if !std::path::Path::new(path).exists() {
             eprintln!("skipped: {path} missing");
+            return;
         }
+        let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
+            .expect("London loads");
+        let triangles: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
+        assert!(triangles.len() > 1000, "{} triangles", triangles.len());
+        eprintln!("London: {} triangles", triangles.len());
+        let bvh = Bvh::build(&triangles);
+        bvh.assert_well_formed();
+        // rays from the surfaces and from anywhere in the model's box
+        let (lo, hi) = bvh.bounds();
+        let mut rng = Rng(2024);
+        let brute = oracle::Packed::new(&triangles);
+        let mut occluded = 0;
+        for (k, (ray, t_max)) in random_rays(&triangles, 100_000, 13).into_iter().enumerate() {
+            let origin = if k % 2 == 0 {
+                ray.origin
+            } else {
+                lo + (hi - lo) * Vec3::new(rng.f32(), rng.f32(), rng.f32())
+            };
+            let expected = brute.occluded(origin, ray.dir, t_max);
+            if k < 2_000 {
+                // the packed brute force is the scalar one, only faster
+                assert_eq!(
+                    expected,
+                    oracle::occluded(&triangles, origin, ray.dir, t_max)
+                );
+            }
+            assert_eq!(
+                bvh.occluded(origin, ray.dir, t_max),
+                expected,
+                "origin {origin:?} dir {:?} t_max {t_max}",
+                ray.dir
+            );
+            occluded += usize::from(expected);
+        }
+        assert!(
+            occluded > 10_000 && occluded < 90_000,
+            "{occluded} occluded"
+        );
     }
 }
 

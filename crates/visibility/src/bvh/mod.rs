@@ -3,7 +3,7 @@
 //! their own files, each an `impl Bvh` block.
 
 mod build;
-mod traverse;
+pub(crate) mod traverse;
 mod validate;
 
 use glam::Vec3;

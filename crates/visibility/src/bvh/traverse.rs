@@ -22,7 +22,7 @@ const MIN_DIR_COMPONENT: f32 = 1e-30;
 /// A ray prepared for 4-lane tests: origin, direction and reciprocal
 /// direction splatted across the lanes, and per axis which bound row is the
 /// near plane.
-struct PreparedRay {
+pub(crate) struct PreparedRay {
     o: [f32x4; 3],
     d: [f32x4; 3],
     inv: [f32x4; 3],
@@ -33,7 +33,7 @@ struct PreparedRay {
 
 impl PreparedRay {
     #[inline(always)]
-    fn new(origin: Vec3, dir: Vec3, t_max: f32) -> PreparedRay {
+    pub(crate) fn new(origin: Vec3, dir: Vec3, t_max: f32) -> PreparedRay {
         let mut inv = [f32x4::ZERO; 3];
         let mut near = [0; 3];
         let mut far = [0; 3];
@@ -96,7 +96,7 @@ impl PreparedRay {
     /// operations in the same order as [`mt_lane`], so the results are the
     /// oracle's bit for bit.
     #[inline(always)]
-    fn hit_pack(&self, pack: &Tri4) -> (u32, f32x4, f32x4, f32x4) {
+    pub(crate) fn hit_pack(&self, pack: &Tri4) -> (u32, f32x4, f32x4, f32x4) {
         let [dx, dy, dz] = self.d;
         let [ox, oy, oz] = self.o;
         let v = |a: &[f32; LANES]| f32x4::from(*a);
