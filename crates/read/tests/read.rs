@@ -420,13 +420,22 @@ mod inputs {
 
     #[test]
     fn zip_input_finds_model_and_texture_members() {
+        for method in [
+            zip::CompressionMethod::Deflated,
+            zip::CompressionMethod::Stored,
+        ] {
+            zip_with(method);
+        }
+    }
+
+    fn zip_with(method: zip::CompressionMethod) {
         let Some(src) = data("plateau_yokosuka_textured_dem_citygml20/udx/bldg") else {
             return;
         };
         let dir = temp_dir("zip");
-        let zip_path = dir.join("bldg.zip");
+        let zip_path = dir.join(format!("bldg-{method}.zip"));
         let mut zip = zip::ZipWriter::new(std::fs::File::create(&zip_path).unwrap());
-        let options = zip::write::SimpleFileOptions::default();
+        let options = zip::write::SimpleFileOptions::default().compression_method(method);
         let gml = "52397519_bldg_6697_op.gml";
         zip.start_file(format!("udx/bldg/{gml}"), options).unwrap();
         zip.write_all(&std::fs::read(src.join(gml)).unwrap())
@@ -578,7 +587,10 @@ mod geometry {
         );
         let (m, report) = read_text("surface-ref", "s.gml", &citygml2(&building("b", &body)));
         assert_eq!(polygons(&m), 2);
-        assert!(m.objects[0].surfaces.iter().all(|s| s.kind == SurfaceType::Roof));
+        assert!(m.objects[0]
+            .surfaces
+            .iter()
+            .all(|s| s.kind == SurfaceType::Roof));
         assert!(report.diagnostics.is_empty(), "{:?}", report.diagnostics);
     }
 

@@ -304,7 +304,9 @@ impl Parser<'_> {
         }
         for (ti, (id, _)) in obj.thematic.iter().enumerate() {
             if let Some(id) = id {
-                local.entry(id.as_str()).or_insert(Local::Surface(ti as u32));
+                local
+                    .entry(id.as_str())
+                    .or_insert(Local::Surface(ti as u32));
             }
         }
 
