@@ -895,6 +895,33 @@ mod appearance {
     }
 
     #[test]
+    fn citygml30_texture_associations_and_material_targets() {
+        let text = format!(
+            r##"<CityModel xmlns="http://www.opengis.net/citygml/3.0" xmlns:bldg="http://www.opengis.net/citygml/building/3.0" xmlns:con="http://www.opengis.net/citygml/construction/3.0" xmlns:app="http://www.opengis.net/citygml/appearance/3.0" xmlns:gml="http://www.opengis.net/gml/3.2" xmlns:xlink="http://www.w3.org/1999/xlink">
+<appearanceMember><app:Appearance><app:theme>t</app:theme>
+<app:surfaceData><app:X3DMaterial><app:diffuseColor>0 1 0</app:diffuseColor><app:target xlink:href="#w"/></app:X3DMaterial></app:surfaceData>
+<app:surfaceData><app:ParameterizedTexture><app:imageURI>a.jpg</app:imageURI><app:textureParameterization><app:TextureAssociation><app:target xlink:href="#r"/>
+<app:textureParameterization><app:TexCoordList><app:textureCoordinates>0 0 1 0 1 1 0 1 0 0</app:textureCoordinates><app:ring xlink:href="#r_r"/></app:TexCoordList></app:textureParameterization>
+</app:TextureAssociation></app:textureParameterization></app:ParameterizedTexture></app:surfaceData></app:Appearance></appearanceMember>
+<cityObjectMember><bldg:Building gml:id="b">
+<boundary><con:RoofSurface><lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></lod2MultiSurface></con:RoofSurface></boundary>
+<boundary><con:WallSurface><lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></lod2MultiSurface></con:WallSurface></boundary>
+</bldg:Building></cityObjectMember></CityModel>"##,
+            square("r", 3.0),
+            square("w", 0.0)
+        );
+        let (m, report) = read_text("app30", "a.gml", &text);
+        assert_eq!(report.themes, vec!["t".to_string()]);
+        let polys: Vec<_> = m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).collect();
+        let roof = polys.iter().find(|p| p.id.as_deref() == Some("r")).unwrap();
+        let wall = polys.iter().find(|p| p.id.as_deref() == Some("w")).unwrap();
+        assert_eq!(roof.texture, Some(0));
+        assert_eq!(roof.exterior.uv.as_ref().map(|u| u.len()), Some(4));
+        assert_eq!(wall.material, Some(0));
+        assert_eq!(m.materials[0].diffuse, [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
     fn theme_option_picks_the_theme() {
         let dir = temp_dir("app-theme");
         let path = dir.join("a.gml");
