@@ -13,17 +13,24 @@
 //! The bake traces billions of short, incoherent shadow rays and nothing
 //! else; the layout of that one loop decides the speed. A crate such as
 //! `obvhs` (0.4) is a good general CWBVH/BVH2 library, but it has its own
-//! ray and triangle types and traversal callbacks, and its speed comes from
-//! layouts we could not tune to any-hit sky rays nor make SIMD-friendly
-//! without `unsafe`. Ours is about 800 lines and fully safe:
+//! ray and triangle types and traversal callbacks, and we want to control
+//! the any-hit loop (leaf tests as soon as a box is hit, nearest inner child
+//! first, one stack shared by a point's ray bundle, work counters) and the
+//! exact triangle test the brute-force oracle shares. Ours is about 1,200
+//! lines and fully safe; the 4-lane arithmetic goes through `wide::f32x4`
+//! (SSE on baseline x86-64, NEON/WASM elsewhere, plain arrays otherwise):
+//! the same code written with `[f32; 4]` loops was only partly
+//! autovectorised and 1.5× slower on the benchmark.
 //!
 //! - built as a binary BVH with binned SAH (16 bins, all three axes), then
 //!   collapsed into a 4-wide BVH whose nodes hold the 4 child boxes in SoA
 //!   layout (`[[f32; 4]; 6]`, 112 bytes, two cache lines with the child
-//!   links) so that one node visit is one 4-lane slab test the compiler
-//!   vectorises (SSE on baseline x86-64);
+//!   links) so that one node visit is one 4-lane slab test;
 //! - leaves are packs of up to 4 triangles, also SoA (`v0, e1, e2` as
 //!   `[[f32; 4]; 3]` each), tested with a 4-lane Möller–Trumbore;
+//! - any-hit traversal tests a leaf as soon as its box is hit and pushes
+//!   inner children far to near, so occluded rays meet their occluder early;
+//!   [`Bvh::occluded_bundle`] traces the rays of one origin with one stack;
 //! - both faces occlude (no backface culling); degenerate triangles and
 //!   padding lanes never hit (determinant exactly 0);
 //! - box tests are conservative (Ize, "Robust BVH Ray Traversal": the exit
