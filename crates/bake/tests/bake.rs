@@ -430,6 +430,7 @@ mod convergence {
     #[test]
     fn error_shrinks_at_least_as_fast_as_one_over_sqrt_n() {
         let errors: Vec<(f64, f64)> = [64, 256, 1024].into_iter().map(rms_error).collect();
+        eprintln!("(RMS error, mean reported std error) at 64, 256, 1024 directions: {errors:?}");
         for pair in errors.windows(2) {
             // 4× the directions must at least halve the RMS error
             assert!(pair[1].0 <= pair[0].0 / 2.0, "{errors:?}");
