@@ -39,21 +39,20 @@ pub const MIN_FILL: f32 = 0.8;
 /// Charts whose normal has |z| below this are walls: u horizontal, v up.
 pub const WALL_MAX_NZ: f32 = 0.5;
 
-/// One chart: triangles of one surface, projected onto one plane, placed on a page.
+/// A part of a chart with its own orthographic projection: the whole chart,
+/// or one wall of a wall strip.
 ///
 /// Plane coordinates of a point p are `a = (p - origin)·axis_u - plane_offset_m[0]`,
-/// `b = (p - origin)·axis_v - plane_offset_m[1]` (metres, 0 ≤ a ≤ extent on
-/// the chart); chart texel coordinates are `a / texel_m[0] + 0.5` (same for
-/// b), so every texel the chart's triangles touch lies in `0..size`.
+/// `b = (p - origin)·axis_v - plane_offset_m[1]` (metres, 0 ≤ a, b ≤ the
+/// chart's extent).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Chart {
-    /// Index into `Scene::objects`.
-    pub object: u32,
+pub struct Piece {
+    /// Index into [`Chart::triangles`] of the piece's first triangle; the
+    /// piece runs to the next piece's start.
+    pub start: u32,
     /// Index into `Scene::surfaces`.
     pub surface: u32,
-    /// Indices into `Scene::triangles`, ascending.
-    pub triangles: Vec<u32>,
-    /// A vertex of the chart (local metres) that plane coordinates start from.
+    /// A vertex of the piece (local metres) that plane coordinates start from.
     pub origin: Vec3,
     /// Subtracted from the plane coordinates so that the chart starts at 0.
     pub plane_offset_m: [f32; 2],
@@ -61,7 +60,37 @@ pub struct Chart {
     pub axis_u: Vec3,
     /// Unit v axis in the local frame.
     pub axis_v: Vec3,
-    /// Unit normal of the projection plane (`axis_u × axis_v`).
+}
+
+impl Piece {
+    /// Plane coordinates (metres) of a local point.
+    pub fn plane_coords(&self, p_local: Vec3) -> Vec2 {
+        let d = p_local - self.origin;
+        Vec2::new(d.dot(self.axis_u), d.dot(self.axis_v)) - Vec2::from(self.plane_offset_m)
+    }
+}
+
+/// One chart: triangles of one object, projected orthographically and placed
+/// on a page.
+///
+/// Usually one piece: (near-)coplanar triangles of one surface. A wall strip
+/// has one piece per wall: walls of a building that follow each other around
+/// it (one's right edge is the next one's left edge) are unrolled side by
+/// side, each projected onto its own plane, so u runs along the facade
+/// without a seam at the corners and v is the height. Chart texel coordinates
+/// are `a / texel_m[0] + 0.5` (same for b), so every texel the chart's
+/// triangles touch lies in `0..size`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    /// Index into `Scene::objects`.
+    pub object: u32,
+    /// Index into `Scene::surfaces` of the first piece.
+    pub surface: u32,
+    /// Indices into `Scene::triangles`, piece by piece.
+    pub triangles: Vec<u32>,
+    /// The pieces, by `start`; at least one.
+    pub pieces: Vec<Piece>,
+    /// Unit normal of the first piece's projection plane (`axis_u × axis_v`).
     pub normal: Vec3,
     /// Largest a and b of the chart's triangles (metres).
     pub extent_m: [f32; 2],
@@ -86,20 +115,27 @@ pub struct Chart {
 }
 
 impl Chart {
-    /// Plane coordinates (metres) of a local point.
-    pub fn plane_coords(&self, p_local: Vec3) -> Vec2 {
-        let d = p_local - self.origin;
-        Vec2::new(d.dot(self.axis_u), d.dot(self.axis_v)) - Vec2::from(self.plane_offset_m)
+    /// The piece of the chart's `k`-th triangle (`triangles[k]`).
+    pub fn piece_of(&self, k: usize) -> &Piece {
+        let i = self.pieces.partition_point(|p| p.start as usize <= k);
+        &self.pieces[i.saturating_sub(1)]
     }
 
-    /// Chart texel coordinates (texel i spans i..i+1) of a local point.
-    pub fn chart_texel_coords(&self, p_local: Vec3) -> Vec2 {
-        self.plane_coords(p_local) / Vec2::from(self.texel_m) + Vec2::splat(0.5)
+    /// Plane coordinates (metres) of a point of the chart's `k`-th triangle.
+    pub fn plane_coords(&self, k: usize, p_local: Vec3) -> Vec2 {
+        self.piece_of(k).plane_coords(p_local)
     }
 
-    /// Page texel coordinates (texel i spans i..i+1) of a local point.
-    pub fn page_texel_coords(&self, p_local: Vec3) -> [f32; 2] {
-        let c = self.chart_texel_coords(p_local);
+    /// Chart texel coordinates (texel i spans i..i+1) of a point of the
+    /// chart's `k`-th triangle.
+    pub fn chart_texel_coords(&self, k: usize, p_local: Vec3) -> Vec2 {
+        self.plane_coords(k, p_local) / Vec2::from(self.texel_m) + Vec2::splat(0.5)
+    }
+
+    /// Page texel coordinates (texel i spans i..i+1) of a point of the
+    /// chart's `k`-th triangle.
+    pub fn page_texel_coords(&self, k: usize, p_local: Vec3) -> [f32; 2] {
+        let c = self.chart_texel_coords(k, p_local);
         [c.x + self.offset[0] as f32, c.y + self.offset[1] as f32]
     }
 
@@ -143,7 +179,7 @@ pub(crate) fn build_charts(
         let chart = make_chart(scene, &facets, &g);
         split_overlaps(scene, chart, &mut charts, warnings);
     }
-    charts
+    build_strips(scene, charts, max_extent_m)
 }
 
 /// Pushes `chart`, or, when two of its triangles overlap in the plane (a
@@ -158,7 +194,11 @@ fn split_overlaps(
     let q: Vec<[Vec2; 3]> = chart
         .triangles
         .iter()
-        .map(|&t| scene.triangles[t as usize].p.map(|p| chart.plane_coords(p)))
+        .map(|&t| {
+            scene.triangles[t as usize]
+                .p
+                .map(|p| chart.pieces[0].plane_coords(p))
+        })
         .collect();
     let boxes: Vec<(Vec2, Vec2)> = q
         .iter()
@@ -571,16 +611,30 @@ fn frame_chart(scene: &Scene, triangles: Vec<u32>, normal: Vec3, surface: u32) -
     // of nearby f32 points are exact, so scenes far from their local origin
     // keep sub-millimetre chart coordinates
     let origin = scene.triangles[triangles[0] as usize].p[0];
-    let mut chart = Chart {
-        object: scene.surfaces[surface as usize].object,
+    let mut piece = Piece {
+        start: 0,
         surface,
-        triangles,
         origin,
         plane_offset_m: [0.0; 2],
         axis_u: u,
         axis_v: v,
+    };
+    let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
+    for &t in &triangles {
+        for p in scene.triangles[t as usize].p {
+            let q = piece.plane_coords(p);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+    }
+    piece.plane_offset_m = [lo.x, lo.y];
+    Chart {
+        object: scene.surfaces[surface as usize].object,
+        surface,
+        triangles,
+        pieces: vec![piece],
         normal,
-        extent_m: [0.0; 2],
+        extent_m: [(hi.x - lo.x).max(0.0), (hi.y - lo.y).max(0.0)],
         texel_size_m: 0.0,
         texel_m: [0.0; 2],
         size: [0, 0],
@@ -588,16 +642,148 @@ fn frame_chart(scene: &Scene, triangles: Vec<u32>, normal: Vec3, surface: u32) -
         offset: [0, 0],
         slot: [0; 4],
         covered_texels: 0,
+    }
+}
+
+/// Walls (|n.z| below this) may join a wall strip.
+pub const STRIP_MAX_NZ: f32 = 1e-3;
+
+/// Joins wall charts of one object into strips: a wall whose left edge
+/// (plan position of u = 0) is another's right edge follows it along u.
+/// Walls of a closed ring start at the lowest chart index. A strip stays
+/// within `max_extent_m`.
+fn build_strips(scene: &Scene, charts: Vec<Chart>, max_extent_m: f32) -> Vec<Chart> {
+    let area: Vec<f32> = charts
+        .iter()
+        .map(|c| {
+            c.triangles
+                .iter()
+                .map(|&t| {
+                    let p = scene.triangles[t as usize].p;
+                    (p[1] - p[0]).cross(p[2] - p[0]).length() * 0.5
+                })
+                .sum()
+        })
+        .collect();
+    // plan position of a wall chart's left (a = 0) or right (a = extent) edge, 1 cm grid
+    let end_key = |c: &Chart, right: bool| {
+        let p = &c.pieces[0];
+        let a = if right { c.extent_m[0] } else { 0.0 } + p.plane_offset_m[0];
+        let q = p.origin + p.axis_u * a;
+        (
+            c.object,
+            (q.x * 100.0).round() as i64,
+            (q.y * 100.0).round() as i64,
+        )
     };
-    let (mut lo, mut hi) = (Vec2::MAX, Vec2::MIN);
-    for &t in &chart.triangles {
-        for p in scene.triangles[t as usize].p {
-            let q = chart.plane_coords(p);
-            lo = lo.min(q);
-            hi = hi.max(q);
+    let is_wall = |c: &Chart| c.pieces.len() == 1 && c.normal.z.abs() < STRIP_MAX_NZ;
+    let mut by_left: std::collections::HashMap<(u32, i64, i64), Vec<usize>> = Default::default();
+    let mut has_pred = vec![false; charts.len()];
+    for (i, c) in charts.iter().enumerate() {
+        if is_wall(c) {
+            by_left.entry(end_key(c, false)).or_default().push(i);
         }
     }
-    chart.plane_offset_m = [lo.x, lo.y];
-    chart.extent_m = [(hi.x - lo.x).max(0.0), (hi.y - lo.y).max(0.0)];
-    chart
+    for (i, c) in charts.iter().enumerate() {
+        if is_wall(c) {
+            for &j in by_left.get(&end_key(c, true)).into_iter().flatten() {
+                if j != i {
+                    has_pred[j] = true;
+                }
+            }
+        }
+    }
+    // chains: heads first (walls nobody precedes), then what is left (rings)
+    let mut used = vec![false; charts.len()];
+    let mut chains: Vec<Vec<usize>> = Vec::new();
+    for pass in 0..2 {
+        for start in 0..charts.len() {
+            if used[start] || !is_wall(&charts[start]) || (pass == 0 && has_pred[start]) {
+                continue;
+            }
+            used[start] = true;
+            let mut chain = vec![start];
+            let mut length = charts[start].extent_m[0];
+            let mut zs = z_range(&charts[start]);
+            let mut covered = area[start];
+            loop {
+                let cur = *chain.last().expect("chain has a start");
+                // the next wall, if the strip stays short enough and its box
+                // stays filled (walls of very different heights stay apart)
+                let next = by_left
+                    .get(&end_key(&charts[cur], true))
+                    .into_iter()
+                    .flatten()
+                    .copied()
+                    .find(|&j| {
+                        let c = &charts[j];
+                        let z = z_range(c);
+                        let (lo, hi) = (zs.0.min(z.0), zs.1.max(z.1));
+                        let fill =
+                            (covered + area[j]) / ((length + c.extent_m[0]) * (hi - lo)).max(1e-9);
+                        !used[j] && length + c.extent_m[0] <= max_extent_m && fill >= MIN_FILL
+                    });
+                let Some(j) = next else { break };
+                used[j] = true;
+                let z = z_range(&charts[j]);
+                zs = (zs.0.min(z.0), zs.1.max(z.1));
+                length += charts[j].extent_m[0];
+                covered += area[j];
+                chain.push(j);
+            }
+            chains.push(chain);
+        }
+    }
+    // merge each chain into its first chart's slot; keep the order of firsts
+    let mut slots: Vec<Option<Chart>> = charts.into_iter().map(Some).collect();
+    let mut merged_into: Vec<Option<Chart>> = (0..slots.len()).map(|_| None).collect();
+    for chain in chains {
+        if chain.len() == 1 {
+            continue;
+        }
+        let first = chain[0];
+        let parts: Vec<Chart> = chain
+            .iter()
+            .map(|&i| slots[i].take().expect("a chart is in one chain"))
+            .collect();
+        merged_into[first] = Some(merge_strip(parts));
+    }
+    slots
+        .into_iter()
+        .zip(merged_into)
+        .filter_map(|(single, merged)| merged.or(single))
+        .collect()
+}
+
+/// Lowest and highest z of a one-piece wall chart.
+fn z_range(c: &Chart) -> (f32, f32) {
+    let p = &c.pieces[0];
+    let z0 = p.origin.z + p.plane_offset_m[1] * p.axis_v.z;
+    (z0, z0 + c.extent_m[1] * p.axis_v.z)
+}
+
+/// One chart from walls in strip order: u offsets add up, v is the height
+/// above the strip's lowest point.
+fn merge_strip(parts: Vec<Chart>) -> Chart {
+    // the strip's lowest and highest points: v of each wall measures height
+    let (zmin, zmax) = parts.iter().fold((f32::MAX, f32::MIN), |(lo, hi), c| {
+        let z = z_range(c);
+        (lo.min(z.0), hi.max(z.1))
+    });
+    let mut out = parts[0].clone();
+    out.triangles.clear();
+    out.pieces.clear();
+    let mut u = 0.0f32;
+    for c in parts {
+        let mut p = c.pieces[0].clone();
+        p.start = out.triangles.len() as u32;
+        p.plane_offset_m[0] -= u;
+        // b = (p - origin)·v - offset = z - zmin for v = up
+        p.plane_offset_m[1] = (zmin - p.origin.z) / p.axis_v.z;
+        u += c.extent_m[0];
+        out.triangles.extend(c.triangles);
+        out.pieces.push(p);
+    }
+    out.extent_m = [u, (zmax - zmin).max(0.0)];
+    out
 }

@@ -41,7 +41,7 @@ mod samples;
 mod texel_size;
 mod validate;
 
-pub use chart::Chart;
+pub use chart::{Chart, Piece};
 pub use dilate::dilate;
 pub use samples::{Sample, TexelRef};
 pub use validate::AtlasStats;
@@ -314,13 +314,13 @@ impl Atlas {
     fn compute_uvs(&mut self, scene: &Scene) {
         for (ci, chart) in self.charts.iter().enumerate() {
             let size = self.pages[chart.page as usize].size as f32;
-            for &t in &chart.triangles {
+            for (k, &t) in chart.triangles.iter().enumerate() {
                 self.triangle_chart[t as usize] = ci as u32;
                 let tri = &scene.triangles[t as usize];
                 let mut uv = [[0.0f32; 2]; 3];
-                for (k, p) in tri.p.iter().enumerate() {
-                    let [x, y] = chart.page_texel_coords(*p);
-                    uv[k] = [x / size, y / size];
+                for (j, p) in tri.p.iter().enumerate() {
+                    let [x, y] = chart.page_texel_coords(k, *p);
+                    uv[j] = [x / size, y / size];
                 }
                 self.uvs[t as usize] = uv;
             }

@@ -153,9 +153,11 @@ pub(crate) fn pack(
 
     // order charts along the Morton curve of their building, then their own
     let centre = |c: &Chart| {
-        let m = c.origin
-            + c.axis_u * (c.extent_m[0] * 0.5 + c.plane_offset_m[0])
-            + c.axis_v * (c.extent_m[1] * 0.5 + c.plane_offset_m[1]);
+        // the first piece's frame: near enough for ordering a strip
+        let p = &c.pieces[0];
+        let m = p.origin
+            + p.axis_u * (c.extent_m[0] * 0.5 + p.plane_offset_m[0])
+            + p.axis_v * (c.extent_m[1] * 0.5 + p.plane_offset_m[1]);
         Vec2::new(m.x, m.y)
     };
     let roots: Vec<u32> = charts

@@ -193,9 +193,10 @@ impl Atlas {
         let mut tris: Vec<Tri> = c
             .triangles
             .iter()
-            .map(|&i| {
+            .enumerate()
+            .map(|(k, &i)| {
                 let tri = &scene.triangles[i as usize];
-                let t2 = tri.p.map(|p| c.chart_texel_coords(p));
+                let t2 = tri.p.map(|p| c.chart_texel_coords(k, p));
                 let poly_n = scene.polygons[tri.polygon as usize].normal;
                 let g = (tri.p[1] - tri.p[0]).cross(tri.p[2] - tri.p[0]);
                 let n = match g.try_normalize() {

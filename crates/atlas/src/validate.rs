@@ -80,7 +80,7 @@ impl Atlas {
         // every baked triangle in exactly one chart, nothing else in any
         let mut owner = vec![u32::MAX; scene.triangles.len()];
         for (ci, c) in self.charts.iter().enumerate() {
-            for &t in &c.triangles {
+            for (k, &t) in c.triangles.iter().enumerate() {
                 assert!(
                     owner[t as usize] == u32::MAX,
                     "triangle {t} in charts {} and {ci}",
@@ -92,8 +92,14 @@ impl Atlas {
                     scene.is_baked(tri),
                     "triangle {t} of chart {ci} is not baked"
                 );
+                let surface = scene.polygons[tri.polygon as usize].surface;
                 assert_eq!(
-                    scene.polygons[tri.polygon as usize].surface, c.surface,
+                    scene.surfaces[surface as usize].object, c.object,
+                    "triangle {t} of chart {ci} from another object"
+                );
+                assert_eq!(
+                    surface,
+                    c.piece_of(k).surface,
                     "triangle {t} of chart {ci} from another surface"
                 );
             }
@@ -192,10 +198,10 @@ impl Atlas {
         let c = &self.charts[ci];
         let (w, h) = (c.size[0] as usize, c.size[1] as usize);
         let mut hits = vec![u32::MAX; w * h];
-        for &t in &c.triangles {
+        for (k, &t) in c.triangles.iter().enumerate() {
             let q = scene.triangles[t as usize]
                 .p
-                .map(|p| c.chart_texel_coords(p));
+                .map(|p| c.chart_texel_coords(k, p));
             let d = crate::geom2::cross2(q[0], q[1], q[2]);
             if d.abs() < 1e-6 {
                 continue;

@@ -207,8 +207,8 @@ mod validator {
         atlas.assert_no_overlap(&scene);
         let st = atlas.stats();
         assert_eq!(st.pages, 1);
-        // 3 roofs + 12 walls + flat terrain in a few strips around the footprints
-        assert!(st.charts >= 16 && st.charts < 40, "charts: {}", st.charts);
+        // 3 roofs + 3 wall strips + the terrain in a few charts
+        assert!(st.charts >= 7 && st.charts < 40, "charts: {}", st.charts);
     }
 
     #[test]
@@ -231,12 +231,59 @@ mod validator {
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         let mut walls = 0;
         for c in &atlas.charts {
-            if scene.surfaces[c.surface as usize].kind == SurfaceType::Wall {
-                walls += 1;
-                assert!(c.axis_u.z.abs() < 1e-6 && c.axis_v.z > 0.9999, "{c:?}");
+            for p in &c.pieces {
+                if scene.surfaces[p.surface as usize].kind == SurfaceType::Wall {
+                    walls += 1;
+                    assert!(p.axis_u.z.abs() < 1e-6 && p.axis_v.z > 0.9999, "{c:?}");
+                }
             }
         }
         assert_eq!(walls, 12);
+    }
+
+    #[test]
+    fn box_walls_unroll_into_one_strip_without_corner_seams() {
+        let scene = boxes_on_terrain();
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        let strips: Vec<_> = atlas.charts.iter().filter(|c| c.pieces.len() > 1).collect();
+        assert_eq!(strips.len(), 3, "one strip per box");
+        for c in strips {
+            assert_eq!(c.pieces.len(), 4);
+            // the u extent is the perimeter, v the height
+            let b = &scene.objects[c.object as usize].id;
+            let (perimeter, height) = match b.as_str() {
+                "a" => (64.0, 15.0),
+                "b" => (76.0, 40.0),
+                _ => (42.0, 6.5),
+            };
+            assert!(
+                (c.extent_m[0] - perimeter).abs() < 1e-3,
+                "{b}: {:?}",
+                c.extent_m
+            );
+            assert!(
+                (c.extent_m[1] - height).abs() < 1e-3,
+                "{b}: {:?}",
+                c.extent_m
+            );
+            // a corner shared by consecutive walls maps to one point
+            for w in 0..3 {
+                let (k0, k1) = (c.pieces[w].start as usize, c.pieces[w + 1].start as usize);
+                let right = scene.triangles[c.triangles[k0] as usize].p;
+                let left = scene.triangles[c.triangles[k1] as usize].p;
+                let mut shared = 0;
+                for p in right {
+                    for q in left {
+                        if (p - q).length() < 1e-5 {
+                            shared += 1;
+                            let (a, b) = (c.plane_coords(k0, p), c.plane_coords(k1, q));
+                            assert!((a - b).length() < 1e-3, "seam at a corner: {a} vs {b}");
+                        }
+                    }
+                }
+                assert!(shared > 0, "consecutive walls share no corner");
+            }
+        }
     }
 
     #[test]
@@ -311,9 +358,9 @@ mod validator {
         );
         // projected area over true area: at least cos(10°)
         for c in &atlas.charts {
-            for &t in &c.triangles {
+            for (k, &t) in c.triangles.iter().enumerate() {
                 let p = scene.triangles[t as usize].p;
-                let q = p.map(|x| c.plane_coords(x));
+                let q = p.map(|x| c.plane_coords(k, x));
                 let a2 = (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
                 let a3 = (p[1] - p[0]).cross(p[2] - p[0]).length();
                 assert!(
@@ -508,14 +555,14 @@ mod samples {
             atlas.for_each_covered_texel(&scene, ci as u32, |t| {
                 covered.insert(t);
             });
-            for &t in &c.triangles {
+            for (k, &t) in c.triangles.iter().enumerate() {
                 let p = scene.triangles[t as usize].p;
                 let n = 60;
                 for i in 0..=n {
                     for j in 0..=n - i {
                         let (a, b) = (i as f32 / n as f32, j as f32 / n as f32);
                         let q = p[0] + (p[1] - p[0]) * a + (p[2] - p[0]) * b;
-                        let xy = Vec2::from(c.page_texel_coords(q)).floor();
+                        let xy = Vec2::from(c.page_texel_coords(k, q)).floor();
                         let t = TexelRef {
                             page: c.page,
                             x: xy.x as u32,
@@ -543,7 +590,12 @@ mod samples {
         let c = &atlas.charts[0];
         let mut inside = 0;
         atlas.for_each_texel(&scene, 0, |t, s| {
-            let q = c.page_texel_coords(s[0].p);
+            let k = c
+                .triangles
+                .iter()
+                .position(|&t| t == s[0].triangle)
+                .unwrap();
+            let q = c.page_texel_coords(k, s[0].p);
             let centre = [t.x as f32 + 0.5, t.y as f32 + 0.5];
             if (q[0] - centre[0]).abs() < 1e-3 && (q[1] - centre[1]).abs() < 1e-3 {
                 inside += 1;
@@ -616,7 +668,7 @@ mod mips {
         let scene = boxes_on_terrain();
         let atlas = Atlas::build(&scene, &opts).unwrap();
         atlas.assert_no_overlap(&scene);
-        assert!(atlas.charts.len() > 10);
+        assert!(atlas.charts.len() > 5);
         let size = atlas.pages[0].size as usize;
         let (values, owner) = page_of_constants(&scene, &atlas);
         let levels = mip_chain(values, size, 2);
