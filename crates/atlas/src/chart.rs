@@ -1,4 +1,5 @@
-//! Charts: groups of baked triangles that share one orthographic projection.
+//! Charts: groups of baked triangles that share one orthographic projection
+//! (or, for a wall strip, one projection per wall, side by side).
 //!
 //! Grouping works on facets. A facet of a building surface (roof, wall, door,
 //! …) is one whole polygon, so a polygon is never cut by a chart seam. A facet
@@ -13,10 +14,21 @@
 //!   distortion is at most `1 - cos(10°)` = 1.5 %;
 //!
 //! and the chart stays compact: extent at most a quarter page at the estimated
-//! texel size, and triangle area at least [`MIN_FILL`] of its bounding box
-//! (so terrain around building footprints becomes strips, not big rectangles
-//! with holes). Walls (|n.z| < [`WALL_MAX_NZ`]) get u horizontal and v up; other
-//! charts the sides of their minimal-area bounding rectangle, long side as u.
+//! texel size, and its bounding box (along the seed's minimal rectangle) at
+//! least [`MIN_FILL`] fillable by free facets of the surface — so terrain
+//! around building footprints becomes strips, not big rectangles with holes.
+//! Growth takes the candidate that enlarges the box least first.
+//!
+//! Then, in order:
+//! - charts whose triangles overlap in their plane (folded or duplicated
+//!   faces) are split, with a warning;
+//! - vertical walls (|n.z| < [`STRIP_MAX_NZ`]) of one object whose plan edges
+//!   meet (one wall's right end is the next one's left end) are unrolled into
+//!   a wall strip while the strip's box stays [`MIN_FILL`] covered: u runs
+//!   around the building without a seam at the corners, v is the height.
+//!
+//! Walls (|n.z| < [`WALL_MAX_NZ`]) get u horizontal and v up; other charts
+//! the sides of their minimal-area bounding rectangle, long side as u.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

@@ -10,7 +10,8 @@
 //! Steps, one module each:
 //! - `chart`: group adjacent (near-)coplanar facets of one surface into
 //!   charts and give each a plane frame (walls: u horizontal, v up; roofs and
-//!   terrain: a minimal-area bounding rectangle, long side along u).
+//!   terrain: a minimal-area bounding rectangle, long side along u); unroll
+//!   the walls around a building into wall strips ([`Piece`]s side by side).
 //! - `texel_size`: choose the texel size that fits the texel budget.
 //! - `pack`: skyline bottom-left packing into pages, charts in Morton order
 //!   of their building, every chart slot aligned to 4-texel blocks.
