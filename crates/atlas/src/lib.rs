@@ -11,7 +11,8 @@
 //! - `chart`: group adjacent (near-)coplanar facets of one surface into
 //!   charts and give each a plane frame (walls: u horizontal, v up; roofs and
 //!   terrain: a minimal-area bounding rectangle, long side along u); unroll
-//!   the walls around a building into wall strips ([`Piece`]s side by side).
+//!   the walls around a building into wall strips (`strip`: [`Piece`]s side
+//!   by side).
 //! - `texel_size`: choose the texel size that fits the texel budget.
 //! - `pack`: skyline bottom-left packing into pages, charts in Morton order
 //!   of their building, every chart slot aligned to 4-texel blocks.
@@ -39,6 +40,7 @@ mod dilate;
 mod geom2;
 mod pack;
 mod samples;
+mod strip;
 mod texel_size;
 mod validate;
 
