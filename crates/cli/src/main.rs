@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use skylit::bake::{BakeOptions, Mode, Occlusion};
+use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
 use skylit::probe::ProbeOptions;
 use skylit::{Lod, LodChoice, ReadOptions};
 use skylit_atlas::AtlasOptions;
@@ -68,6 +68,10 @@ enum Command {
         /// Write 16-bit PNG pages.
         #[arg(long)]
         png16: bool,
+        /// occlusion (light map as occlusionTexture) or baked (also multiplied
+        /// into the base colour of untextured surfaces, for every viewer).
+        #[arg(long, value_enum, default_value_t = LookArg::Occlusion)]
+        look: LookArg,
         #[command(flatten)]
         sky: SkyArgs,
         #[command(flatten)]
@@ -147,6 +151,12 @@ enum ModeArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum LookArg {
+    Occlusion,
+    Baked,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum OcclusionArg {
     Absolute,
     Relative,
@@ -201,6 +211,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             max_edge,
             occlusion,
             png16,
+            look,
             sky,
             read,
             quiet,
@@ -227,6 +238,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     OcclusionArg::Relative => Occlusion::Relative,
                 },
                 png16,
+                look: match look {
+                    LookArg::Occlusion => LookChoice::Occlusion,
+                    LookArg::Baked => LookChoice::Baked,
+                },
             };
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;

@@ -24,6 +24,7 @@
 
 mod axes;
 mod bin_buffer;
+mod colour_png;
 mod encode;
 mod error;
 mod glb;
@@ -34,6 +35,7 @@ mod model;
 mod write;
 
 pub use axes::{enu_to_gltf, gltf_to_enu, AXES_NOTE};
+pub use colour_png::encode_srgb_png;
 pub use encode::{
     build_document, AssetExtras, Document, SkylitExtras, MAX_FLOAT_FEATURE_ID, METADATA_CLASS,
     METADATA_SCHEMA_ID,

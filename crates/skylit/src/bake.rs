@@ -17,7 +17,7 @@ use skylit_bake::lightmap::{bake_lightmaps, LightMaps, OpenSky};
 use skylit_bake::vertices::{bake_vertices, VertexTriangle};
 use skylit_export::{
     ExportModel, Feature, Generator, GreyImage, ImageDef, ImageMime, MaterialDef, PngDepth,
-    Primitive,
+    Primitive, TextureRef,
 };
 use skylit_read::{ReadOptions, SurfaceType, TextureLocation, TextureStatus};
 use skylit_scene::Scene;
@@ -35,6 +35,19 @@ pub enum Occlusion {
     /// A divided by the open value for the surface's normal (open wall 1),
     /// for viewers whose own lighting already darkens walls.
     Relative,
+}
+
+/// How the light reaches viewers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LookChoice {
+    /// The light map as `occlusionTexture`: viewers apply it to ambient light.
+    #[default]
+    Occlusion,
+    /// Also multiply the light into the base colour of untextured surfaces
+    /// (a base-colour atlas per page), so that every viewer shows it, even
+    /// one that ignores occlusion. Those materials then carry no occlusion
+    /// texture, or viewers that use it would darken twice.
+    Baked,
 }
 
 /// Where the light is stored.
@@ -68,6 +81,8 @@ pub struct BakeOptions {
     pub occlusion: Occlusion,
     /// 16-bit PNG pages instead of 8-bit.
     pub png16: bool,
+    /// Occlusion texture only, or light also baked into base colours.
+    pub look: LookChoice,
 }
 
 /// What a bake did: the summary the binary prints.
@@ -297,6 +312,8 @@ fn semantic_colour(kind: SurfaceType) -> [f32; 4] {
 /// How a triangle looks: its facade texture, its material, or its semantic colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Look {
+    /// Untextured surfaces of one page with the light in a base-colour atlas.
+    BakedPage,
     Texture(u32),
     Material(u32),
     Semantic(SurfaceType),
@@ -332,6 +349,10 @@ fn texel_model(
         });
     }
     let texture_image = facade_images(scene, &mut images, summary);
+    let colour_pages = match options.look {
+        LookChoice::Occlusion => Vec::new(),
+        LookChoice::Baked => colour_atlas(scene, atlas, maps, &texture_image, stem, &mut images)?,
+    };
 
     // group baked triangles by page and look
     let mut groups: BTreeMap<(u32, Look), Primitive> = BTreeMap::new();
@@ -339,7 +360,11 @@ fn texel_model(
         let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
             continue;
         };
-        let look = look_of(scene, tri.polygon, &texture_image);
+        let look = match look_of(scene, tri.polygon, &texture_image) {
+            Look::Texture(t) => Look::Texture(t),
+            _ if options.look == LookChoice::Baked => Look::BakedPage,
+            other => other,
+        };
         let prim = groups.entry((page, look)).or_default();
         let corners = std::array::from_fn(|k| Corner {
             p: tri.p[k],
@@ -352,15 +377,67 @@ fn texel_model(
     let groups = groups
         .into_iter()
         .map(|((page, look), prim)| (look, Some(page), prim));
+    let looks = Looks {
+        texture_image: &texture_image,
+        colour_pages: &colour_pages,
+    };
     Ok(finish_model(
-        scene,
-        options,
-        stem,
-        groups,
-        images,
-        &texture_image,
-        summary,
+        scene, options, stem, groups, images, &looks, summary,
     ))
+}
+
+/// Base-colour atlas pages for `--look baked`: per covered texel of an
+/// untextured chart, its base colour times the light; dilated like the
+/// light maps; sRGB-encoded as glTF wants base colours. Returns the image
+/// index of each page.
+fn colour_atlas(
+    scene: &Scene,
+    atlas: &Atlas,
+    maps: &LightMaps,
+    texture_image: &BTreeMap<u32, u32>,
+    stem: &str,
+    images: &mut Vec<ImageDef>,
+) -> Result<Vec<u32>, Error> {
+    let mut indices = Vec::new();
+    for (pi, page) in maps.pages.iter().enumerate() {
+        let n = page.values.len();
+        let mut channels = [vec![0.0f32; n], vec![0.0f32; n], vec![0.0f32; n]];
+        for chart in atlas.charts_on_page(pi as u32) {
+            let c = &atlas.charts[chart as usize];
+            let Some(&first) = c.triangles.first() else {
+                continue;
+            };
+            let polygon = scene.triangles[first as usize].polygon;
+            let colour = match look_of(scene, polygon, texture_image) {
+                Look::Texture(_) | Look::BakedPage => continue,
+                Look::Material(m) => scene.materials[m as usize].diffuse,
+                Look::Semantic(kind) => {
+                    let [r, g, b, _] = semantic_colour(kind);
+                    [r, g, b]
+                }
+            };
+            atlas.for_each_covered_texel(scene, chart, |t| {
+                let i = (t.y * page.size + t.x) as usize;
+                for (ch, col) in channels.iter_mut().zip(colour) {
+                    ch[i] = col * page.values[i];
+                }
+            });
+        }
+        for ch in &mut channels {
+            atlas.dilate_page(scene, pi as u32, ch);
+        }
+        let rgb: Vec<[f32; 3]> = (0..n)
+            .map(|i| [channels[0][i], channels[1][i], channels[2][i]])
+            .collect();
+        indices.push(images.len() as u32);
+        images.push(ImageDef {
+            name: format!("basecolor_{pi}"),
+            mime: ImageMime::Png,
+            bytes: skylit_export::encode_srgb_png(page.size, page.size, &rgb)?,
+            uri_beside: Some(format!("{stem}_basecolor_{pi}.png")),
+        });
+    }
+    Ok(indices)
 }
 
 /// The export model of a vertex bake: one primitive per look, AO as vertex colour.
@@ -394,14 +471,12 @@ fn vertex_model(
         push_triangle(scene, prim, tri.polygon, look, &corners);
     }
     let groups = groups.into_iter().map(|(look, prim)| (look, None, prim));
+    let looks = Looks {
+        texture_image: &texture_image,
+        colour_pages: &[],
+    };
     Ok(finish_model(
-        scene,
-        options,
-        stem,
-        groups,
-        images,
-        &texture_image,
-        summary,
+        scene, options, stem, groups, images, &looks, summary,
     ))
 }
 
@@ -513,6 +588,14 @@ fn facade_images(
     texture_image
 }
 
+/// The images that looks refer to.
+struct Looks<'a> {
+    /// Scene texture index → image index of the facade textures.
+    texture_image: &'a BTreeMap<u32, u32>,
+    /// Per atlas page, the image index of its base-colour atlas (`--look baked`).
+    colour_pages: &'a [u32],
+}
+
 /// Materials for the groups, features and the georeference: the model.
 fn finish_model(
     scene: &Scene,
@@ -520,7 +603,7 @@ fn finish_model(
     stem: &str,
     groups: impl Iterator<Item = (Look, Option<u32>, Primitive)>,
     images: Vec<ImageDef>,
-    texture_image: &BTreeMap<u32, u32>,
+    looks: &Looks<'_>,
     summary: &BakeSummary,
 ) -> ExportModel {
     let mut materials = Vec::new();
@@ -528,8 +611,16 @@ fn finish_model(
     for (look, light, mut prim) in groups {
         let page = light.map_or(String::new(), |p| format!("_page_{p}"));
         let material = match look {
+            // light in the base colour: no occlusion, or viewers darken twice
+            Look::BakedPage => {
+                let image = looks.colour_pages[light.unwrap_or_default() as usize];
+                let mut m = MaterialDef::untextured(&format!("baked{page}"), [1.0; 4], None);
+                m.base_color_texture = Some(TextureRef::color(image, 0));
+                m
+            }
             Look::Texture(t) => {
-                MaterialDef::textured(&format!("texture_{t}{page}"), texture_image[&t], light)
+                let image = looks.texture_image[&t];
+                MaterialDef::textured(&format!("texture_{t}{page}"), image, light)
             }
             Look::Material(m) => {
                 let mat = &scene.materials[m as usize];
@@ -557,6 +648,13 @@ fn finish_model(
         .collect();
     let mut info = BTreeMap::new();
     info.insert("sky".into(), serde_json::json!(summary.sky));
+    info.insert(
+        "look".into(),
+        serde_json::json!(match options.look {
+            LookChoice::Occlusion => "occlusion",
+            LookChoice::Baked => "baked",
+        }),
+    );
     info.insert("rays".into(), serde_json::json!(options.ao.rays));
     info.insert(
         "mode".into(),

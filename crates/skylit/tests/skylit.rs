@@ -64,6 +64,7 @@ mod common {
             max_edge_m: None,
             occlusion: Occlusion::Absolute,
             png16: true,
+            look: skylit::bake::LookChoice::Occlusion,
         }
     }
 
@@ -505,6 +506,37 @@ mod bake {
         let json: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
         let prim = &json["meshes"][0]["primitives"][0];
         assert!(prim["attributes"]["COLOR_0"].is_number(), "{prim}");
+        if let Some(errors) = gltf_errors(&out) {
+            assert_eq!(errors, 0);
+        }
+    }
+
+    #[test]
+    fn baked_look_puts_the_light_into_a_valid_base_colour_atlas() {
+        let dir = temp_dir("baked-look");
+        let out = dir.join("b.glb");
+        let mut options = quick_bake(vec![example_gml()], out.clone(), 2.0, 16);
+        options.look = skylit::bake::LookChoice::Baked;
+        options.occlusion = skylit::bake::Occlusion::Relative;
+        run_bake(&options);
+        assert!(dir.join("b_basecolor_0.png").is_file());
+        let glb = std::fs::read(&out).unwrap();
+        let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        let json: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+        let baked: Vec<&serde_json::Value> = json["materials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|m| m["name"].as_str().unwrap_or("").starts_with("baked"))
+            .collect();
+        assert!(!baked.is_empty());
+        for m in baked {
+            assert!(
+                m["pbrMetallicRoughness"]["baseColorTexture"].is_object(),
+                "{m}"
+            );
+            assert!(m.get("occlusionTexture").is_none(), "{m}");
+        }
         if let Some(errors) = gltf_errors(&out) {
             assert_eq!(errors, 0);
         }
