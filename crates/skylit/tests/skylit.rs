@@ -355,7 +355,8 @@ mod bake {
                 })
                 .unwrap();
             let chart = &atlas.charts[atlas.chart_of(ti as u32).unwrap() as usize];
-            let [x, y] = chart.page_texel_coords(p);
+            let k = chart.triangles.binary_search(&(ti as u32)).unwrap();
+            let [x, y] = chart.page_texel_coords(k, p);
             let (x, y) = (x as u32, y as u32);
             page[(y * size + x) as usize]
         };
@@ -432,7 +433,8 @@ mod bake {
                 .min_by(|a, b| dist_to_triangle(p, &a.1.p).total_cmp(&dist_to_triangle(p, &b.1.p)))
                 .unwrap();
             let chart = &atlas.charts[atlas.chart_of(ti as u32).unwrap() as usize];
-            let [x, y] = chart.page_texel_coords(p);
+            let k = chart.triangles.binary_search(&(ti as u32)).unwrap();
+            let [x, y] = chart.page_texel_coords(k, p);
             // bilinear, as a viewer samples
             let fx = (x - 0.5).clamp(0.0, size as f32 - 1.0);
             let fy = (y - 0.5).clamp(0.0, size as f32 - 1.0);
