@@ -164,6 +164,9 @@ impl Bvh {
                 n.bounds[2 * axis + 1][slot] = node.bounds.hi[axis];
             }
             n.child[slot] = link;
+            if link & LEAF_BIT != 0 {
+                n.leaves |= 1 << slot;
+            }
         }
         index as u32
     }
@@ -202,6 +205,7 @@ fn empty_node() -> Node4 {
     Node4 {
         bounds,
         child: [EMPTY; LANES],
+        leaves: 0,
     }
 }
 

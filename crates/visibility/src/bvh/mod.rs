@@ -28,7 +28,8 @@ pub(crate) const STACK_SIZE: usize = 3 * MAX_BUILD_DEPTH + 4;
 /// `bounds[2 * axis]` holds the 4 minima and `bounds[2 * axis + 1]` the 4
 /// maxima of that axis, so a ray picks its near and far plane per axis once
 /// (by the sign of its direction) and each visit is one branch-free 4-lane
-/// slab test. 6 × 16 + 16 = 112 bytes, aligned to 64 (two cache lines).
+/// slab test. 6 × 16 + 16 + 4 = 116 bytes, aligned to 64 (two cache lines;
+/// the leaf mask lives in what would otherwise be padding).
 /// Unused slots have an empty box (min = +∞, max = −∞), which no ray enters.
 #[derive(Debug, Clone, PartialEq)]
 #[repr(C, align(64))]
@@ -36,6 +37,10 @@ pub(crate) struct Node4 {
     pub(crate) bounds: [[f32; LANES]; 6],
     /// Child links: a node index, `LEAF_BIT | pack index`, or `EMPTY`.
     pub(crate) child: [u32; LANES],
+    /// Bit `slot` set when `child[slot]` is a leaf pack: the traversal splits
+    /// the slab test's hit mask into leaves and inner nodes with two ANDs
+    /// instead of a data-dependent branch per hit child.
+    pub(crate) leaves: u32,
 }
 
 /// Up to 4 triangles in SoA layout, precomputed for Möller–Trumbore:

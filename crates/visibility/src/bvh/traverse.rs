@@ -20,14 +20,15 @@ const ROBUST_EXIT: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f
 const MIN_DIR_COMPONENT: f32 = 1e-30;
 
 /// A ray prepared for 4-lane tests: origin, direction and reciprocal
-/// direction splatted across the lanes, and per axis which bound row is the
-/// near plane.
+/// direction splatted across the lanes, and per axis whether the direction
+/// is negative (then the box maximum is the near plane). A `bool` rather
+/// than a row index, so that `2 * axis + usize::from(..)` is provably
+/// below 6 and the row loads need no bounds check.
 pub(crate) struct PreparedRay {
     o: [f32x4; 3],
     d: [f32x4; 3],
     inv: [f32x4; 3],
-    near: [usize; 3],
-    far: [usize; 3],
+    negative: [bool; 3],
     t_max: f32,
 }
 
@@ -35,8 +36,7 @@ impl PreparedRay {
     #[inline(always)]
     pub(crate) fn new(origin: Vec3, dir: Vec3, t_max: f32) -> PreparedRay {
         let mut inv = [f32x4::ZERO; 3];
-        let mut near = [0; 3];
-        let mut far = [0; 3];
+        let mut negative = [false; 3];
         for axis in 0..3 {
             let c = dir[axis];
             let c = if c.abs() < MIN_DIR_COMPONENT {
@@ -46,9 +46,7 @@ impl PreparedRay {
             };
             let r = 1.0 / c;
             inv[axis] = f32x4::splat(r);
-            let negative = usize::from(r < 0.0);
-            near[axis] = 2 * axis + negative;
-            far[axis] = 2 * axis + 1 - negative;
+            negative[axis] = r < 0.0;
         }
         let o = [
             f32x4::splat(origin.x),
@@ -64,8 +62,7 @@ impl PreparedRay {
             o,
             d,
             inv,
-            near,
-            far,
+            negative,
             t_max,
         }
     }
@@ -75,13 +72,14 @@ impl PreparedRay {
     #[inline(always)]
     fn hit_children(&self, node: &Node4) -> (u32, f32x4) {
         let b = &node.bounds;
-        let row = |i: usize| f32x4::from(b[i]);
-        let t0x = (row(self.near[0]) - self.o[0]) * self.inv[0];
-        let t0y = (row(self.near[1]) - self.o[1]) * self.inv[1];
-        let t0z = (row(self.near[2]) - self.o[2]) * self.inv[2];
-        let t1x = (row(self.far[0]) - self.o[0]) * self.inv[0];
-        let t1y = (row(self.far[1]) - self.o[1]) * self.inv[1];
-        let t1z = (row(self.far[2]) - self.o[2]) * self.inv[2];
+        let near = |axis: usize| f32x4::from(b[2 * axis + usize::from(self.negative[axis])]);
+        let far = |axis: usize| f32x4::from(b[2 * axis + usize::from(!self.negative[axis])]);
+        let t0x = (near(0) - self.o[0]) * self.inv[0];
+        let t0y = (near(1) - self.o[1]) * self.inv[1];
+        let t0z = (near(2) - self.o[2]) * self.inv[2];
+        let t1x = (far(0) - self.o[0]) * self.inv[0];
+        let t1y = (far(1) - self.o[1]) * self.inv[1];
+        let t1z = (far(2) - self.o[2]) * self.inv[2];
         // no NaN reaches these (see MIN_DIR_COMPONENT), so the plain max/min do
         let enter = t0x.fast_max(t0y).fast_max(t0z.fast_max(f32x4::ZERO));
         let exit = t1x
@@ -168,8 +166,14 @@ impl Bvh {
     }
 
     /// The any-hit traversal. Leaves are tested as soon as their box is
-    /// hit; inner children go onto the stack nearest last, so the nearest is
-    /// visited first: an occluded ray then tends to find its occluder early.
+    /// hit; the traversal then descends straight into the nearest hit inner
+    /// child and pushes the others far to near, so an occluded ray tends to
+    /// find its occluder early.
+    ///
+    /// Shaped for branch prediction: the slab test's hit mask is split into
+    /// leaves and inner nodes by the node's leaf mask; a single hit inner
+    /// child (the common case: the ray's origin lies in it) is entered
+    /// without touching the stack, and only two or more are ordered.
     #[inline]
     fn occluded_with(
         &self,
@@ -181,48 +185,76 @@ impl Bvh {
         let mut sp = 0usize;
         let mut node = 0u32;
         loop {
-            // test the 4 children; leaves at once, inner nodes in order onto the stack
             let n = &self.nodes[node as usize];
             stats.nodes_visited += 1;
-            let (mut mask, t_near) = ray.hit_children(n);
-            let t_near = t_near.to_array();
-            let mut inner = [(0.0f32, 0u32); LANES];
-            let mut count = 0;
-            while mask != 0 {
-                let slot = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let link = n.child[slot];
-                if link & LEAF_BIT != 0 {
-                    stats.packs_tested += 1;
-                    if ray.hit_pack(&self.packs[(link & !LEAF_BIT) as usize]).0 != 0 {
-                        return true;
-                    }
-                } else {
-                    inner[count] = (t_near[slot], link);
-                    count += 1;
+            let (mask, t_near) = ray.hit_children(n);
+            // leaves at once: an occluded ray may stop here
+            let mut leaves = mask & n.leaves;
+            while leaves != 0 {
+                let slot = leaves.trailing_zeros() as usize;
+                leaves &= leaves - 1;
+                stats.packs_tested += 1;
+                if ray
+                    .hit_pack(&self.packs[(n.child[slot] & !LEAF_BIT) as usize])
+                    .0
+                    != 0
+                {
+                    return true;
                 }
             }
-            // far to near (insertion sort of at most 4)
-            for i in 1..count {
-                let mut j = i;
-                while j > 0 && inner[j - 1].0 < inner[j].0 {
-                    inner.swap(j - 1, j);
-                    j -= 1;
+            // inner children: none, one, or several to order
+            let inner = mask & !n.leaves;
+            let first = inner.trailing_zeros() as usize;
+            let rest = inner & inner.wrapping_sub(1);
+            if inner == 0 {
+                if sp == 0 {
+                    return false;
                 }
+                sp -= 1;
+                node = stack[sp];
+            } else if rest == 0 {
+                node = n.child[first];
+            } else {
+                node = self.order_children(n, inner, t_near, stack, &mut sp);
             }
-            for &(_, link) in &inner[..count] {
-                if sp < STACK_SIZE {
-                    stack[sp] = link;
-                    sp += 1;
-                }
-            }
-            // next node
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            node = stack[sp];
         }
+    }
+
+    /// Two or more hit inner children (bits of `inner`): pushes all but the
+    /// nearest far to near and returns the nearest.
+    #[inline]
+    fn order_children(
+        &self,
+        n: &Node4,
+        mut inner: u32,
+        t_near: f32x4,
+        stack: &mut [u32; STACK_SIZE],
+        sp: &mut usize,
+    ) -> u32 {
+        let t_near = t_near.to_array();
+        let mut sorted = [(0.0f32, 0u32); LANES];
+        let mut count = 0;
+        while inner != 0 {
+            let slot = inner.trailing_zeros() as usize;
+            inner &= inner - 1;
+            sorted[count] = (t_near[slot], n.child[slot]);
+            count += 1;
+        }
+        // far to near (insertion sort of at most 4)
+        for i in 1..count {
+            let mut j = i;
+            while j > 0 && sorted[j - 1].0 < sorted[j].0 {
+                sorted.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        for &(_, link) in &sorted[..count - 1] {
+            if *sp < STACK_SIZE {
+                stack[*sp] = link;
+                *sp += 1;
+            }
+        }
+        sorted[count - 1].1
     }
 
     /// The nearest triangle (either face) on the ray at `0 < t < t_max`.

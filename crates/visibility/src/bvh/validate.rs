@@ -28,6 +28,11 @@ impl Bvh {
                 let lo = [n.bounds[0][slot], n.bounds[2][slot], n.bounds[4][slot]];
                 let hi = [n.bounds[1][slot], n.bounds[3][slot], n.bounds[5][slot]];
                 let link = n.child[slot];
+                assert_eq!(
+                    n.leaves >> slot & 1 == 1,
+                    link != EMPTY && link & LEAF_BIT != 0,
+                    "node {node} slot {slot}: leaf mask disagrees with the link"
+                );
                 if link == EMPTY {
                     assert!(
                         (0..3).all(|a| lo[a] == f32::INFINITY && hi[a] == f32::NEG_INFINITY),
