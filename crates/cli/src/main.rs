@@ -80,7 +80,7 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
-    /// AO / sky view factor at points from a CSV file (x,y,z[,nx,ny,nz], optional id first).
+    /// AO / sky view factor at points from a CSV file (`x,y,z[,nx,ny,nz]`, optional `id` first).
     Probe {
         /// Model files that form one scene.
         #[arg(required = true)]
@@ -99,6 +99,71 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Render a PNG view with and without the sky light (baked on the fly).
+    Render {
+        /// Model files that form one scene.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Texel size of the light maps in metres; default: automatic.
+        #[arg(long)]
+        texel_size: Option<f32>,
+        /// Camera position x,y,z in the model's CRS (with --target).
+        #[arg(long, value_parser = parse_xyz, requires = "target")]
+        eye: Option<[f64; 3]>,
+        /// Point the camera looks at, x,y,z in the model's CRS.
+        #[arg(long, value_parser = parse_xyz, requires = "eye")]
+        target: Option<[f64; 3]>,
+        /// Vertical field of view in degrees.
+        #[arg(long, default_value_t = 40.0)]
+        fov: f32,
+        /// Image size WxH in pixels.
+        #[arg(long, value_parser = parse_size, default_value = "1600x1000")]
+        size: (u32, u32),
+        /// Plan view (parallel projection, north up).
+        #[arg(long, conflicts_with = "eye")]
+        top: bool,
+        /// Flat look: constant ambient light, no AO.
+        #[arg(long, conflicts_with_all = ["ao_only", "compare"])]
+        no_ao: bool,
+        /// The light map alone, in grey.
+        #[arg(long, conflicts_with = "compare")]
+        ao_only: bool,
+        /// Left half without AO, right half with AO.
+        #[arg(long)]
+        compare: bool,
+        /// Jittered samples per pixel (antialiasing).
+        #[arg(long, default_value_t = 4)]
+        samples: u32,
+        #[command(flatten)]
+        sky: SkyArgs,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// No progress bar.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+}
+
+/// `x,y,z` as three numbers (`--eye`, `--target`).
+fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("'{s}': {e}"))?;
+    <[f64; 3]>::try_from(v).map_err(|_| format!("'{s}' is not x,y,z"))
+}
+
+/// `WxH` in pixels (`--size`).
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}' is not WxH"))?;
+    let px = |v: &str| v.trim().parse::<u32>().map_err(|e| format!("'{s}': {e}"));
+    Ok((px(w)?, px(h)?))
 }
 
 /// Flags of the sky and the sampling.
@@ -280,6 +345,61 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     result.rays,
                     result.seconds
                 );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Render {
+            files,
+            output,
+            texel_size,
+            eye,
+            target,
+            fov,
+            size,
+            top,
+            no_ao,
+            ao_only,
+            compare,
+            samples,
+            sky,
+            read,
+            quiet,
+        } => {
+            use skylit::render::{CameraChoice, Look, RenderOptions, RenderSettings};
+            let options = RenderOptions {
+                inputs: files,
+                output,
+                read: read.options(),
+                atlas: AtlasOptions {
+                    texel_size_m: texel_size,
+                    ..AtlasOptions::default()
+                },
+                ao: sky.settings(),
+                camera: match (eye, target) {
+                    (Some(eye), Some(target)) => CameraChoice::LookAt { eye, target },
+                    _ if top => CameraChoice::Top,
+                    _ => CameraChoice::Oblique,
+                },
+                fov_deg: fov,
+                width: size.0,
+                height: size.1,
+                settings: RenderSettings {
+                    look: if no_ao {
+                        Look::NoAo
+                    } else if ao_only {
+                        Look::AoOnly
+                    } else {
+                        Look::Ao
+                    },
+                    samples_per_pixel: samples,
+                    ..RenderSettings::default()
+                },
+                compare,
+            };
+            let progress = bar::Bar::new(quiet);
+            let summary = skylit::render::render(&options, &progress)?;
+            if !quiet {
+                eprint!("{}", skylit::render::render_summary(&summary));
             }
             Ok(ExitCode::SUCCESS)
         }

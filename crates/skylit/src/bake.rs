@@ -290,7 +290,7 @@ fn output_path(options: &BakeOptions) -> Result<PathBuf, Error> {
 }
 
 /// Neutral linear base colours per semantic type, for untextured surfaces.
-fn semantic_colour(kind: SurfaceType) -> [f32; 4] {
+pub fn semantic_colour(kind: SurfaceType) -> [f32; 4] {
     let srgb = |r: f32, g: f32, b: f32| {
         let lin = |c: f32| ((c + 0.055) / 1.055).powf(2.4);
         [lin(r), lin(g), lin(b), 1.0]

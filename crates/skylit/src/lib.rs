@@ -16,6 +16,7 @@ pub mod info;
 pub mod points;
 pub mod probe;
 pub mod progress;
+pub mod render;
 
 pub use skylit_read::{Lod, LodChoice, ReadOptions};
 

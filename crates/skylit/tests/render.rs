@@ -1,0 +1,506 @@
+//! End-to-end checks of `skylit render`: image size and content on the
+//! example city and the shared datasets, AO darkening in the courtyard and
+//! canyon, the flat look without AO, byte-identical output, and the
+//! floating building that only AO shows.
+
+mod common {
+    use std::path::{Path, PathBuf};
+
+    use glam::Vec3;
+    use skylit::progress::Quiet;
+    use skylit::render::{CameraChoice, Prepared, RenderOptions};
+    use skylit_atlas::AtlasOptions;
+    use skylit_bake::ao::AoSettings;
+    use skylit_render::{Image, RenderSettings};
+
+    /// The repository root.
+    pub fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    }
+
+    /// `<repo>/../shared/data/<rel>`, or `None` with a note when missing.
+    pub fn shared(rel: &str) -> Option<PathBuf> {
+        let p = repo().join("../shared/data").join(rel);
+        if p.exists() {
+            Some(p)
+        } else {
+            eprintln!("note: {} missing; skipped", p.display());
+            None
+        }
+    }
+
+    /// A fresh temporary folder for one test.
+    pub fn temp_dir(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("skylit-render-test-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// Coarse and quick light maps.
+    pub fn quick_atlas(texel_m: f32) -> AtlasOptions {
+        AtlasOptions {
+            texel_size_m: Some(texel_m),
+            ..AtlasOptions::default()
+        }
+    }
+
+    /// Few rays per texel.
+    pub fn quick_ao(rays: u32) -> AoSettings {
+        AoSettings {
+            rays,
+            ..AoSettings::default()
+        }
+    }
+
+    /// Loads and bakes quietly.
+    pub fn prepare(inputs: &[PathBuf], texel_m: f32, rays: u32) -> Prepared {
+        skylit::render::prepare(
+            inputs,
+            &skylit::ReadOptions::default(),
+            &quick_atlas(texel_m),
+            &quick_ao(rays),
+            &Quiet,
+        )
+        .expect("prepare")
+    }
+
+    /// Render options for a small test image.
+    pub fn small(inputs: Vec<PathBuf>, output: PathBuf, texel_m: f32, rays: u32) -> RenderOptions {
+        RenderOptions {
+            inputs,
+            output,
+            read: skylit::ReadOptions::default(),
+            atlas: quick_atlas(texel_m),
+            ao: quick_ao(rays),
+            camera: CameraChoice::Oblique,
+            fov_deg: 40.0,
+            width: 240,
+            height: 150,
+            settings: RenderSettings::default(),
+            compare: false,
+        }
+    }
+
+    /// Decodes an 8-bit RGB PNG: width, height, samples.
+    pub fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    /// Checks that an RGB8 image shows something: most pixels are not the
+    /// background and their brightness varies.
+    pub fn assert_not_blank(rgb8: &[u8], background: [u8; 3], what: &str) {
+        let pixels: Vec<[u8; 3]> = rgb8.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let model = pixels.iter().filter(|p| **p != background).count();
+        let frac = model as f64 / pixels.len() as f64;
+        assert!(
+            frac > 0.04,
+            "{what}: only {:.1}% model pixels",
+            frac * 100.0
+        );
+        let lum: Vec<f64> = pixels
+            .iter()
+            .map(|p| f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2]))
+            .collect();
+        let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+        let sd = (lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64).sqrt();
+        assert!(sd > 10.0, "{what}: flat image, sd {sd}");
+    }
+
+    /// The background as the PNG stores it.
+    pub fn background_u8() -> [u8; 3] {
+        let bg = RenderSettings::default().background;
+        let bytes = skylit_export::encode_srgb_png(1, 1, &[bg]).unwrap();
+        let dir = temp_dir("bg");
+        let path = dir.join("bg.png");
+        std::fs::write(&path, bytes).unwrap();
+        let (_, _, px) = read_png(&path);
+        [px[0], px[1], px[2]]
+    }
+
+    /// Mean linear luminance of the 3×3 pixels around image point `(x, y)`.
+    pub fn lum_at(image: &Image, (x, y): (f32, f32)) -> f32 {
+        let (cx, cy) = (x as i64, y as i64);
+        let mut sum = 0.0;
+        let mut n = 0.0;
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let (px, py) = (cx + dx, cy + dy);
+                if px >= 0 && py >= 0 && px < i64::from(image.width) && py < i64::from(image.height)
+                {
+                    let c = image.pixel(px as u32, py as u32);
+                    sum += 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+                    n += 1.0;
+                }
+            }
+        }
+        sum / n
+    }
+
+    /// Centroids of flat roof triangles of at least `min_area` m².
+    pub fn flat_roof_centroids(p: &Prepared, min_area: f32) -> Vec<(u32, Vec3)> {
+        p.scene
+            .triangles
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| p.scene.surface_of(t).kind == skylit_read::SurfaceType::Roof)
+            .filter_map(|(i, t)| {
+                let [a, b, c] = t.p;
+                let cross = (b - a).cross(c - a);
+                let n = cross.normalize_or_zero();
+                (n.z.abs() > 0.99 && cross.length() * 0.5 >= min_area)
+                    .then(|| (i as u32, (a + b + c) / 3.0))
+            })
+            .collect()
+    }
+}
+
+mod images {
+    use super::common::*;
+    use skylit::progress::Quiet;
+    use skylit::render::CameraChoice;
+
+    #[test]
+    fn example_city_image_has_the_size_and_is_not_blank() {
+        let dir = temp_dir("example");
+        for (name, camera, compare) in [
+            ("oblique.png", CameraChoice::Oblique, false),
+            ("top.png", CameraChoice::Top, false),
+            ("compare.png", CameraChoice::Oblique, true),
+        ] {
+            let out = dir.join(name);
+            let mut options = small(
+                vec![repo().join("examples/district.gml")],
+                out.clone(),
+                1.0,
+                32,
+            );
+            options.camera = camera;
+            options.compare = compare;
+            let summary = skylit::render::render(&options, &Quiet).expect("render");
+            assert_eq!(summary.primary_rays, 240 * 150 * 4);
+            let (w, h, px) = read_png(&out);
+            assert_eq!((w, h), (240, 150), "{name}");
+            assert_not_blank(&px, background_u8(), name);
+        }
+    }
+
+    #[test]
+    fn shared_datasets_render_to_images_that_are_not_blank() {
+        let dir = temp_dir("shared");
+        for (rel, whole) in [
+            ("london_lod2_citygml20/London_LOD2.gml", true),
+            // 49 buildings spread over 9 km x 10 km: the whole model is a few
+            // specks, so this one looks at its first building
+            (
+                "cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json",
+                false,
+            ),
+        ] {
+            let Some(input) = shared(rel) else { continue };
+            let p = prepare(&[input], 2.0, 16);
+            let choice = if whole {
+                CameraChoice::Oblique
+            } else {
+                let first = &p.scene.triangles[0];
+                let c = (first.p[0] + first.p[1] + first.p[2]) / 3.0;
+                let target = p.scene.frame.to_source(c.as_dvec3());
+                let eye = target + glam::DVec3::new(-60.0, -60.0, 60.0);
+                CameraChoice::LookAt {
+                    eye: eye.to_array(),
+                    target: target.to_array(),
+                }
+            };
+            let camera = p.camera(choice, 40.0, 240, 150).unwrap();
+            let settings = skylit_render::RenderSettings::default();
+            let (image, _) = p.render(&camera, &settings, true).unwrap();
+            let out = dir.join("view.png");
+            std::fs::write(&out, skylit::render::encode_png(&image).unwrap()).unwrap();
+            let (w, h, px) = read_png(&out);
+            assert_eq!((w, h), (240, 150), "{rel}");
+            assert_not_blank(&px, background_u8(), rel);
+        }
+    }
+
+    #[test]
+    fn same_command_gives_identical_png_bytes() {
+        let dir = temp_dir("twice");
+        let mut bytes = Vec::new();
+        for name in ["a.png", "b.png"] {
+            let out = dir.join(name);
+            let mut options = small(
+                vec![repo().join("examples/district.gml")],
+                out.clone(),
+                1.5,
+                16,
+            );
+            options.compare = true;
+            skylit::render::render(&options, &Quiet).expect("render");
+            bytes.push(std::fs::read(&out).unwrap());
+        }
+        assert!(bytes[0] == bytes[1], "two renders differ");
+    }
+
+    #[test]
+    fn bad_camera_is_an_error_not_a_panic() {
+        let dir = temp_dir("bad");
+        let mut options = small(
+            vec![repo().join("examples/district.gml")],
+            dir.join("x.png"),
+            2.0,
+            8,
+        );
+        let p = [391230.0, 5820060.0, 50.0];
+        options.camera = CameraChoice::LookAt { eye: p, target: p };
+        assert!(skylit::render::render(&options, &Quiet).is_err());
+        assert!(!dir.join("x.png").exists());
+    }
+}
+
+mod light {
+    use glam::DVec3;
+    use skylit::render::CameraChoice;
+    use skylit_render::{Look, RenderSettings};
+    use skylit_visibility::offset_ray_origin;
+
+    use super::common::*;
+
+    /// The example city, its courtyard centre and canyon floor (world).
+    const COURTYARD: [f64; 3] = [391230.0, 5820060.0, 35.3];
+    const CANYON: [f64; 3] = [391100.0, 5820150.0, 35.0];
+
+    #[test]
+    fn courtyard_and_canyon_floors_are_darker_than_open_roofs_with_ao() {
+        let p = prepare(&[repo().join("examples/district.gml")], 1.0, 64);
+        let camera = p.camera(CameraChoice::Top, 40.0, 480, 300).unwrap();
+        let render = |look| {
+            let settings = RenderSettings {
+                look,
+                ..RenderSettings::default()
+            };
+            p.render(&camera, &settings, false).unwrap().0
+        };
+        let (ao_only, ao, flat) = (render(Look::AoOnly), render(Look::Ao), render(Look::NoAo));
+        let at = |w: [f64; 3]| {
+            camera
+                .project(p.scene.frame.to_local(DVec3::from_array(w)))
+                .expect("in view")
+        };
+
+        // open roofs: the median over large flat roof triangles
+        let mut roofs: Vec<(f32, f32)> = flat_roof_centroids(&p, 20.0)
+            .into_iter()
+            .filter_map(|(_, c)| camera.project(c))
+            .map(|px| (lum_at(&ao_only, px), lum_at(&ao, px) / lum_at(&flat, px)))
+            .collect();
+        assert!(roofs.len() >= 10, "{} roofs", roofs.len());
+        roofs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (roof_a, roof_ratio) = roofs[roofs.len() / 2];
+        for (name, w) in [("courtyard", COURTYARD), ("canyon", CANYON)] {
+            let px = at(w);
+            let a = lum_at(&ao_only, px);
+            let ratio = lum_at(&ao, px) / lum_at(&flat, px);
+            eprintln!(
+                "{name}: A {a:.3} (roofs {roof_a:.3}), AO/flat {ratio:.3} (roofs {roof_ratio:.3})"
+            );
+            assert!(a < 0.7 * roof_a, "{name}: light map {a} vs roofs {roof_a}");
+            assert!(
+                ratio < 0.8 * roof_ratio,
+                "{name}: AO look darkens by {ratio}, roofs by {roof_ratio}"
+            );
+        }
+    }
+
+    #[test]
+    fn no_ao_image_is_uniform_on_sunlit_flat_roofs_of_one_colour() {
+        let p = prepare(&[repo().join("examples/district.gml")], 1.0, 32);
+        let camera = p.camera(CameraChoice::Top, 40.0, 480, 300).unwrap();
+        let settings = RenderSettings {
+            look: Look::NoAo,
+            ..RenderSettings::default()
+        };
+        let (flat, _) = p.render(&camera, &settings, false).unwrap();
+        let sun = settings.sun.dir();
+
+        // pixels whose four corners all see a sunlit flat roof of one colour
+        let reference = p.base_colours[flat_roof_centroids(&p, 20.0)[0].0 as usize];
+        let good = |x: f32, y: f32| {
+            let (o, d) = camera.ray(x, y);
+            let Some(hit) = p.bvh().intersect(o, d, f32::MAX) else {
+                return false;
+            };
+            let tri = &p.scene.triangles[hit.triangle as usize];
+            let [a, b, c] = tri.p;
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            let hit_p = a + (b - a) * hit.u + (c - a) * hit.v;
+            p.scene.surface_of(tri).kind == skylit_read::SurfaceType::Roof
+                && n.z.abs() > 0.999
+                && p.base_colours[hit.triangle as usize] == reference
+                && !p
+                    .bvh()
+                    .occluded(offset_ray_origin(hit_p, glam::Vec3::Z), sun, f32::MAX)
+        };
+        let mut values = Vec::new();
+        for (_, c) in flat_roof_centroids(&p, 20.0) {
+            let Some((x, y)) = camera.project(c) else {
+                continue;
+            };
+            let (x, y) = (x.floor(), y.floor());
+            if good(x, y) && good(x + 1.0, y) && good(x, y + 1.0) && good(x + 1.0, y + 1.0) {
+                values.push(flat.pixel(x as u32, y as u32));
+            }
+        }
+        assert!(
+            values.len() >= 5,
+            "only {} sunlit roof pixels",
+            values.len()
+        );
+        for v in &values {
+            for k in 0..3 {
+                assert!(
+                    (v[k] - values[0][k]).abs() < 1e-4,
+                    "flat look not uniform: {v:?} vs {:?}",
+                    values[0]
+                );
+            }
+        }
+    }
+}
+
+mod floating {
+    use glam::DVec3;
+    use skylit::render::CameraChoice;
+    use skylit_render::{Look, RenderSettings};
+
+    use super::common::*;
+
+    /// A 60 m × 60 m generic ground plane at z = 0 and a 10 × 10 × 6 m box
+    /// centred on the origin, its bottom at `lift_m`.
+    fn box_on_ground_gml(lift_m: f64) -> String {
+        let ring = |pts: &[(f64, f64, f64)]| {
+            let mut s: Vec<String> = pts.iter().map(|(x, y, z)| format!("{x} {y} {z}")).collect();
+            s.push(s[0].clone());
+            format!(
+                "<gml:Polygon><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"3\">{}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon>",
+                s.join(" ")
+            )
+        };
+        let (z0, z1) = (lift_m, lift_m + 6.0);
+        let (a, b) = (-5.0, 5.0);
+        let surface = |kind: &str, pts: &[(f64, f64, f64)]| {
+            format!(
+                "<bldg:boundedBy><bldg:{kind}><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:{kind}></bldg:boundedBy>\n",
+                ring(pts)
+            )
+        };
+        let mut s = String::from(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<core:CityModel xmlns:core="http://www.opengis.net/citygml/2.0" xmlns:bldg="http://www.opengis.net/citygml/building/2.0" xmlns:gen="http://www.opengis.net/citygml/generics/2.0" xmlns:gml="http://www.opengis.net/gml">
+<core:cityObjectMember><gen:GenericCityObject gml:id="ground"><gen:lod2Geometry><gml:MultiSurface><gml:surfaceMember>"#,
+        );
+        s.push_str(&ring(&[
+            (-30.0, -30.0, 0.0),
+            (30.0, -30.0, 0.0),
+            (30.0, 30.0, 0.0),
+            (-30.0, 30.0, 0.0),
+        ]));
+        s.push_str("</gml:surfaceMember></gml:MultiSurface></gen:lod2Geometry></gen:GenericCityObject></core:cityObjectMember>\n");
+        s.push_str("<core:cityObjectMember><bldg:Building gml:id=\"box\">\n");
+        s.push_str(&surface(
+            "RoofSurface",
+            &[(a, a, z1), (b, a, z1), (b, b, z1), (a, b, z1)],
+        ));
+        s.push_str(&surface(
+            "GroundSurface",
+            &[(a, a, z0), (a, b, z0), (b, b, z0), (b, a, z0)],
+        ));
+        s.push_str(&surface(
+            "WallSurface",
+            &[(a, a, z0), (b, a, z0), (b, a, z1), (a, a, z1)],
+        ));
+        s.push_str(&surface(
+            "WallSurface",
+            &[(b, a, z0), (b, b, z0), (b, b, z1), (b, a, z1)],
+        ));
+        s.push_str(&surface(
+            "WallSurface",
+            &[(b, b, z0), (a, b, z0), (a, b, z1), (b, b, z1)],
+        ));
+        s.push_str(&surface(
+            "WallSurface",
+            &[(a, b, z0), (a, a, z0), (a, a, z1), (a, b, z1)],
+        ));
+        s.push_str("</bldg:Building></core:cityObjectMember>\n</core:CityModel>\n");
+        s
+    }
+
+    #[test]
+    fn floating_building_shows_in_the_ao_render_and_hardly_without() {
+        let dir = temp_dir("floating");
+        // from the north-east (walls away from the sun), looking at the base;
+        // model coordinates (the local frame's origin is the first point)
+        let view = CameraChoice::LookAt {
+            eye: [22.0, 22.0, 17.0],
+            target: [3.0, 3.0, 0.5],
+        };
+        let mut camera = None;
+        let mut frame = None;
+        let mut renders = Vec::new();
+        for lift in [0.0, 1.0] {
+            let path = dir.join(format!("box_{lift}.gml"));
+            std::fs::write(&path, box_on_ground_gml(lift)).unwrap();
+            let p = prepare(&[path], 0.25, 64);
+            let camera = *camera.get_or_insert(p.camera(view, 40.0, 240, 150).unwrap());
+            frame.get_or_insert(p.scene.frame.clone());
+            let render = |look| {
+                let settings = RenderSettings {
+                    look,
+                    ..RenderSettings::default()
+                };
+                p.render(&camera, &settings, false).unwrap().0
+            };
+            let (ao, flat) = (render(Look::Ao), render(Look::NoAo));
+            renders.push((ao, flat));
+        }
+
+        // the strip 0.3..0.7 m above the ground along the north and east
+        // walls, away from the far corners (where sun shines in under the
+        // floating box from the south and west)
+        let mut base = Vec::new();
+        for i in 0..7 {
+            let s = -2.0 + f64::from(i);
+            for z in [0.3, 0.5, 0.7] {
+                base.push(DVec3::new(s, 5.0, z));
+                base.push(DVec3::new(5.0, s, z));
+            }
+        }
+        let (camera, frame) = (camera.unwrap(), frame.unwrap());
+        let pixels: Vec<(f32, f32)> = base
+            .iter()
+            .filter_map(|&q| camera.project(frame.to_local(q)))
+            .collect();
+        assert!(pixels.len() == 42, "{} base points in view", pixels.len());
+        let difference = |on: &skylit_render::Image, off: &skylit_render::Image| {
+            let (mut diff, mut sum) = (0.0, 0.0);
+            for &px in &pixels {
+                let (a, b) = (lum_at(on, px), lum_at(off, px));
+                diff += (a - b).abs();
+                sum += a;
+            }
+            diff / sum
+        };
+        let ao = difference(&renders[0].0, &renders[1].0);
+        let flat = difference(&renders[0].1, &renders[1].1);
+        eprintln!("relative difference at the base: AO {ao:.3}, no AO {flat:.3}");
+        assert!(ao > 0.3, "AO render hardly differs: {ao}");
+        assert!(flat < 0.05, "no-AO render differs: {flat}");
+    }
+}
