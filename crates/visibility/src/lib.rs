@@ -28,8 +28,11 @@
 //!   links) so that one node visit is one 4-lane slab test;
 //! - leaves are packs of up to 4 triangles, also SoA (`v0, e1, e2` as
 //!   `[[f32; 4]; 3]` each), tested with a 4-lane Möller–Trumbore;
-//! - any-hit traversal tests a leaf as soon as its box is hit and pushes
-//!   inner children far to near, so occluded rays meet their occluder early;
+//! - any-hit traversal tests a leaf as soon as its box is hit, enters the
+//!   nearest hit inner child directly and pushes the others far to near, so
+//!   occluded rays meet their occluder early; a per-node leaf mask splits the
+//!   slab test's hit mask without a branch per child (branch mispredictions,
+//!   not arithmetic, are much of the cost of a node visit);
 //!   [`Bvh::occluded_bundle`] traces the rays of one origin with one stack;
 //! - both faces occlude (no backface culling); degenerate triangles and
 //!   padding lanes never hit (determinant exactly 0);
