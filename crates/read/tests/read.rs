@@ -912,7 +912,11 @@ mod appearance {
         );
         let (m, report) = read_text("app30", "a.gml", &text);
         assert_eq!(report.themes, vec!["t".to_string()]);
-        let polys: Vec<_> = m.objects[0].surfaces.iter().flat_map(|s| &s.polygons).collect();
+        let polys: Vec<_> = m.objects[0]
+            .surfaces
+            .iter()
+            .flat_map(|s| &s.polygons)
+            .collect();
         let roof = polys.iter().find(|p| p.id.as_deref() == Some("r")).unwrap();
         let wall = polys.iter().find(|p| p.id.as_deref() == Some("w")).unwrap();
         assert_eq!(roof.texture, Some(0));
