@@ -22,7 +22,7 @@ use skylit_scene::Scene;
 use skylit_sky::{Directions, Sky, SkyError};
 use skylit_visibility::TraceStats;
 
-use crate::ao::AoEngine;
+use crate::ao::{AoEngine, AoSettings};
 
 /// One baked page: values row-major, `size × size`.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +109,18 @@ impl OpenSky {
             .map(|(d, w)| w * d.dot(n).max(0.0))
             .sum();
         num / self.directions.horizontal_sum()
+    }
+}
+
+/// The AO settings for one sample point of a texel: the texel's `rays` are
+/// split among its `samples_per_texel` points (at least one ray each), so a
+/// texel costs `rays` rays whatever the supersampling. Every texel bake
+/// (`skylit bake`, `skylit render`) makes its engine with these settings.
+pub fn per_sample_settings(texel: AoSettings, samples_per_texel: u32) -> AoSettings {
+    let samples = samples_per_texel.max(1);
+    AoSettings {
+        rays: texel.rays.div_ceil(samples).max(1),
+        ..texel
     }
 }
 

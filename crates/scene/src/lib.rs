@@ -162,6 +162,12 @@ impl Scene {
         &self.surfaces[self.polygons[triangle.polygon as usize].surface as usize]
     }
 
+    /// The corners of every triangle: the occluders a BVH is built from
+    /// (all kept surfaces occlude; ClosureSurface never reached the scene).
+    pub fn triangle_corners(&self) -> Vec<[Vec3; 3]> {
+        self.triangles.iter().map(|t| t.p).collect()
+    }
+
     /// True when the triangle gets light-map texels (not GroundSurface).
     pub fn is_baked(&self, triangle: &Triangle) -> bool {
         self.surface_of(triangle).kind.is_baked()

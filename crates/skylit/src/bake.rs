@@ -13,7 +13,7 @@ use std::time::Instant;
 use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{bake_lightmaps, LightMaps, OpenSky};
+use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps, OpenSky};
 use skylit_bake::vertices::{bake_vertices, VertexTriangle};
 use skylit_export::{
     ExportModel, Feature, Generator, GreyImage, ImageDef, ImageMime, MaterialDef, PngDepth,
@@ -171,7 +171,7 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     // the occluders
     let t = Instant::now();
     progress.stage("bvh", 0);
-    let occluders: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
+    let occluders = scene.triangle_corners();
     let bvh = Bvh::build(&occluders);
     summary
         .seconds
@@ -201,11 +201,7 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
                 .extend(atlas.warnings.iter().map(|w| w.to_string()));
 
             // bake every texel; the rays of a texel are split among its samples
-            let samples = options.atlas.samples_per_texel.max(1);
-            let per_sample = AoSettings {
-                rays: options.ao.rays.div_ceil(samples).max(1),
-                ..options.ao
-            };
+            let per_sample = per_sample_settings(options.ao, options.atlas.samples_per_texel);
             let engine = AoEngine::new(bvh, per_sample)?;
             let t = Instant::now();
             progress.stage("baking texels", stats.covered_texels);

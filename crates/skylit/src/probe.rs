@@ -56,7 +56,7 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     // the scene and its occluders
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
-    let occluders: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
+    let occluders = scene.triangle_corners();
     let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
 
     // points and normals into the local frame

@@ -13,10 +13,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{bake_lightmaps, LightMaps};
+use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps};
 use skylit_read::ReadOptions;
 use skylit_render::View;
 pub use skylit_render::{Camera, Image, Look, RenderSettings, RenderStats, Sun};
@@ -154,16 +154,12 @@ pub fn prepare(
     progress.stage("atlas", 0);
     let atlas = Atlas::build(&scene, atlas_options).map_err(crate::Error::from)?;
     warnings.extend(atlas.warnings.iter().map(|w| w.to_string()));
-    let occluders: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
+    let occluders = scene.triangle_corners();
     let bvh = Bvh::build(&occluders);
     seconds.insert("atlas".into(), t.elapsed().as_secs_f64());
 
     // bake: the rays of a texel are split among its samples, as in bake
-    let samples = atlas_options.samples_per_texel.max(1);
-    let per_sample = AoSettings {
-        rays: ao.rays.div_ceil(samples).max(1),
-        ..*ao
-    };
+    let per_sample = per_sample_settings(*ao, atlas_options.samples_per_texel);
     let engine = AoEngine::new(bvh, per_sample).map_err(crate::Error::from)?;
     let t = Instant::now();
     progress.stage("baking texels", atlas.stats().covered_texels);
