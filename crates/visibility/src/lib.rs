@@ -6,7 +6,8 @@
 //! for the renderer), one ray or a batch at a time, counting its work in
 //! [`TraceStats`]. [`offset_ray_origin`] moves a surface point off its own
 //! surface before it becomes a ray origin. [`oracle`] is the brute-force
-//! reference the tests compare with.
+//! reference the tests compare with. [`directional`] is the contract of the
+//! backends that answer a whole direction set for many points at once.
 //!
 //! # Why our own BVH
 //!
@@ -44,6 +45,7 @@
 //! builds call it).
 
 mod bvh;
+pub mod directional;
 mod offset;
 pub mod oracle;
 mod stats;
