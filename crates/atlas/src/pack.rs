@@ -3,8 +3,8 @@
 //! Slots are packed in units of [`BLOCK_TEXELS`]-texel blocks, so every slot
 //! is block aligned. Order: buildings (root objects, with their parts) along a
 //! Morton curve of their centroids, their charts after them, so neighbouring
-//! buildings share a page. Consecutive charts form clusters of about an
-//! eighth of a page, cut at building boundaries; each cluster is sorted by
+//! buildings share a page. Consecutive charts form clusters of about half a
+//! page, cut at building boundaries; each cluster is sorted by
 //! height and packed with a skyline bottom-left packer. The charts of a
 //! cluster that do not fit the current page open the next one after the
 //! cluster, so a building is split over two pages only where a page fills
@@ -183,8 +183,11 @@ pub(crate) fn pack(
         (root_code(r), r, chart_codes[i as usize], i)
     });
 
-    // clusters of about an eighth of a page, cut at building boundaries
-    let limit = (page_blocks as u64 * page_blocks as u64) / 8;
+    // clusters of about half a page, cut at building boundaries: smaller
+    // clusters keep neighbours closer but pack worse (London at the
+    // automatic texel size: 1/8 page 89.5 % of the page in slots, 1/4 92.8 %,
+    // 1/2 94.7 %; the bench city 95.7 % with 1/8 and 1/2)
+    let limit = (page_blocks as u64 * page_blocks as u64) / 2;
     let mut clusters: Vec<Vec<u32>> = Vec::new();
     let mut cur: Vec<u32> = Vec::new();
     let mut acc = 0u64;

@@ -948,4 +948,26 @@ mod real_data {
         );
         assert!(st.utilisation >= 0.70, "utilisation {:.3}", st.utilisation);
     }
+
+    #[test]
+    fn london_at_the_automatic_texel_size_fills_its_page_to_70_percent() {
+        let path = data_dir().join("data/london_lod2_citygml20/London_LOD2.gml");
+        if !path.exists() {
+            eprintln!("note: {} missing; skipped", path.display());
+            return;
+        }
+        let Some(scene) = load(&path) else { return };
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        atlas.assert_no_overlap(&scene);
+        let st = atlas.stats();
+        eprintln!(
+            "London: {} charts, {} pages, texel {:.3} m, utilisation {:.1} % (slots {:.1} %)",
+            st.charts,
+            st.pages,
+            st.texel_size_m,
+            st.utilisation * 100.0,
+            st.slot_utilisation * 100.0
+        );
+        assert!(st.utilisation >= 0.70, "utilisation {:.3}", st.utilisation);
+    }
 }
