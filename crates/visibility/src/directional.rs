@@ -129,6 +129,73 @@ impl DirectionalBackend for BvhDirectional<'_> {
     }
 }
 
+/// Directions whose visibility bits are computed at once by the
+/// per-direction backends before they are added up: enough tasks for any
+/// thread count, and only `DIRECTION_CHUNK × points / 8` bytes of bits.
+const DIRECTION_CHUNK: usize = 32;
+
+/// Points per task when the per-direction bits are added up.
+const MERGE_BLOCK: usize = 4096;
+
+/// Runs a per-direction backend: `lit(scratch, j, bits)` sets bit `i` of
+/// `bits` (zeroed, one bit per point, 64 to a word) for the points lit
+/// from direction `j` (only bits of points in front of their surface, `d_j
+/// · n_i > 0`, are read). Directions are computed in parallel, a chunk at a
+/// time, each task with its own scratch from `init`; the bits are then added
+/// to `out` point by point in direction order, with the same operations as
+/// [`BvhDirectional`], so equal visibility gives bit-identical sums whatever
+/// the thread count.
+pub(crate) fn accumulate_by_direction<S>(
+    job: &DirectionalJob<'_>,
+    out: &mut [PointSums],
+    init: impl Fn() -> S + Sync + Send,
+    lit: impl Fn(&mut S, usize, &mut [u64]) + Sync + Send,
+) -> DirectionalStats {
+    use rayon::prelude::*;
+
+    let n = job.origins.len().min(out.len());
+    let words = n.div_ceil(64);
+    let mut stats = DirectionalStats::default();
+    for start in (0..job.dirs.len()).step_by(DIRECTION_CHUNK) {
+        let end = job.dirs.len().min(start + DIRECTION_CHUNK);
+        // the visibility bits of a chunk of directions, in parallel
+        let bits: Vec<Vec<u64>> = (start..end)
+            .into_par_iter()
+            .map_init(&init, |scratch, j| {
+                let mut bits = vec![0u64; words];
+                lit(scratch, j, &mut bits);
+                bits
+            })
+            .collect();
+        // added up per point, in direction order
+        let pairs: u64 = out[..n]
+            .par_chunks_mut(MERGE_BLOCK)
+            .enumerate()
+            .map(|(block, sums)| {
+                let first = block * MERGE_BLOCK;
+                let mut pairs = 0u64;
+                for (k, s) in sums.iter_mut().enumerate() {
+                    let i = first + k;
+                    let normal = job.normals[i];
+                    for (j, b) in (start..end).zip(&bits) {
+                        let cos = job.dirs[j].dot(normal);
+                        if cos > 0.0 {
+                            pairs += 1;
+                            if b[i / 64] >> (i % 64) & 1 != 0 {
+                                s.num[j % SUBSETS] += job.weights[j] * cos;
+                                s.visible += 1;
+                            }
+                        }
+                    }
+                }
+                pairs
+            })
+            .sum();
+        stats.pairs += pairs;
+    }
+    stats
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

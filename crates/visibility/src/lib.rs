@@ -7,7 +7,9 @@
 //! [`TraceStats`]. [`offset_ray_origin`] moves a surface point off its own
 //! surface before it becomes a ray origin. [`oracle`] is the brute-force
 //! reference the tests compare with. [`directional`] is the contract of the
-//! backends that answer a whole direction set for many points at once.
+//! backends that answer a whole direction set for many points at once;
+//! [`depthmap`] is the paper's depth-image backend (its resolution and bias
+//! rule, [`depthmap::DepthMapParams`], is shared with the GPU backend).
 //!
 //! # Why our own BVH
 //!
@@ -45,6 +47,7 @@
 //! builds call it).
 
 mod bvh;
+pub mod depthmap;
 pub mod directional;
 mod offset;
 pub mod oracle;
