@@ -14,6 +14,7 @@ use skylit_bake::ao::AoSettings;
 use skylit_sky::{DirectionSet, Sky};
 
 mod bar;
+mod view;
 
 #[derive(Parser)]
 #[command(name = "skylit", version, about = "Bakes daylight into 3D city models")]
@@ -99,6 +100,9 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// View the baked city in the browser: sky light on/off, split
+    /// comparison, picking (a local web page; Ctrl-C stops).
+    View(view::ViewArgs),
     /// Render a PNG view with and without the sky light (baked on the fly).
     Render {
         /// Model files that form one scene.
@@ -348,6 +352,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::View(args) => view::run(args),
         Command::Render {
             files,
             output,

@@ -18,7 +18,10 @@ pub fn check_glb(file: &str, bytes: &[u8]) -> Result<(), ViewerError> {
             .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     };
     if bytes.len() < 20 {
-        return Err(fail(format!("{} bytes, a GLB has at least 20", bytes.len())));
+        return Err(fail(format!(
+            "{} bytes, a GLB has at least 20",
+            bytes.len()
+        )));
     }
     if &bytes[0..4] != b"glTF" {
         return Err(fail("no 'glTF' magic at the start".into()));
@@ -49,7 +52,7 @@ mod tests {
 
     fn glb(json: &[u8]) -> Vec<u8> {
         let mut padded = json.to_vec();
-        while padded.len() % 4 != 0 {
+        while !padded.len().is_multiple_of(4) {
             padded.push(b' ');
         }
         let total = 12 + 8 + padded.len();

@@ -271,7 +271,10 @@ mod tests {
     fn other_methods_bodies_and_versions_are_refused() {
         let refused = [
             ("POST / HTTP/1.1\r\n\r\n", Refusal::MethodNotAllowed),
-            ("DELETE /model.glb HTTP/1.1\r\n\r\n", Refusal::MethodNotAllowed),
+            (
+                "DELETE /model.glb HTTP/1.1\r\n\r\n",
+                Refusal::MethodNotAllowed,
+            ),
             ("GET / HTTP/2.0\r\n\r\n", Refusal::Version),
             (
                 "GET / HTTP/1.1\r\nContent-Length: 5\r\n\r\n",
@@ -306,7 +309,10 @@ mod tests {
         let head = read_head(&mut ok).unwrap().unwrap().unwrap();
         assert_eq!(head, b"GET / HTTP/1.1\r\n\r\n");
 
-        let huge = format!("GET / HTTP/1.1\r\nX: {}\r\n\r\n", "a".repeat(MAX_HEAD_BYTES));
+        let huge = format!(
+            "GET / HTTP/1.1\r\nX: {}\r\n\r\n",
+            "a".repeat(MAX_HEAD_BYTES)
+        );
         let mut r = huge.as_bytes();
         let too_large = read_head(&mut r).unwrap().unwrap();
         assert!(too_large == Err(Refusal::HeadTooLarge), "head accepted");

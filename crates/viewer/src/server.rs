@@ -310,8 +310,16 @@ mod tests {
         let s = Server::bind("127.0.0.1", 0, Site::new(vec![]), ServerOptions::default()).unwrap();
         assert!(s.is_loopback());
         assert_ne!(s.local_addr().port(), 0);
-        assert_eq!(s.url(), format!("http://127.0.0.1:{}/", s.local_addr().port()));
-        let e = Server::bind("no such host.invalid", 0, Site::new(vec![]), ServerOptions::default());
+        assert_eq!(
+            s.url(),
+            format!("http://127.0.0.1:{}/", s.local_addr().port())
+        );
+        let e = Server::bind(
+            "no such host.invalid",
+            0,
+            Site::new(vec![]),
+            ServerOptions::default(),
+        );
         assert!(e.is_err());
     }
 
@@ -334,7 +342,11 @@ mod tests {
     #[test]
     fn traversal_over_tcp_is_404() {
         let run = Running::start(ServerOptions::default());
-        for target in ["/../Cargo.toml", "/%2e%2e/%2e%2e/etc/passwd", "/..%2fsrc/lib.rs"] {
+        for target in [
+            "/../Cargo.toml",
+            "/%2e%2e/%2e%2e/etc/passwd",
+            "/..%2fsrc/lib.rs",
+        ] {
             let raw = format!("GET {target} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
             let r = run.exchange(raw.as_bytes());
             assert!(r.starts_with("HTTP/1.1 404 "), "{target}: {r}");
@@ -349,7 +361,8 @@ mod tests {
         });
         let mut s = TcpStream::connect(run.addr).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-        s.write_all(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n").unwrap();
+        s.write_all(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n")
+            .unwrap();
         let mut out = Vec::new();
         // the server closes without an answer once the deadline passes
         let n = s.read_to_end(&mut out).unwrap_or(0);

@@ -142,9 +142,7 @@ pub fn host_allowed(host: Option<&str>, loopback_only: bool) -> bool {
     }
     // strip the port: "[::1]:80" -> "[::1]", "localhost:80" -> "localhost"
     let name = match host.rsplit_once(':') {
-        Some((name, port)) if !name.is_empty() && port.bytes().all(|b| b.is_ascii_digit()) => {
-            name
-        }
+        Some((name, port)) if !name.is_empty() && port.bytes().all(|b| b.is_ascii_digit()) => name,
         _ => host,
     };
     let name = name.to_ascii_lowercase();
@@ -190,7 +188,10 @@ mod tests {
     #[test]
     fn every_module_the_page_imports_is_served() {
         // a module missing from ASSETS would break the page only in a browser
-        for a in ASSETS.iter().filter(|a| a.content_type == JS || a.path == "/") {
+        for a in ASSETS
+            .iter()
+            .filter(|a| a.content_type == JS || a.path == "/")
+        {
             let text = std::str::from_utf8(a.bytes).unwrap();
             for quote in ["'./", "\"./", "\"/"] {
                 for part in text.split(quote).skip(1) {
@@ -236,10 +237,21 @@ mod tests {
 
     #[test]
     fn loopback_servers_answer_loopback_host_names_only() {
-        for host in ["127.0.0.1:8080", "localhost:1", "LOCALHOST", "[::1]:9", "127.1.2.3"] {
+        for host in [
+            "127.0.0.1:8080",
+            "localhost:1",
+            "LOCALHOST",
+            "[::1]:9",
+            "127.1.2.3",
+        ] {
             assert!(host_allowed(Some(host), true), "{host}");
         }
-        for host in ["evil.example:8080", "192.168.1.2:80", "127.0.0.1.evil.example", ""] {
+        for host in [
+            "evil.example:8080",
+            "192.168.1.2:80",
+            "127.0.0.1.evil.example",
+            "",
+        ] {
             assert!(!host_allowed(Some(host), true), "{host}");
             assert!(host_allowed(Some(host), false), "{host}");
         }

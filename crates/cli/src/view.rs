@@ -1,0 +1,215 @@
+//! `skylit view`: the flags, the in-memory bake of a city model (or a GLB
+//! read as it is), then the viewer's server until Ctrl-C.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, Result};
+use skylit::bake::BakeOptions;
+use skylit_atlas::AtlasOptions;
+use skylit_viewer::{Server, ServerOptions, Site};
+
+/// Flags of `skylit view`.
+#[derive(clap::Args)]
+pub(crate) struct ViewArgs {
+    /// A GLB from `skylit bake` (served as it is), or model files that form
+    /// one scene (baked first, in memory, with the bake's defaults).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Address to listen on; anything but loopback exposes the model to
+    /// the network.
+    #[arg(long, default_value = "127.0.0.1")]
+    host: String,
+    /// Port to listen on; 0 picks a free one.
+    #[arg(long, default_value_t = 0)]
+    port: u16,
+    /// Do not open a browser; only print the URL.
+    #[arg(long)]
+    no_open: bool,
+    /// Texel size of the light maps in metres; default: automatic.
+    #[arg(long)]
+    texel_size: Option<f32>,
+    #[command(flatten)]
+    sky: crate::SkyArgs,
+    #[command(flatten)]
+    read: crate::ReadArgs,
+    /// No progress bar and no bake summary.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// Runs `skylit view`.
+pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
+    // Ctrl-C: stops the server, or, during the bake, removes its folder and exits
+    let interrupt = Arc::new(Interrupt::default());
+    let handler = interrupt.clone();
+    ctrlc::set_handler(move || handler.fire()).context("installing the Ctrl-C handler")?;
+
+    // the model: a GLB as it is, or a bake of the inputs
+    let (name, glb) = match args.files.as_slice() {
+        [one] if is_glb(one) => {
+            let bytes = std::fs::read(one).with_context(|| format!("reading {}", one.display()))?;
+            skylit_viewer::check_glb(&one.display().to_string(), &bytes)?;
+            (one.display().to_string(), bytes)
+        }
+        files => {
+            if let Some(glb) = files.iter().find(|f| is_glb(f)) {
+                anyhow::bail!(
+                    "{}: a GLB is viewed alone, not together with model files",
+                    glb.display()
+                );
+            }
+            let joined = files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            (joined, bake_in_memory(&args, &interrupt)?)
+        }
+    };
+
+    // the server
+    let site = Site::new(glb);
+    let server = Server::bind(&args.host, args.port, site, ServerOptions::default())?;
+    let url = server.url();
+    println!("skylit view: {name} at {url}");
+    if !server.is_loopback() {
+        println!(
+            "skylit view: listening on {} — reachable from other machines",
+            server.local_addr()
+        );
+    }
+    println!("skylit view: press Ctrl-C to stop");
+    // the URL line is what scripts wait for
+    use std::io::Write;
+    std::io::stdout().flush().ok();
+    if !args.no_open {
+        if let Err(why) = skylit_viewer::open_browser(&url) {
+            eprintln!("skylit view: no browser opened ({why}); open {url} yourself");
+        }
+    }
+
+    // serve until Ctrl-C (or SIGTERM)
+    interrupt.serving.store(true, Ordering::SeqCst);
+    server.serve(&interrupt.stop)?;
+    println!("skylit view: stopped");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// What Ctrl-C does, which depends on how far `run` got.
+#[derive(Default)]
+struct Interrupt {
+    /// Set by Ctrl-C; the server stops when it sees it.
+    stop: AtomicBool,
+    /// The server is running: Ctrl-C only sets `stop`.
+    serving: AtomicBool,
+    /// The bake's temporary folder while it exists.
+    temp: Mutex<Option<PathBuf>>,
+}
+
+impl Interrupt {
+    fn fire(&self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if self.serving.load(Ordering::SeqCst) {
+            return;
+        }
+        // still baking: the bake cannot be cancelled, so leave nothing behind and go
+        if let Some(dir) = self.temp.lock().ok().and_then(|mut t| t.take()) {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+        eprintln!("skylit view: interrupted");
+        std::process::exit(130);
+    }
+}
+
+fn is_glb(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+}
+
+/// Bakes the inputs as `skylit bake` would, into a private temporary
+/// folder that is removed again, and returns the GLB's bytes.
+fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
+    let dir = TempDir::new()?;
+    if let Ok(mut t) = interrupt.temp.lock() {
+        *t = Some(dir.path.clone());
+    }
+    let stem = args
+        .files
+        .first()
+        .and_then(|f| f.file_name())
+        .and_then(|n| n.to_str())
+        .and_then(|n| n.split('.').next())
+        .filter(|s| !s.is_empty())
+        .unwrap_or("model");
+    let output = dir.path.join(format!("{stem}.glb"));
+    let options = BakeOptions {
+        inputs: args.files.clone(),
+        output: Some(output.clone()),
+        read: args.read.options(),
+        atlas: AtlasOptions {
+            texel_size_m: args.texel_size,
+            ..AtlasOptions::default()
+        },
+        ao: args.sky.settings(),
+        mode: Default::default(),
+        max_edge_m: None,
+        occlusion: Default::default(),
+        png16: false,
+        look: Default::default(),
+    };
+    let progress = crate::bar::Bar::new(args.quiet);
+    let summary = skylit::bake::bake(&options, &progress)?;
+    if !args.quiet {
+        // the files it names are gone once the viewer runs; the rest is the bake's summary
+        let text = skylit::bake::render_summary(&summary);
+        for line in text
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("wrote"))
+        {
+            eprintln!("{line}");
+        }
+    }
+    let bytes = std::fs::read(&output)
+        .with_context(|| format!("reading the baked {}", output.display()))?;
+    if let Ok(mut t) = interrupt.temp.lock() {
+        *t = None;
+    }
+    Ok(bytes)
+}
+
+/// A folder of our own under the system's temporary folder, removed on drop.
+struct TempDir {
+    path: PathBuf,
+}
+
+impl TempDir {
+    fn new() -> Result<TempDir> {
+        let base = std::env::temp_dir();
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos());
+        for attempt in 0..100u32 {
+            let path = base.join(format!(
+                "skylit-view-{}-{nanos:x}-{attempt}",
+                std::process::id()
+            ));
+            // create_dir (not _all) fails if the name is taken: the folder is ours alone
+            match std::fs::create_dir(&path) {
+                Ok(()) => return Ok(TempDir { path }),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+            }
+        }
+        anyhow::bail!("no free temporary folder name under {}", base.display())
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
