@@ -103,9 +103,10 @@ enum Command {
     /// View the baked city in the browser: sky light on/off, split
     /// comparison, picking (a local web page; Ctrl-C stops).
     View(view::ViewArgs),
-    /// Render a PNG view with and without the sky light (baked on the fly).
+    /// Render a PNG view with and without the sky light: city models baked
+    /// on the fly, or a GLB that `skylit bake` wrote, with its light maps.
     Render {
-        /// Model files that form one scene.
+        /// Model files that form one scene, or one GLB written by skylit bake.
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Output PNG.
@@ -141,6 +142,11 @@ enum Command {
         /// Jittered samples per pixel (antialiasing).
         #[arg(long, default_value_t = 4)]
         samples: u32,
+        /// Sun of the direct light: AZIMUTH,ELEVATION in degrees, azimuth
+        /// clockwise from north (0 to 360), elevation above the horizon
+        /// (more than 0, at most 90).
+        #[arg(long, value_parser = parse_sun, default_value = "200,45")]
+        sun: skylit::render::Sun,
         #[command(flatten)]
         sky: SkyArgs,
         #[command(flatten)]
@@ -159,6 +165,15 @@ fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
         .collect::<Result<_, _>>()
         .map_err(|e| format!("'{s}': {e}"))?;
     <[f64; 3]>::try_from(v).map_err(|_| format!("'{s}' is not x,y,z"))
+}
+
+/// `AZIMUTH,ELEVATION` in degrees (`--sun`), checked by the library.
+fn parse_sun(s: &str) -> Result<skylit::render::Sun, String> {
+    let (az, el) = s
+        .split_once(',')
+        .ok_or_else(|| format!("'{s}' is not AZIMUTH,ELEVATION"))?;
+    let deg = |v: &str| v.trim().parse::<f32>().map_err(|e| format!("'{s}': {e}"));
+    skylit::render::Sun::new(deg(az)?, deg(el)?).map_err(|e| e.to_string())
 }
 
 /// `WxH` in pixels (`--size`).
@@ -366,6 +381,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             ao_only,
             compare,
             samples,
+            sun,
             sky,
             read,
             quiet,
@@ -397,6 +413,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         Look::Ao
                     },
                     samples_per_pixel: samples,
+                    sun,
                     ..RenderSettings::default()
                 },
                 compare,

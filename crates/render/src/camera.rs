@@ -176,6 +176,17 @@ impl Camera {
         self.forward
     }
 
+    /// The side of one pixel in metres, seen at `distance` along a ray
+    /// (perspective: at the image centre; plan view: everywhere the same).
+    pub fn pixel_size_m(&self, distance: f32) -> f32 {
+        match self.projection {
+            Projection::Perspective { tan_half_fov_y } => {
+                2.0 * tan_half_fov_y * distance / self.height as f32
+            }
+            Projection::Orthographic { half_height_m } => 2.0 * half_height_m / self.height as f32,
+        }
+    }
+
     /// The ray through image point `(x, y)` (pixels, continuous): origin and
     /// unit direction.
     pub fn ray(&self, x: f32, y: f32) -> (Vec3, Vec3) {

@@ -1,11 +1,13 @@
 //! The look stage: renders a baked scene to an image on the CPU, with and
 //! without its sky light.
 //!
-//! In: a [`View`] — the [`skylit_scene::Scene`], its [`skylit_atlas::Atlas`],
-//! the baked [`skylit_bake::lightmap::LightMaps`], the BVH of all scene
-//! triangles and one linear base colour per triangle — plus a [`Camera`] and
-//! [`RenderSettings`]. Out: an [`Image`] of linear RGB pixels (the caller
-//! encodes it, e.g. as an sRGB PNG) and [`RenderStats`].
+//! In: a [`View`] — the [`skylit_scene::Scene`], the BVH of all scene
+//! triangles and the [`Looks`]: per triangle its base colour, facade
+//! texture and light (a light-map page, per-vertex values or open sky) —
+//! plus a [`Camera`] and [`RenderSettings`]. Out: an [`Image`] of linear
+//! RGB pixels (the caller encodes it, e.g. as an sRGB PNG) and
+//! [`RenderStats`]. The looks come from a bake in memory (the `skylit`
+//! crate fills them) or from a GLB that `skylit bake` wrote ([`read_glb`]).
 //!
 //! - `camera.rs`: [`Camera`] — perspective look-at, the automatic oblique
 //!   view from the south-west, the plan view; [`Camera::project`] maps
@@ -14,21 +16,32 @@
 //!   formula `base × (ambient × A + sun × max(0, n·s) × V_sun)`.
 //! - `trace.rs`: [`render`] and [`render_compare`] — primary rays (nearest
 //!   hit), jittered samples per pixel, rows in parallel.
+//! - `looks.rs`: [`Looks`], [`TriangleLook`], [`Light`].
+//! - `image.rs`: [`Texture`] (sRGB, mip levels, trilinear), [`LightMap`]
+//!   (linear, bilinear, clamped) and [`decode_image`] (PNG, JPEG).
+//! - `glb.rs`: [`read_glb`] — a GLB of `skylit bake` back into a scene and
+//!   its looks, in the local frame (z up).
 //! - `font.rs`: a tiny bitmap font for the labels of the comparison.
 //!
-//! Light maps are read as a GPU would: [`LightMaps::sample_bilinear`] at the
-//! hit's interpolated light-map UV, so seams and bleeding show. Every pixel
-//! depends only on its own deterministic samples: the same inputs give the
-//! same image whatever the thread count.
-//!
-//! [`LightMaps::sample_bilinear`]: skylit_bake::lightmap::LightMaps::sample_bilinear
+//! Light maps are read as a GPU would: bilinear at the hit's interpolated
+//! light-map UV, clamped to the edge, so seams and bleeding show. Facade
+//! textures are sRGB-decoded to linear and filtered trilinearly at a level
+//! of detail from the sample's footprint. Every pixel depends only on its
+//! own deterministic samples: the same inputs give the same image whatever
+//! the thread count.
 
 mod camera;
 mod font;
+mod glb;
+mod image;
+mod looks;
 mod shade;
 mod trace;
 
 pub use camera::{Camera, Projection};
+pub use glb::{read_glb, read_glb_bytes, GlbModel};
+pub use image::{decode_image, srgb_to_linear, Decoded, LightMap, Texture, Wrap, MAX_IMAGE_SIDE};
+pub use looks::{Light, Looks, TriangleLook};
 pub use shade::{Look, RenderSettings, Sun};
 pub use trace::{render, render_compare, Image, RenderStats, View};
 
@@ -57,12 +70,39 @@ pub enum RenderError {
     /// The scene has no triangles to frame.
     #[error("the scene has no triangles to look at")]
     EmptyScene,
-    /// `base_colours` is not parallel to the scene's triangles.
-    #[error("{colours} base colours for {triangles} triangles")]
-    ColoursMismatch {
-        /// Colours given.
-        colours: usize,
+    /// The looks or the BVH are not parallel to the scene's triangles.
+    #[error("{looks} looks and a BVH of {bvh} triangles for {triangles} scene triangles")]
+    LooksMismatch {
+        /// Looks given.
+        looks: usize,
+        /// Triangles in the BVH.
+        bvh: usize,
         /// Triangles in the scene.
         triangles: usize,
+    },
+    /// A triangle's look names a texture or light-map page that is not there.
+    #[error("triangle {triangle}: its texture or light-map page is missing")]
+    BadLook {
+        /// Index of the triangle.
+        triangle: usize,
+    },
+    /// A sun outside the sky.
+    #[error(
+        "sun at azimuth {azimuth_deg}°, elevation {elevation_deg}°: azimuth must be 0 to 360 \
+         (clockwise from north), elevation more than 0 and at most 90"
+    )]
+    BadSun {
+        /// Azimuth asked for, degrees.
+        azimuth_deg: f32,
+        /// Elevation asked for, degrees.
+        elevation_deg: f32,
+    },
+    /// A GLB that cannot be read back (not written by skylit, or broken).
+    #[error("{file}: {what}")]
+    Glb {
+        /// The file.
+        file: String,
+        /// What is wrong, naming the glTF object (`accessor 3`, `image 1`).
+        what: String,
     },
 }

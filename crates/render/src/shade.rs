@@ -4,6 +4,8 @@
 
 use glam::Vec3;
 
+use crate::RenderError;
+
 /// Which light the image shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Look {
@@ -25,16 +27,25 @@ pub struct Sun {
 }
 
 impl Sun {
-    /// The sun at `azimuth_deg` (clockwise from north) and `elevation_deg`
-    /// above the horizon; the elevation is clamped to 1°..90°.
-    pub fn new(azimuth_deg: f32, elevation_deg: f32) -> Sun {
-        let (az, el) = (
-            azimuth_deg.to_radians(),
-            elevation_deg.clamp(1.0, 90.0).to_radians(),
-        );
-        Sun {
-            dir: Vec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin()).normalize(),
+    /// Default azimuth, degrees clockwise from north: south-south-west.
+    pub const DEFAULT_AZIMUTH_DEG: f32 = 200.0;
+    /// Default elevation above the horizon, degrees.
+    pub const DEFAULT_ELEVATION_DEG: f32 = 45.0;
+
+    /// The sun at `azimuth_deg` (clockwise from north, 0 to 360) and
+    /// `elevation_deg` above the horizon (more than 0, at most 90).
+    pub fn new(azimuth_deg: f32, elevation_deg: f32) -> Result<Sun, RenderError> {
+        if !(0.0..=360.0).contains(&azimuth_deg) || !(elevation_deg > 0.0 && elevation_deg <= 90.0)
+        {
+            return Err(RenderError::BadSun {
+                azimuth_deg,
+                elevation_deg,
+            });
         }
+        let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
+        Ok(Sun {
+            dir: Vec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin()).normalize(),
+        })
     }
 
     /// Unit vector towards the sun.
@@ -44,9 +55,10 @@ impl Sun {
 }
 
 impl Default for Sun {
-    /// South-south-west, 45° high.
+    /// South-south-west (200°), 45° high.
     fn default() -> Sun {
-        Sun::new(200.0, 45.0)
+        Sun::new(Sun::DEFAULT_AZIMUTH_DEG, Sun::DEFAULT_ELEVATION_DEG)
+            .unwrap_or(Sun { dir: Vec3::Z })
     }
 }
 
@@ -104,13 +116,27 @@ mod tests {
 
     #[test]
     fn sun_points_to_its_azimuth() {
-        let s = Sun::new(90.0, 0.0).dir();
+        let s = Sun::new(90.0, 1.0).unwrap().dir();
         assert!(s.x > 0.99 && s.z > 0.0, "east, just above the horizon: {s}");
-        let s = Sun::new(180.0, 45.0).dir();
+        let s = Sun::new(180.0, 45.0).unwrap().dir();
         assert!(
             s.y < -0.7 && (s.z - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-4,
             "south: {s}"
         );
+    }
+
+    #[test]
+    fn sun_outside_the_sky_is_an_error() {
+        for (az, el) in [
+            (-1.0, 30.0),
+            (361.0, 30.0),
+            (90.0, 0.0),
+            (90.0, 91.0),
+            (f32::NAN, 9.0),
+        ] {
+            assert!(Sun::new(az, el).is_err(), "{az}, {el}");
+        }
+        assert_eq!(Sun::default(), Sun::new(200.0, 45.0).unwrap());
     }
 
     #[test]

@@ -7,33 +7,28 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
-use skylit_atlas::Atlas;
-use skylit_bake::lightmap::LightMaps;
 use skylit_scene::Scene;
 use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 
 use crate::camera::Camera;
 use crate::font;
+use crate::looks::{Light, Looks};
 use crate::shade::{shade, Look, RenderSettings};
 use crate::RenderError;
 
 /// Everything a render looks at.
 ///
 /// Invariant (checked by [`render`]): `bvh` was built from the scene's
-/// triangles in order, and `base_colours` holds one linear RGB colour per
-/// scene triangle.
+/// triangles in order, and `looks` holds one [`crate::TriangleLook`] per
+/// scene triangle whose indices point into its own lists.
 #[derive(Debug, Clone, Copy)]
 pub struct View<'a> {
     /// The scene.
     pub scene: &'a Scene,
-    /// Its light-map atlas (which triangle has which light-map UVs).
-    pub atlas: &'a Atlas,
-    /// The baked light maps, one per atlas page.
-    pub maps: &'a LightMaps,
     /// BVH of all scene triangles, in scene order.
     pub bvh: &'a Bvh,
-    /// Linear base colour per scene triangle.
-    pub base_colours: &'a [[f32; 3]],
+    /// Base colour, texture and light of every triangle.
+    pub looks: &'a Looks,
 }
 
 /// A rendered image: linear RGB, row-major, first row on top.
@@ -130,11 +125,15 @@ fn render_columns(
 ) -> Result<(Image, RenderStats), RenderError> {
     let start = Instant::now();
     let triangles = view.scene.triangles.len();
-    if view.base_colours.len() != triangles || view.bvh.triangle_count() != triangles {
-        return Err(RenderError::ColoursMismatch {
-            colours: view.base_colours.len(),
+    if view.looks.triangles.len() != triangles || view.bvh.triangle_count() != triangles {
+        return Err(RenderError::LooksMismatch {
+            looks: view.looks.triangles.len(),
+            bvh: view.bvh.triangle_count(),
             triangles,
         });
+    }
+    if let Some(triangle) = view.looks.first_bad_index() {
+        return Err(RenderError::BadLook { triangle });
     }
     let (width, height) = (camera.width(), camera.height());
     let mut rgb = vec![[0.0f32; 3]; width as usize * height as usize];
@@ -156,7 +155,7 @@ fn render_columns(
                     let (jx, jy) = jitter(x, y, s);
                     let px = x as f32 + ((s % strata) as f32 + jx) / strata as f32;
                     let py = y as f32 + ((s / strata) as f32 + jy) / strata as f32;
-                    let c = sample(view, camera, settings, look, px, py, &mut stats);
+                    let c = sample(view, camera, settings, look, px, py, strata, &mut stats);
                     for k in 0..3 {
                         sum[k] += c[k];
                     }
@@ -175,7 +174,10 @@ fn render_columns(
     ))
 }
 
-/// The colour seen along the ray through image point `(px, py)`.
+/// The colour seen along the ray through image point `(px, py)`; one
+/// sample covers `1 / strata` of a pixel's side (for the texture's level
+/// of detail).
+#[allow(clippy::too_many_arguments)]
 fn sample(
     view: &View<'_>,
     camera: &Camera,
@@ -183,6 +185,7 @@ fn sample(
     look: Look,
     px: f32,
     py: f32,
+    strata: u32,
     stats: &mut RenderStats,
 ) -> [f32; 3] {
     let (origin, dir) = camera.ray(px, py);
@@ -196,14 +199,23 @@ fn sample(
     stats.hits += 1;
     let ti = hit.triangle as usize;
     let tri = &view.scene.triangles[ti];
+    let surface = &view.looks.triangles[ti];
 
     // the hit point from barycentrics (more exact than origin + t·dir far away)
     let [a, b, c] = tri.p;
     let (u, v) = (hit.u, hit.v);
+    let w = 1.0 - u - v;
     let p = a + (b - a) * u + (c - a) * v;
+    let lerp2 = |q: &[[f32; 2]; 3]| {
+        [
+            q[0][0] * w + q[1][0] * u + q[2][0] * v,
+            q[0][1] * w + q[1][1] * u + q[2][1] * v,
+        ]
+    };
 
     // the geometric normal, turned towards the viewer (both faces render)
-    let mut n = (b - a).cross(c - a).normalize_or_zero();
+    let cross = (b - a).cross(c - a);
+    let mut n = cross.normalize_or_zero();
     if n == Vec3::ZERO {
         n = view.scene.polygons[tri.polygon as usize].normal;
     }
@@ -212,17 +224,23 @@ fn sample(
     }
 
     // the light map as a GPU samples it: interpolated UV, bilinear filter
-    let ao = match view.atlas.triangle_uv(hit.triangle) {
-        Some((page, uv)) if (page as usize) < view.maps.pages.len() => {
-            let w = 1.0 - u - v;
-            let uv_hit = [
-                uv[0][0] * w + uv[1][0] * u + uv[2][0] * v,
-                uv[0][1] * w + uv[1][1] * u + uv[2][1] * v,
-            ];
-            view.maps.sample_bilinear(page, uv_hit)
+    let ao = match surface.light {
+        Light::Map { page, uv } => view.looks.light_maps[page as usize].sample(lerp2(&uv)),
+        Light::Vertex(corners) => corners[0] * w + corners[1] * u + corners[2] * v,
+        Light::Open => 1.0,
+    };
+
+    // base colour: the factor times the texture, filtered for the footprint
+    let base = match surface.texture {
+        Some((t, uv)) if look != Look::AoOnly => {
+            let texture = &view.looks.textures[t as usize];
+            let lod = texture_lod(texture, &uv, cross.length(), n.dot(dir).abs(), || {
+                camera.pixel_size_m(hit.t) / strata as f32
+            });
+            let texel = texture.sample(lerp2(&uv), lod);
+            std::array::from_fn(|k| surface.base[k] * texel[k])
         }
-        // not baked (GroundSurface): open sky
-        _ => 1.0,
+        _ => surface.base,
     };
 
     // the sun, with a shadow ray
@@ -234,14 +252,32 @@ fn sample(
     } else {
         false
     };
-    shade(
-        settings,
-        look,
-        view.base_colours[ti],
-        ao,
-        sun_cos,
-        sun_visible,
-    )
+    shade(settings, look, base, ao, sun_cos, sun_visible)
+}
+
+/// The texture's level of detail at a hit: log2 of the full-image texels
+/// that one sample's footprint covers. The texel density is the
+/// triangle's texture area over its area in metres (the mapping is
+/// affine); the footprint is the sample's size at the hit, stretched by
+/// `1 / sqrt(cos)` of the viewing angle — the side of a square of the same
+/// area, between the blur of the GPU's `1 / cos` and the aliasing of none.
+fn texture_lod(
+    texture: &crate::image::Texture,
+    uv: &[[f32; 2]; 3],
+    twice_area_m2: f32,
+    cos_view: f32,
+    sample_size_m: impl FnOnce() -> f32,
+) -> f32 {
+    let (du1, dv1) = (uv[1][0] - uv[0][0], uv[1][1] - uv[0][1]);
+    let (du2, dv2) = (uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]);
+    let twice_area_uv =
+        (du1 * dv2 - du2 * dv1).abs() * texture.width() as f32 * texture.height() as f32;
+    if twice_area_m2 <= 0.0 || twice_area_uv <= 0.0 {
+        return 0.0;
+    }
+    let texels_per_m = (twice_area_uv / twice_area_m2).sqrt();
+    let footprint_m = sample_size_m() / cos_view.max(0.02).sqrt();
+    (footprint_m * texels_per_m).log2()
 }
 
 /// A deterministic jitter in [0, 1)² for sample `s` of pixel `(x, y)`

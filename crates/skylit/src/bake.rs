@@ -1,8 +1,9 @@
 //! `skylit bake`: model files in, a GLB with the sky light baked in out,
 //! plus the light-map pages as PNG beside it.
 //!
-//! Steps: load the scene, build the atlas, build the BVH of the occluders,
-//! bake every texel (or every vertex), then assemble the export model — one
+//! Steps: load the scene, build the BVH of the occluders and the atlas,
+//! bake every texel (all three through [`crate::pipeline`], which
+//! `skylit render` shares) or every vertex, then assemble the export model — one
 //! primitive per atlas page and material, light map as `occlusionTexture`,
 //! feature ids per vertex — and write it atomically.
 
@@ -13,7 +14,7 @@ use std::time::Instant;
 use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps, OpenSky};
+use skylit_bake::lightmap::{LightMaps, OpenSky};
 use skylit_bake::vertices::{bake_vertices, VertexTriangle};
 use skylit_export::{
     ExportModel, Feature, Generator, GreyImage, ImageDef, ImageMime, MaterialDef, PngDepth,
@@ -21,7 +22,6 @@ use skylit_export::{
 };
 use skylit_read::{ReadOptions, SurfaceType, TextureLocation, TextureStatus};
 use skylit_scene::Scene;
-use skylit_visibility::Bvh;
 
 use crate::progress::Progress;
 use crate::Error;
@@ -140,24 +140,12 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         ..BakeSummary::default()
     };
 
-    // read the inputs into one scene
-    let t = Instant::now();
-    progress.stage("reading", 0);
-    let (scene, _reports) = skylit_scene::load(&options.inputs, &options.read)?;
-    summary
-        .seconds
-        .insert("read".into(), t.elapsed().as_secs_f64());
+    // read the inputs into one scene (fails when nothing gets light)
+    let mut loaded = crate::pipeline::load(&options.inputs, &options.read, progress)?;
+    let scene = &loaded.scene;
     summary.objects = scene.objects.len();
     summary.triangles = scene.triangles.len();
-    summary.baked_triangles = scene.triangles.iter().filter(|t| scene.is_baked(t)).count();
-    summary
-        .warnings
-        .extend(crate::diagnostic_lines(&scene.diagnostics));
-    if summary.baked_triangles == 0 {
-        return Err(Error::NothingToBake {
-            inputs: summary.inputs.join(", "),
-        });
-    }
+    summary.baked_triangles = loaded.baked_triangles;
 
     // choose outputs before the long work, so a bad path fails fast
     let output = output_path(options)?;
@@ -167,15 +155,6 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         .and_then(|s| s.to_str())
         .unwrap_or("skylit")
         .to_string();
-
-    // the occluders
-    let t = Instant::now();
-    progress.stage("bvh", 0);
-    let occluders = scene.triangle_corners();
-    let bvh = Bvh::build(&occluders);
-    summary
-        .seconds
-        .insert("bvh".into(), t.elapsed().as_secs_f64());
     let open_sky = match options.occlusion {
         Occlusion::Absolute => None,
         Occlusion::Relative => Some(OpenSky::new(options.ao.sky)?),
@@ -183,46 +162,36 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
 
     let model = match options.mode {
         Mode::Texels => {
-            // the atlas
-            let t = Instant::now();
-            progress.stage("atlas", 0);
-            let atlas = Atlas::build(&scene, &options.atlas)?;
+            // BVH, atlas and light maps: the pipeline `skylit render` shares
+            let baked = crate::pipeline::bake_texels(
+                &mut loaded,
+                &options.atlas,
+                options.ao,
+                open_sky.as_ref(),
+                progress,
+            )?;
+            let (atlas, maps) = (&baked.atlas, &baked.maps);
             let stats = atlas.stats();
-            summary
-                .seconds
-                .insert("atlas".into(), t.elapsed().as_secs_f64());
             summary.charts = atlas.charts.len();
             summary.pages = atlas.pages.len();
             summary.page_sizes = atlas.pages.iter().map(|p| p.size).collect();
             summary.utilisation = stats.utilisation;
             summary.texel_size_m = atlas.texel_size_m;
-            summary
-                .warnings
-                .extend(atlas.warnings.iter().map(|w| w.to_string()));
-
-            // bake every texel; the rays of a texel are split among its samples
-            let per_sample = per_sample_settings(options.ao, options.atlas.samples_per_texel);
-            let engine = AoEngine::new(bvh, per_sample)?;
-            let t = Instant::now();
-            progress.stage("baking texels", stats.covered_texels);
-            let maps = bake_lightmaps(&scene, &atlas, &engine, open_sky.as_ref(), &|done| {
-                progress.set(done)
-            });
-            progress.done();
-            let bake_s = t.elapsed().as_secs_f64();
-            summary.seconds.insert("bake".into(), bake_s);
             summary.texels = maps.stats.texels;
             summary.samples = maps.stats.samples;
             summary.rays = maps.stats.rays;
+            let bake_s = loaded.seconds.get("bake").copied().unwrap_or(0.0);
             summary.rays_per_second = maps.stats.rays as f64 / bake_s.max(1e-9);
-            texel_model(&scene, &atlas, &maps, options, &stem, &mut summary)?
+            summary.warnings.append(&mut loaded.warnings);
+            texel_model(&loaded.scene, atlas, maps, options, &stem, &mut summary)?
         }
         Mode::Vertices => {
+            let bvh = crate::pipeline::occluders(&mut loaded, progress);
             let engine = AoEngine::new(bvh, options.ao)?;
             let t = Instant::now();
             progress.stage("baking vertices", summary.baked_triangles as u64);
             let (triangles, stats) = bake_vertices(
-                &scene,
+                &loaded.scene,
                 &engine,
                 options.max_edge_m,
                 open_sky.as_ref(),
@@ -230,17 +199,19 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
             );
             progress.done();
             let bake_s = t.elapsed().as_secs_f64();
-            summary.seconds.insert("bake".into(), bake_s);
+            loaded.seconds.insert("bake".into(), bake_s);
             summary.samples = stats.samples;
             summary.rays = stats.rays;
             summary.rays_per_second = stats.rays as f64 / bake_s.max(1e-9);
+            summary.warnings.append(&mut loaded.warnings);
             summary.warnings.push(format!(
                 "per-vertex mode: {} source triangles became {}",
                 stats.source_triangles, stats.triangles
             ));
-            vertex_model(&scene, &triangles, options, &stem, &mut summary)?
+            vertex_model(&loaded.scene, &triangles, options, &stem, &mut summary)?
         }
     };
+    summary.seconds.append(&mut loaded.seconds);
 
     // assemble and write
     let t = Instant::now();

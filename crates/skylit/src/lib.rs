@@ -7,12 +7,16 @@
 //!
 //! - [`info`]: what a model file holds (`skylit info`).
 //! - [`probe`]: sky view factor / AO at given points (`skylit probe`).
+//! - [`pipeline`]: read → scene → BVH → atlas → light maps in memory, the
+//!   steps `bake` and `render` share.
 //! - [`bake`]: light maps and GLB (`skylit bake`).
+//! - [`render`]: PNG views with and without the light (`skylit render`).
 //! - [`points`]: the probe points file.
 //! - [`progress`]: how long work reports progress.
 
 pub mod bake;
 pub mod info;
+pub mod pipeline;
 pub mod points;
 pub mod probe;
 pub mod progress;

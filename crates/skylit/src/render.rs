@@ -1,28 +1,30 @@
-//! `skylit render`: model files in, a PNG view out, with the sky light baked
-//! on the fly (in memory, nothing else written).
+//! `skylit render`: model files (baked on the fly, in memory, nothing else
+//! written) or a GLB that `skylit bake` wrote (its light maps as they are)
+//! in, a PNG view out.
 //!
-//! Steps: load the scene, build the atlas and the BVH, bake the light maps
-//! as `skylit bake` does ([`prepare`]), choose the camera
-//! ([`Prepared::camera`]), render with `skylit_render` (one look, or the
-//! no-AO / AO comparison), encode as 8-bit sRGB PNG and write it atomically.
-//! Base colours are the materials' diffuse colours, else the neutral
-//! per-semantic colours of the bake ([`crate::bake::semantic_colour`]);
-//! facade textures are not decoded (their surfaces get the semantic colour).
+//! Steps: [`prepare`] — for city models the shared pipeline of `skylit
+//! bake` ([`crate::pipeline`]: read, BVH, atlas, light maps), then the looks
+//! of every triangle (facade texture, else material, else the neutral
+//! per-semantic colour of [`crate::bake::semantic_colour`]; the light-map
+//! page and UVs); for a GLB, [`skylit_render::read_glb`] and a BVH. Then
+//! choose the camera ([`Prepared::camera`]), render with `skylit_render`
+//! (one look, or the no-AO / AO comparison), encode as 8-bit sRGB PNG and
+//! write it atomically.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use glam::DVec3;
-use skylit_atlas::{Atlas, AtlasOptions};
+use skylit_atlas::AtlasOptions;
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps};
-use skylit_read::ReadOptions;
-use skylit_render::View;
+use skylit_read::{ReadOptions, TextureStatus};
+use skylit_render::{decode_image, Light, LightMap, Looks, Texture, TriangleLook, View, Wrap};
 pub use skylit_render::{Camera, Image, Look, RenderSettings, RenderStats, Sun};
 use skylit_scene::Scene;
 use skylit_visibility::Bvh;
 
+use crate::pipeline::{Loaded, TexelBake};
 use crate::progress::Progress;
 
 /// Why a render failed: the pipeline before it, or the renderer.
@@ -31,9 +33,16 @@ pub enum RenderError {
     /// Reading, baking or writing failed.
     #[error(transparent)]
     Pipeline(#[from] crate::Error),
-    /// The camera or image size is invalid, or the scene is empty.
+    /// The camera, sun or image size is invalid, the scene is empty, or a
+    /// GLB cannot be read back.
     #[error(transparent)]
     Render(#[from] skylit_render::RenderError),
+    /// A GLB was given together with other inputs.
+    #[error("{glb}: a GLB renders alone; give either one GLB or city model files")]
+    GlbNotAlone {
+        /// The GLB.
+        glb: String,
+    },
 }
 
 /// Where the camera is.
@@ -57,15 +66,15 @@ pub enum CameraChoice {
 /// Everything a render needs, typed.
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
-    /// Model files that form one scene.
+    /// Model files that form one scene, or one GLB that skylit wrote.
     pub inputs: Vec<PathBuf>,
     /// The PNG to write.
     pub output: PathBuf,
     /// What to read.
     pub read: ReadOptions,
-    /// Atlas layout of the light maps.
+    /// Atlas layout of the light maps (city models only).
     pub atlas: AtlasOptions,
-    /// Sky and rays per texel of the bake.
+    /// Sky and rays per texel of the bake (city models only).
     pub ao: AoSettings,
     /// Camera placement.
     pub camera: CameraChoice,
@@ -86,13 +95,17 @@ pub struct RenderOptions {
 pub struct RenderSummary {
     /// Input files.
     pub inputs: Vec<String>,
+    /// Where the light came from: "baked in memory" or "read from GLB".
+    pub light: String,
     /// Triangles in the scene.
     pub triangles: usize,
-    /// Atlas pages baked.
+    /// Light-map pages.
     pub pages: usize,
-    /// Texel size of the light maps, metres.
+    /// Facade textures drawn.
+    pub textures: usize,
+    /// Texel size of the light maps, metres (0 when unknown).
     pub texel_size_m: f32,
-    /// Rays of the bake.
+    /// Rays of the bake (0 for a GLB).
     pub bake_rays: u64,
     /// Image size.
     pub width: u32,
@@ -102,37 +115,63 @@ pub struct RenderSummary {
     pub primary_rays: u64,
     /// Shadow rays.
     pub shadow_rays: u64,
-    /// Seconds: read, atlas, bake, render, write, total.
+    /// Seconds: read, bvh, atlas, bake, render, write, total.
     pub seconds: BTreeMap<String, f64>,
     /// Render seconds per megapixel.
     pub render_s_per_megapixel: f64,
     /// Files written.
     pub outputs: Vec<String>,
-    /// Diagnostics and atlas warnings, one line each.
+    /// Diagnostics, atlas warnings and textures drawn without, one line each.
     pub warnings: Vec<String>,
 }
 
-/// A scene with its light maps baked: what every image of it needs.
+/// Where the BVH lives.
+#[derive(Debug)]
+enum Occluders {
+    /// In the engine of an in-memory bake.
+    Engine(AoEngine),
+    /// Built for a GLB.
+    Bvh(Bvh),
+}
+
+/// A scene with its light: what every image of it needs.
 #[derive(Debug)]
 pub struct Prepared {
     /// The scene.
     pub scene: Scene,
-    /// Its light-map atlas.
-    pub atlas: Atlas,
-    /// The baked light maps.
-    pub maps: LightMaps,
-    /// The AO engine (holds the BVH of all scene triangles).
-    pub engine: AoEngine,
-    /// Linear base colour per triangle.
-    pub base_colours: Vec<[f32; 3]>,
-    /// Seconds per step: read, atlas, bake.
+    /// Base colour, texture and light per triangle.
+    pub looks: Looks,
+    occluders: Occluders,
+    /// "baked in memory" or "read from GLB".
+    pub light: &'static str,
+    /// Light-map texel size, metres (0 when the GLB does not say).
+    pub texel_size_m: f32,
+    /// Rays of the bake (0 for a GLB).
+    pub bake_rays: u64,
+    /// Seconds per step: read, bvh, atlas, bake.
     pub seconds: BTreeMap<String, f64>,
-    /// Diagnostics and atlas warnings.
+    /// Diagnostics, atlas warnings and textures drawn without.
     pub warnings: Vec<String>,
 }
 
-/// Loads the inputs and bakes their light maps in memory, with the same
-/// pieces and splitting of rays as `skylit bake`.
+/// True when `path` names a GLB (by extension, or by its first bytes).
+pub fn is_glb(path: &Path) -> bool {
+    let by_name = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    by_name || {
+        use std::io::Read;
+        let mut magic = [0u8; 4];
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut magic))
+            .is_ok()
+            && &magic == b"glTF"
+    }
+}
+
+/// Loads the inputs with their light: a GLB as it is, city models baked
+/// in memory with the same pipeline and splitting of rays as `skylit bake`.
 pub fn prepare(
     inputs: &[PathBuf],
     read: &ReadOptions,
@@ -140,43 +179,158 @@ pub fn prepare(
     ao: &AoSettings,
     progress: &dyn Progress,
 ) -> Result<Prepared, RenderError> {
-    let mut seconds = BTreeMap::new();
+    if let Some(glb) = inputs.iter().find(|p| is_glb(p)) {
+        if inputs.len() > 1 {
+            return Err(RenderError::GlbNotAlone {
+                glb: glb.display().to_string(),
+            });
+        }
+        return prepare_glb(glb, progress);
+    }
+    let mut loaded = crate::pipeline::load(inputs, read, progress)?;
+    let baked = crate::pipeline::bake_texels(&mut loaded, atlas_options, *ao, None, progress)?;
+    Ok(prepare_baked(loaded, baked))
+}
 
-    // read the inputs into one scene
+/// A GLB of `skylit bake`: its triangles, looks and light maps, and a BVH.
+fn prepare_glb(path: &Path, progress: &dyn Progress) -> Result<Prepared, RenderError> {
     let t = Instant::now();
     progress.stage("reading", 0);
-    let (scene, _reports) = skylit_scene::load(inputs, read).map_err(crate::Error::from)?;
+    let model = skylit_render::read_glb(path)?;
+    let mut seconds = BTreeMap::new();
     seconds.insert("read".into(), t.elapsed().as_secs_f64());
-    let mut warnings = crate::diagnostic_lines(&scene.diagnostics);
-
-    // the atlas and the BVH of every triangle (the renderer's hits index it)
     let t = Instant::now();
-    progress.stage("atlas", 0);
-    let atlas = Atlas::build(&scene, atlas_options).map_err(crate::Error::from)?;
-    warnings.extend(atlas.warnings.iter().map(|w| w.to_string()));
-    let occluders = scene.triangle_corners();
-    let bvh = Bvh::build(&occluders);
-    seconds.insert("atlas".into(), t.elapsed().as_secs_f64());
-
-    // bake: the rays of a texel are split among its samples, as in bake
-    let per_sample = per_sample_settings(*ao, atlas_options.samples_per_texel);
-    let engine = AoEngine::new(bvh, per_sample).map_err(crate::Error::from)?;
-    let t = Instant::now();
-    progress.stage("baking texels", atlas.stats().covered_texels);
-    let maps = bake_lightmaps(&scene, &atlas, &engine, None, &|done| progress.set(done));
-    progress.done();
-    seconds.insert("bake".into(), t.elapsed().as_secs_f64());
-
-    let base_colours = base_colours(&scene);
+    progress.stage("bvh", 0);
+    let bvh = Bvh::build(&model.scene.triangle_corners());
+    seconds.insert("bvh".into(), t.elapsed().as_secs_f64());
+    let texel_size_m = model
+        .info
+        .get("texel_size_m")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0) as f32;
     Ok(Prepared {
+        scene: model.scene,
+        looks: model.looks,
+        occluders: Occluders::Bvh(bvh),
+        light: "read from GLB",
+        texel_size_m,
+        bake_rays: 0,
+        seconds,
+        warnings: model.warnings,
+    })
+}
+
+/// A bake in memory: the looks from the scene's appearance and the atlas.
+fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
+    let Loaded {
         scene,
+        seconds,
+        mut warnings,
+        ..
+    } = loaded;
+    let TexelBake {
         atlas,
         maps,
         engine,
-        base_colours,
+    } = baked;
+    let (textures, texture_index) = facade_textures(&scene, &mut warnings);
+    let triangles = scene
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(ti, t)| {
+            let polygon = &scene.polygons[t.polygon as usize];
+            let texture = polygon
+                .texture
+                .and_then(|i| texture_index.get(&i).copied())
+                // CityGML and CityJSON put v = 0 at the image's bottom
+                .map(|i| (i, scene.uvs[ti].map(|[s, t]| [s, 1.0 - t])));
+            let base = match (texture, polygon.material) {
+                (Some(_), _) => [1.0; 3],
+                (None, Some(m)) => scene.materials[m as usize].diffuse,
+                (None, None) => {
+                    let [r, g, b, _] = crate::bake::semantic_colour(scene.surface_of(t).kind);
+                    [r, g, b]
+                }
+            };
+            let light = match atlas.triangle_uv(ti as u32) {
+                Some((page, uv)) => Light::Map { page, uv },
+                // not baked (GroundSurface): open sky
+                None => Light::Open,
+            };
+            TriangleLook {
+                base,
+                texture,
+                light,
+            }
+        })
+        .collect();
+    let bake_rays = maps.stats.rays;
+    let light_maps = maps
+        .pages
+        .into_iter()
+        .filter_map(|p| LightMap::new(p.size, p.size, p.values))
+        .collect();
+    Prepared {
+        scene,
+        looks: Looks {
+            triangles,
+            textures,
+            light_maps,
+        },
+        occluders: Occluders::Engine(engine),
+        light: "baked in memory",
+        texel_size_m: atlas.texel_size_m,
+        bake_rays,
         seconds,
         warnings,
-    })
+    }
+}
+
+/// Decodes the facade textures the scene uses; returns them and scene
+/// texture index → index among them. A texture that is missing, refused
+/// or does not decode leaves its surfaces to their material or semantic
+/// colour, with a warning.
+fn facade_textures(
+    scene: &Scene,
+    warnings: &mut Vec<String>,
+) -> (Vec<Texture>, BTreeMap<u32, u32>) {
+    let used: std::collections::BTreeSet<u32> =
+        scene.polygons.iter().filter_map(|p| p.texture).collect();
+    let mut textures = Vec::new();
+    let mut index = BTreeMap::new();
+    let mut unavailable = Vec::new();
+    for ti in used {
+        let tex = &scene.textures[ti as usize];
+        let location = tex
+            .location
+            .as_ref()
+            .filter(|_| tex.status == TextureStatus::Found);
+        let Some(location) = location else {
+            unavailable.push(tex.uri.clone());
+            continue;
+        };
+        let decoded = skylit_read::input::read_texture_bytes(location)
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| decode_image(&bytes));
+        match decoded {
+            Ok(image) => {
+                index.insert(ti, textures.len() as u32);
+                textures.push(Texture::from_srgb(&image, Wrap::Repeat));
+            }
+            Err(e) => warnings.push(format!(
+                "texture {}: {e}; its surfaces are drawn in their material or semantic colour",
+                tex.uri
+            )),
+        }
+    }
+    if let Some(first) = unavailable.first() {
+        warnings.push(format!(
+            "{} textures missing or refused (first: {first}); their surfaces are drawn in their material or semantic colour",
+            unavailable.len()
+        ));
+    }
+    (textures, index)
 }
 
 impl Prepared {
@@ -184,16 +338,17 @@ impl Prepared {
     pub fn view(&self) -> View<'_> {
         View {
             scene: &self.scene,
-            atlas: &self.atlas,
-            maps: &self.maps,
-            bvh: self.engine.bvh(),
-            base_colours: &self.base_colours,
+            bvh: self.bvh(),
+            looks: &self.looks,
         }
     }
 
     /// The BVH of all scene triangles.
     pub fn bvh(&self) -> &Bvh {
-        self.engine.bvh()
+        match &self.occluders {
+            Occluders::Engine(e) => e.bvh(),
+            Occluders::Bvh(b) => b,
+        }
     }
 
     /// The camera for a choice; eye and target go through the scene's frame.
@@ -234,24 +389,6 @@ impl Prepared {
             skylit_render::render(&self.view(), camera, settings)
         }
     }
-}
-
-/// Per triangle: its material's diffuse colour, else its semantic colour.
-fn base_colours(scene: &Scene) -> Vec<[f32; 3]> {
-    scene
-        .triangles
-        .iter()
-        .map(|t| {
-            let polygon = &scene.polygons[t.polygon as usize];
-            match polygon.material {
-                Some(m) => scene.materials[m as usize].diffuse,
-                None => {
-                    let [r, g, b, _] = crate::bake::semantic_colour(scene.surface_of(t).kind);
-                    [r, g, b]
-                }
-            }
-        })
-        .collect()
 }
 
 /// An image as an 8-bit sRGB PNG (deterministic bytes).
@@ -303,10 +440,12 @@ pub fn render(
             .iter()
             .map(|p| p.display().to_string())
             .collect(),
+        light: prepared.light.to_string(),
         triangles: prepared.scene.triangles.len(),
-        pages: prepared.atlas.pages.len(),
-        texel_size_m: prepared.atlas.texel_size_m,
-        bake_rays: prepared.maps.stats.rays,
+        pages: prepared.looks.light_maps.len(),
+        textures: prepared.looks.textures.len(),
+        texel_size_m: prepared.texel_size_m,
+        bake_rays: prepared.bake_rays,
         width: image.width,
         height: image.height,
         primary_rays: stats.primary_rays,
@@ -327,8 +466,8 @@ pub fn render_summary(s: &RenderSummary) -> String {
     let _ = writeln!(out, "  input        {}", s.inputs.join(", "));
     let _ = writeln!(
         out,
-        "  light maps   {} triangles, {} pages, texel {:.3} m, {} rays",
-        s.triangles, s.pages, s.texel_size_m, s.bake_rays
+        "  light maps   {}: {} triangles, {} pages, texel {:.3} m, {} rays, {} facade textures",
+        s.light, s.triangles, s.pages, s.texel_size_m, s.bake_rays, s.textures
     );
     let _ = writeln!(
         out,
@@ -337,9 +476,10 @@ pub fn render_summary(s: &RenderSummary) -> String {
     );
     let _ = writeln!(
         out,
-        "  time         {:.2} s total: read {:.2}, atlas {:.2}, bake {:.2}, render {:.2}, write {:.2}",
+        "  time         {:.2} s total: read {:.2}, bvh {:.2}, atlas {:.2}, bake {:.2}, render {:.2}, write {:.2}",
         secs("total"),
         secs("read"),
+        secs("bvh"),
         secs("atlas"),
         secs("bake"),
         secs("render"),

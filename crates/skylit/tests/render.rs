@@ -3,165 +3,7 @@
 //! canyon, the flat look without AO, byte-identical output, and the
 //! floating building that only AO shows.
 
-mod common {
-    use std::path::{Path, PathBuf};
-
-    use glam::Vec3;
-    use skylit::progress::Quiet;
-    use skylit::render::{CameraChoice, Prepared, RenderOptions};
-    use skylit_atlas::AtlasOptions;
-    use skylit_bake::ao::AoSettings;
-    use skylit_render::{Image, RenderSettings};
-
-    /// The repository root.
-    pub fn repo() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-    }
-
-    /// `<repo>/../shared/data/<rel>`, or `None` with a note when missing.
-    pub fn shared(rel: &str) -> Option<PathBuf> {
-        let p = repo().join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("note: {} missing; skipped", p.display());
-            None
-        }
-    }
-
-    /// A fresh temporary folder for one test.
-    pub fn temp_dir(name: &str) -> PathBuf {
-        let dir =
-            std::env::temp_dir().join(format!("skylit-render-test-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
-    /// Coarse and quick light maps.
-    pub fn quick_atlas(texel_m: f32) -> AtlasOptions {
-        AtlasOptions {
-            texel_size_m: Some(texel_m),
-            ..AtlasOptions::default()
-        }
-    }
-
-    /// Few rays per texel.
-    pub fn quick_ao(rays: u32) -> AoSettings {
-        AoSettings {
-            rays,
-            ..AoSettings::default()
-        }
-    }
-
-    /// Loads and bakes quietly.
-    pub fn prepare(inputs: &[PathBuf], texel_m: f32, rays: u32) -> Prepared {
-        skylit::render::prepare(
-            inputs,
-            &skylit::ReadOptions::default(),
-            &quick_atlas(texel_m),
-            &quick_ao(rays),
-            &Quiet,
-        )
-        .expect("prepare")
-    }
-
-    /// Render options for a small test image.
-    pub fn small(inputs: Vec<PathBuf>, output: PathBuf, texel_m: f32, rays: u32) -> RenderOptions {
-        RenderOptions {
-            inputs,
-            output,
-            read: skylit::ReadOptions::default(),
-            atlas: quick_atlas(texel_m),
-            ao: quick_ao(rays),
-            camera: CameraChoice::Oblique,
-            fov_deg: 40.0,
-            width: 240,
-            height: 150,
-            settings: RenderSettings::default(),
-            compare: false,
-        }
-    }
-
-    /// Decodes an 8-bit RGB PNG: width, height, samples.
-    pub fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
-        let decoder =
-            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-        let mut reader = decoder.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        let info = reader.next_frame(&mut buf).unwrap();
-        assert_eq!(info.color_type, png::ColorType::Rgb);
-        buf.truncate(info.buffer_size());
-        (info.width, info.height, buf)
-    }
-
-    /// Checks that an RGB8 image shows something: most pixels are not the
-    /// background and their brightness varies.
-    pub fn assert_not_blank(rgb8: &[u8], background: [u8; 3], what: &str) {
-        let pixels: Vec<[u8; 3]> = rgb8.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let model = pixels.iter().filter(|p| **p != background).count();
-        let frac = model as f64 / pixels.len() as f64;
-        assert!(
-            frac > 0.04,
-            "{what}: only {:.1}% model pixels",
-            frac * 100.0
-        );
-        let lum: Vec<f64> = pixels
-            .iter()
-            .map(|p| f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2]))
-            .collect();
-        let mean = lum.iter().sum::<f64>() / lum.len() as f64;
-        let sd = (lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64).sqrt();
-        assert!(sd > 10.0, "{what}: flat image, sd {sd}");
-    }
-
-    /// The background as the PNG stores it.
-    pub fn background_u8() -> [u8; 3] {
-        let bg = RenderSettings::default().background;
-        let bytes = skylit_export::encode_srgb_png(1, 1, &[bg]).unwrap();
-        let dir = temp_dir("bg");
-        let path = dir.join("bg.png");
-        std::fs::write(&path, bytes).unwrap();
-        let (_, _, px) = read_png(&path);
-        [px[0], px[1], px[2]]
-    }
-
-    /// Mean linear luminance of the 3×3 pixels around image point `(x, y)`.
-    pub fn lum_at(image: &Image, (x, y): (f32, f32)) -> f32 {
-        let (cx, cy) = (x as i64, y as i64);
-        let mut sum = 0.0;
-        let mut n = 0.0;
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let (px, py) = (cx + dx, cy + dy);
-                if px >= 0 && py >= 0 && px < i64::from(image.width) && py < i64::from(image.height)
-                {
-                    let c = image.pixel(px as u32, py as u32);
-                    sum += 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
-                    n += 1.0;
-                }
-            }
-        }
-        sum / n
-    }
-
-    /// Centroids of flat roof triangles of at least `min_area` m².
-    pub fn flat_roof_centroids(p: &Prepared, min_area: f32) -> Vec<(u32, Vec3)> {
-        p.scene
-            .triangles
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| p.scene.surface_of(t).kind == skylit_read::SurfaceType::Roof)
-            .filter_map(|(i, t)| {
-                let [a, b, c] = t.p;
-                let cross = (b - a).cross(c - a);
-                let n = cross.normalize_or_zero();
-                (n.z.abs() > 0.99 && cross.length() * 0.5 >= min_area)
-                    .then(|| (i as u32, (a + b + c) / 3.0))
-            })
-            .collect()
-    }
-}
+mod common;
 
 mod images {
     use super::common::*;
@@ -331,7 +173,7 @@ mod light {
         let sun = settings.sun.dir();
 
         // pixels whose four corners all see a sunlit flat roof of one colour
-        let reference = p.base_colours[flat_roof_centroids(&p, 20.0)[0].0 as usize];
+        let reference = p.looks.triangles[flat_roof_centroids(&p, 20.0)[0].0 as usize].base;
         let good = |x: f32, y: f32| {
             let (o, d) = camera.ray(x, y);
             let Some(hit) = p.bvh().intersect(o, d, f32::MAX) else {
@@ -343,7 +185,7 @@ mod light {
             let hit_p = a + (b - a) * hit.u + (c - a) * hit.v;
             p.scene.surface_of(tri).kind == skylit_read::SurfaceType::Roof
                 && n.z.abs() > 0.999
-                && p.base_colours[hit.triangle as usize] == reference
+                && p.looks.triangles[hit.triangle as usize].base == reference
                 && !p
                     .bvh()
                     .occluded(offset_ray_origin(hit_p, glam::Vec3::Z), sun, f32::MAX)

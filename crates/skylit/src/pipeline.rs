@@ -1,0 +1,133 @@
+//! The in-memory pipeline that `skylit bake` and `skylit render` share, so
+//! the light a picture shows is the light a bake writes:
+//! [`load`] (read → scene, diagnostics), then [`occluders`] (the BVH of
+//! every triangle) or [`bake_texels`] (BVH, atlas, light maps with the
+//! rays of a texel split among its samples).
+//!
+//! Each step adds its time to [`Loaded::seconds`] (`read`, `bvh`, `atlas`,
+//! `bake`) and what it survived to [`Loaded::warnings`].
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use skylit_atlas::{Atlas, AtlasOptions};
+use skylit_bake::ao::{AoEngine, AoSettings};
+use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps, OpenSky};
+use skylit_read::ReadOptions;
+use skylit_scene::Scene;
+use skylit_visibility::Bvh;
+
+use crate::progress::Progress;
+use crate::Error;
+
+/// The inputs read into one scene.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The scene.
+    pub scene: Scene,
+    /// Triangles that get light (not GroundSurface); at least one.
+    pub baked_triangles: usize,
+    /// Seconds per step done so far: `read`, then `bvh`, `atlas`, `bake`.
+    pub seconds: BTreeMap<String, f64>,
+    /// Diagnostics of reading (one line per kind) and atlas warnings.
+    pub warnings: Vec<String>,
+}
+
+/// Light maps baked in memory.
+#[derive(Debug)]
+pub struct TexelBake {
+    /// The atlas: which triangle has which light-map texels.
+    pub atlas: Atlas,
+    /// One light map per atlas page.
+    pub maps: LightMaps,
+    /// The engine it was baked with; holds the BVH of every triangle.
+    pub engine: AoEngine,
+}
+
+/// Reads the inputs into one scene. Fails when nothing in them gets light.
+pub fn load(
+    inputs: &[PathBuf],
+    read: &ReadOptions,
+    progress: &dyn Progress,
+) -> Result<Loaded, Error> {
+    let t = Instant::now();
+    progress.stage("reading", 0);
+    let (scene, _reports) = skylit_scene::load(inputs, read)?;
+    let mut seconds = BTreeMap::new();
+    seconds.insert("read".into(), t.elapsed().as_secs_f64());
+    let baked_triangles = scene.triangles.iter().filter(|t| scene.is_baked(t)).count();
+    if baked_triangles == 0 {
+        return Err(Error::NothingToBake {
+            inputs: inputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    let warnings = crate::diagnostic_lines(&scene.diagnostics);
+    Ok(Loaded {
+        scene,
+        baked_triangles,
+        seconds,
+        warnings,
+    })
+}
+
+/// The BVH of every scene triangle, in scene order (all kept surfaces
+/// occlude; renderers index their hits with it).
+pub fn occluders(loaded: &mut Loaded, progress: &dyn Progress) -> Bvh {
+    let t = Instant::now();
+    progress.stage("bvh", 0);
+    let bvh = Bvh::build(&loaded.scene.triangle_corners());
+    loaded
+        .seconds
+        .insert("bvh".into(), t.elapsed().as_secs_f64());
+    bvh
+}
+
+/// Builds the BVH and the atlas and bakes every covered texel. `ao.rays`
+/// counts rays per texel: they are split among its samples
+/// ([`per_sample_settings`]). With `relative`, each sample's A is divided by
+/// its open-sky value (`--occlusion relative`).
+pub fn bake_texels(
+    loaded: &mut Loaded,
+    atlas_options: &AtlasOptions,
+    ao: AoSettings,
+    relative: Option<&OpenSky>,
+    progress: &dyn Progress,
+) -> Result<TexelBake, Error> {
+    let bvh = occluders(loaded, progress);
+
+    // the atlas
+    let t = Instant::now();
+    progress.stage("atlas", 0);
+    let atlas = Atlas::build(&loaded.scene, atlas_options)?;
+    loaded
+        .seconds
+        .insert("atlas".into(), t.elapsed().as_secs_f64());
+    loaded
+        .warnings
+        .extend(atlas.warnings.iter().map(|w| w.to_string()));
+
+    // every texel; the rays of a texel are split among its samples
+    let engine = AoEngine::new(
+        bvh,
+        per_sample_settings(ao, atlas_options.samples_per_texel),
+    )?;
+    let t = Instant::now();
+    progress.stage("baking texels", atlas.stats().covered_texels);
+    let maps = bake_lightmaps(&loaded.scene, &atlas, &engine, relative, &|done| {
+        progress.set(done)
+    });
+    progress.done();
+    loaded
+        .seconds
+        .insert("bake".into(), t.elapsed().as_secs_f64());
+    Ok(TexelBake {
+        atlas,
+        maps,
+        engine,
+    })
+}
