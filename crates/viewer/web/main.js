@@ -104,6 +104,7 @@ class Viewer {
     $('sun-az-out').textContent = `${Math.round(s.sunAzimuthDeg)}°`;
     $('sun-el-out').textContent = `${Math.round(s.sunElevationDeg)}°`;
     $('exposure-out').textContent = s.exposure.toFixed(2);
+    $('shadows').checked = s.shadows;
   }
 
   wirePanel() {
@@ -119,6 +120,7 @@ class Viewer {
     $('sun-az').addEventListener('input', (e) => this.set({ sunAzimuthDeg: Number(e.target.value) }));
     $('sun-el').addEventListener('input', (e) => this.set({ sunElevationDeg: Number(e.target.value) }));
     $('exposure').addEventListener('input', (e) => this.set({ exposure: 2 ** Number(e.target.value) }));
+    $('shadows').addEventListener('change', (e) => this.set({ shadows: e.target.checked }));
     $('reset').addEventListener('click', () => {
       this.camera.home();
       this.requestFrame();
@@ -218,6 +220,7 @@ async function start(hook) {
     setSplit: (fraction) => viewer.set({ split: fraction === null ? null : Math.min(Math.max(fraction, 0), 1) }),
     setSun: (azimuthDeg, elevationDeg) => viewer.set({ sunAzimuthDeg: azimuthDeg, sunElevationDeg: elevationDeg }),
     setExposure: (factor) => viewer.set({ exposure: factor }),
+    setShadows: (on) => viewer.set({ shadows: on }),
     resetView: () => {
       viewer.camera.home();
       viewer.requestFrame();

@@ -66,3 +66,16 @@ export function transform(m, p) {
   }
   return out;
 }
+
+/** Orthographic projection of the box [l, r] × [b, t] × [n, f] (view space, looking down −z). */
+export function ortho(l, r, b, t, n, f) {
+  const m = new Float32Array(16);
+  m[0] = 2 / (r - l);
+  m[5] = 2 / (t - b);
+  m[10] = -2 / (f - n);
+  m[12] = -(r + l) / (r - l);
+  m[13] = -(t + b) / (t - b);
+  m[14] = -(f + n) / (f - n);
+  m[15] = 1;
+  return m;
+}

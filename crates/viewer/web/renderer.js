@@ -7,11 +7,16 @@
 //   without AO  base × (ambient + sun × max(0, n·s))
 //   AO only     A
 // then × exposure (not for AO only) and sRGB-encoded. A is the occlusion
-// texture (R channel) or, for per-vertex bakes, COLOR_0's R. Sun shadows
-// are not drawn. Left of the split line the look is "without AO".
+// texture (R channel) or, for per-vertex bakes, COLOR_0's R. The sun term
+// is shadowed, as in the renderer, by a shadow map (an orthographic depth
+// image along the sun over the model's bounding sphere, redrawn only when
+// the sun moves; 4-tap PCF). Left of the split line the look is
+// "without AO".
 //
 // Picking draws the pixel under the cursor once more into an offscreen
 // RGBA8 target: feature id + 1 in RGB (24 bits), A in alpha.
+
+import { lookAlong, multiply, ortho } from './mat.js';
 
 const LOC = { position: 0, normal: 1, uv0: 2, uv1: 3, color: 4, feature: 5 };
 const NO_FEATURE = 0xffffffff; // + 1 wraps to 0: "no object"
@@ -26,7 +31,9 @@ layout(location = 3) in vec2 aUv1;
 layout(location = 4) in vec4 aColor;
 layout(location = 5) in uint aFeature;
 uniform mat4 uViewProjection;
+uniform mat4 uShadowMatrix;
 out vec3 vNormal;
+out vec3 vShadow;
 out vec2 vUv0;
 out vec2 vUv1;
 out float vVertexAo;
@@ -37,8 +44,20 @@ void main() {
   vUv1 = aUv1;
   vVertexAo = aColor.r;
   vFeature = aFeature;
+  vShadow = (uShadowMatrix * vec4(aPosition, 1.0)).xyz;
   gl_Position = uViewProjection * vec4(aPosition, 1.0);
 }`;
+
+const SHADOW_VERTEX = `#version 300 es
+layout(location = 0) in vec3 aPosition;
+uniform mat4 uLightViewProjection;
+void main() {
+  gl_Position = uLightViewProjection * vec4(aPosition, 1.0);
+}`;
+
+const SHADOW_FRAGMENT = `#version 300 es
+precision mediump float;
+void main() {}`;
 
 const FRAGMENT = `#version 300 es
 precision highp float;
@@ -47,7 +66,11 @@ in vec3 vNormal;
 in vec2 vUv0;
 in vec2 vUv1;
 in float vVertexAo;
+in vec3 vShadow;
 flat in uint vFeature;
+uniform highp sampler2DShadow uShadowMap;
+uniform bool uShadows;
+uniform float uShadowTexel; // one texel of the shadow map, in its [0, 1] coordinates
 uniform vec4 uBaseColor;
 uniform sampler2D uBaseTexture;
 uniform sampler2D uOcclusionTexture;
@@ -67,6 +90,21 @@ vec3 srgb(vec3 c) {
   return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
 }
 
+// 1 where the sun reaches the fragment, 0 in shadow (4 taps, each filtered 2×2)
+float sunVisible(float cosine) {
+  if (!uShadows) return 1.0;
+  if (any(lessThan(vShadow, vec3(0.0))) || any(greaterThan(vShadow, vec3(1.0)))) return 1.0;
+  // steeper light needs less bias; in depth units of the map (bounding sphere diameter)
+  float bias = uShadowTexel * (0.5 + 1.5 * sqrt(1.0 - cosine * cosine) / max(cosine, 0.2));
+  float z = vShadow.z - bias;
+  float d = 0.5 * uShadowTexel;
+  float v = texture(uShadowMap, vec3(vShadow.xy + vec2(-d, -d), z))
+          + texture(uShadowMap, vec3(vShadow.xy + vec2(d, -d), z))
+          + texture(uShadowMap, vec3(vShadow.xy + vec2(-d, d), z))
+          + texture(uShadowMap, vec3(vShadow.xy + vec2(d, d), z));
+  return 0.25 * v;
+}
+
 void main() {
   float ao = 1.0;
   if (uOcclusionSet == -2) ao = vVertexAo;
@@ -80,7 +118,8 @@ void main() {
   vec4 base = uBaseColor;
   if (uBaseSet >= 0) base *= texture(uBaseTexture, uBaseSet == 0 ? vUv0 : vUv1);
   vec3 n = normalize(gl_FrontFacing ? vNormal : -vNormal);
-  float direct = uSunStrength * max(dot(n, uSun), 0.0);
+  float cosine = max(dot(n, uSun), 0.0);
+  float direct = cosine > 0.0 ? uSunStrength * cosine * sunVisible(cosine) : 0.0;
   int look = gl_FragCoord.x < uSplitX ? 1 : uLook;
   vec3 c;
   if (look == 2) c = vec3(ao);
@@ -97,6 +136,7 @@ export function defaultSettings() {
     sunElevationDeg: 45,
     ambient: 0.55,
     sunStrength: 0.6,
+    shadows: true,
     exposure: 1,
     background: [0.52, 0.62, 0.78],
   };
@@ -118,12 +158,10 @@ export class Renderer {
     this.gl = gl;
     this.canvas = canvas;
     this.program = link(gl, VERTEX, FRAGMENT);
-    this.uniforms = {};
-    const count = gl.getProgramParameter(this.program, gl.ACTIVE_UNIFORMS);
-    for (let i = 0; i < count; i++) {
-      const name = gl.getActiveUniform(this.program, i).name;
-      this.uniforms[name] = gl.getUniformLocation(this.program, name);
-    }
+    this.uniforms = uniforms(gl, this.program);
+    this.shadowProgram = link(gl, SHADOW_VERTEX, SHADOW_FRAGMENT);
+    this.shadowUniforms = uniforms(gl, this.shadowProgram);
+    this.shadow = null; // {texture, fbo, size, key, matrix}
     this.anisotropy = gl.getExtension('EXT_texture_filter_anisotropic');
     this.draws = [];
     this.textures = [];
@@ -242,9 +280,64 @@ export class Renderer {
     return { w, h, dpr };
   }
 
+  /**
+   * The shadow map for the current sun: depth along the sun over the
+   * model's bounding sphere; redrawn only when the sun changes.
+   */
+  updateShadow(bounds, settings) {
+    const gl = this.gl;
+    const key = `${settings.sunAzimuthDeg},${settings.sunElevationDeg}`;
+    if (!settings.shadows || this.shadow?.key === key) return;
+    if (!this.shadow) {
+      const size = Math.min(4096, gl.getParameter(gl.MAX_TEXTURE_SIZE));
+      const texture = gl.createTexture();
+      gl.bindTexture(gl.TEXTURE_2D, texture);
+      gl.texStorage2D(gl.TEXTURE_2D, 1, gl.DEPTH_COMPONENT24, size, size);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_COMPARE_MODE, gl.COMPARE_REF_TO_TEXTURE);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_COMPARE_FUNC, gl.LEQUAL);
+      const fbo = gl.createFramebuffer();
+      gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+      gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.TEXTURE_2D, texture, 0);
+      this.shadow = { texture, fbo, size };
+    }
+    // the light's camera: on the bounding sphere, looking along −sun
+    const { min, max } = bounds;
+    const centre = [0, 1, 2].map((k) => (min[k] + max[k]) / 2);
+    const radius = Math.max(1, 0.5 * Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]));
+    const sun = sunDirection(settings.sunAzimuthDeg, settings.sunElevationDeg);
+    const eye = centre.map((c, k) => c + sun[k] * radius * 1.01);
+    const up = Math.abs(sun[1]) > 0.99 ? [0, 0, -1] : [0, 1, 0];
+    const view = lookAlong(eye, sun.map((c) => -c), up);
+    const lightViewProjection = multiply(ortho(-radius, radius, -radius, radius, 0, 2.02 * radius), view);
+    // clip space [-1, 1] → shadow map [0, 1]
+    const bias = new Float32Array([0.5, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, 0.5, 0, 0.5, 0.5, 0.5, 1]);
+    this.shadow.matrix = multiply(bias, lightViewProjection);
+    this.shadow.key = key;
+
+    gl.bindFramebuffer(gl.FRAMEBUFFER, this.shadow.fbo);
+    gl.viewport(0, 0, this.shadow.size, this.shadow.size);
+    gl.clear(gl.DEPTH_BUFFER_BIT);
+    gl.enable(gl.DEPTH_TEST);
+    gl.disable(gl.CULL_FACE);
+    gl.useProgram(this.shadowProgram);
+    gl.uniformMatrix4fv(this.shadowUniforms.uLightViewProjection, false, lightViewProjection);
+    for (const d of this.draws) {
+      gl.bindVertexArray(d.vao);
+      if (d.indexType) gl.drawElements(gl.TRIANGLES, d.count, d.indexType, 0);
+      else gl.drawArrays(gl.TRIANGLES, 0, d.count);
+    }
+    gl.bindVertexArray(null);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+  }
+
   /** Draws one frame. */
   draw(camera, settings) {
     const gl = this.gl;
+    this.updateShadow(camera.bounds, settings);
     const { w, h } = this.resize();
     camera.aspect = w / h;
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
@@ -273,6 +366,17 @@ export class Renderer {
     gl.uniform1i(u.uPick, pick ? 1 : 0);
     gl.uniform1i(u.uBaseTexture, 0);
     gl.uniform1i(u.uOcclusionTexture, 1);
+    gl.uniform1i(u.uShadowMap, 2);
+    const shadows = settings.shadows && !pick && this.shadow;
+    gl.uniform1i(u.uShadows, shadows ? 1 : 0);
+    gl.activeTexture(gl.TEXTURE2);
+    gl.bindTexture(gl.TEXTURE_2D, shadows ? this.shadow.texture : null);
+    if (shadows) {
+      gl.uniformMatrix4fv(u.uShadowMatrix, false, this.shadow.matrix);
+      gl.uniform1f(u.uShadowTexel, 1 / this.shadow.size);
+    } else {
+      gl.uniformMatrix4fv(u.uShadowMatrix, false, new Float32Array(16));
+    }
     for (const d of this.draws) {
       gl.bindVertexArray(d.vao);
       // constant values for attributes a primitive does not have
@@ -362,6 +466,16 @@ function textureUsage(model) {
     if (base) usage[base.index] = 'color';
   }
   return usage;
+}
+
+function uniforms(gl, program) {
+  const out = {};
+  const count = gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS);
+  for (let i = 0; i < count; i++) {
+    const name = gl.getActiveUniform(program, i).name;
+    out[name] = gl.getUniformLocation(program, name);
+  }
+  return out;
 }
 
 function glType(gl, array) {
