@@ -35,8 +35,9 @@ impl Sun {
     /// The sun at `azimuth_deg` (clockwise from north, 0 to 360) and
     /// `elevation_deg` above the horizon (more than 0, at most 90).
     pub fn new(azimuth_deg: f32, elevation_deg: f32) -> Result<Sun, RenderError> {
-        if !(0.0..=360.0).contains(&azimuth_deg) || !(elevation_deg > 0.0 && elevation_deg <= 90.0)
-        {
+        let in_sky =
+            (0.0..=360.0).contains(&azimuth_deg) && elevation_deg > 0.0 && elevation_deg <= 90.0;
+        if !in_sky {
             return Err(RenderError::BadSun {
                 azimuth_deg,
                 elevation_deg,

@@ -346,3 +346,260 @@ mod floating {
         assert!(flat < 0.05, "no-AO render differs: {flat}");
     }
 }
+
+mod glb {
+    use skylit::progress::Quiet;
+    use skylit::render::CameraChoice;
+    use skylit_render::{Look, RenderSettings};
+
+    use super::common::*;
+
+    /// Mean absolute difference of two images in 8-bit sRGB units per
+    /// channel, and the share of pixels differing by more than 8 units.
+    fn difference(a: &skylit_render::Image, b: &skylit_render::Image) -> (f64, f64) {
+        let pa = skylit::render::encode_png(a).unwrap();
+        let pb = skylit::render::encode_png(b).unwrap();
+        let dir = temp_dir("glb-diff");
+        let (fa, fb) = (dir.join("a.png"), dir.join("b.png"));
+        std::fs::write(&fa, pa).unwrap();
+        std::fs::write(&fb, pb).unwrap();
+        let (_, _, a) = read_png(&fa);
+        let (_, _, b) = read_png(&fb);
+        let diffs: Vec<f64> = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (f64::from(*x) - f64::from(*y)).abs())
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let far = diffs
+            .chunks(3)
+            .filter(|c| c.iter().any(|d| *d > 8.0))
+            .count() as f64
+            / (diffs.len() / 3) as f64;
+        (mean, far)
+    }
+
+    /// Bakes `input` to a GLB (8-bit light maps, as `skylit bake` writes by
+    /// default), reads it back and renders both from the same camera.
+    fn round_trip(input: std::path::PathBuf, name: &str, texel_m: f32, rays: u32) -> usize {
+        let dir = temp_dir(&format!("glb-{name}"));
+        let glb = dir.join(format!("{name}.glb"));
+        let mut bake = quick_bake(vec![input.clone()], glb.clone(), texel_m, rays);
+        bake.png16 = false;
+        skylit::bake::bake(&bake, &Quiet).expect("bake");
+
+        let city = prepare(&[input], texel_m, rays);
+        let back = prepare(&[glb], texel_m, rays);
+        assert_eq!(back.light, "read from GLB");
+        assert_eq!(
+            city.scene.frame, back.scene.frame,
+            "{name}: same local frame"
+        );
+        assert_eq!(city.looks.textures.len(), back.looks.textures.len());
+        eprintln!(
+            "{name}: {} textures, {} light-map pages, {} and {} triangles",
+            city.looks.textures.len(),
+            city.looks.light_maps.len(),
+            city.scene.triangles.len(),
+            back.scene.triangles.len()
+        );
+        assert_eq!(city.looks.light_maps.len(), back.looks.light_maps.len());
+        let camera = city.camera(CameraChoice::Oblique, 40.0, 320, 200).unwrap();
+        for look in [Look::Ao, Look::AoOnly, Look::NoAo] {
+            let settings = RenderSettings {
+                look,
+                ..RenderSettings::default()
+            };
+            let a = city.render(&camera, &settings, false).unwrap().0;
+            let b = back.render(&camera, &settings, false).unwrap().0;
+            let (mean, far) = difference(&a, &b);
+            eprintln!(
+                "{name} {look:?}: mean |difference| {mean:.3} of 255, {:.2}% pixels off by more than 8",
+                far * 100.0
+            );
+            assert!(mean < 0.5, "{name} {look:?}: mean difference {mean}");
+            assert!(far < 0.005, "{name} {look:?}: {far} of pixels differ");
+        }
+        back.looks.textures.len()
+    }
+
+    #[test]
+    fn baked_example_city_glb_renders_like_the_city_model() {
+        round_trip(example_gml(), "district", 1.0, 32);
+    }
+
+    #[test]
+    fn baked_textured_glb_renders_like_the_city_model() {
+        let Some(input) =
+            shared("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let textures = round_trip(input, "plateau", 1.0, 16);
+        assert_eq!(textures, 3, "the three PLATEAU facade textures");
+    }
+
+    #[test]
+    fn broken_glb_is_an_error_naming_the_file() {
+        let dir = temp_dir("glb-broken");
+        let glb = dir.join("district.glb");
+        let bake = quick_bake(vec![example_gml()], glb.clone(), 4.0, 4);
+        skylit::bake::bake(&bake, &Quiet).expect("bake");
+        let bytes = std::fs::read(&glb).unwrap();
+        let cut = dir.join("cut.glb");
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let options = small(vec![cut.clone()], dir.join("x.png"), 4.0, 4);
+        let err = skylit::render::render(&options, &Quiet)
+            .unwrap_err()
+            .to_string();
+        assert!(err.starts_with(&cut.display().to_string()), "{err}");
+        assert!(!dir.join("x.png").exists());
+        let options = small(vec![glb, example_gml()], dir.join("x.png"), 4.0, 4);
+        let err = skylit::render::render(&options, &Quiet)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("renders alone"), "{err}");
+    }
+}
+
+mod textures {
+    use skylit_render::{Camera, Look, RenderSettings};
+
+    use super::common::*;
+
+    /// Renders the textured buildings of `rel` without AO, once with their
+    /// facade textures and once with them taken away (white base factor),
+    /// and compares the pixels whose primary hit is a textured triangle.
+    fn textured_pixels_show_the_texture(rel: &str, textures: usize) {
+        let Some(input) = shared(rel) else { return };
+        let mut p = prepare(&[input], 2.0, 8);
+        assert_eq!(p.looks.textures.len(), textures, "{rel}: decoded textures");
+        let textured: Vec<usize> = (0..p.looks.triangles.len())
+            .filter(|&i| p.looks.triangles[i].texture.is_some())
+            .collect();
+        assert!(!textured.is_empty(), "{rel}: no textured triangle");
+
+        // frame the textured triangles
+        let corners = textured.iter().flat_map(|&i| p.scene.triangles[i].p);
+        let (lo, hi) = corners.fold(
+            (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)),
+            |(lo, hi), q| (lo.min(q), hi.max(q)),
+        );
+        let camera = Camera::oblique(lo, hi, 40.0, 320, 200).unwrap();
+        let settings = RenderSettings {
+            look: Look::NoAo,
+            ..RenderSettings::default()
+        };
+        let with = p.render(&camera, &settings, false).unwrap().0;
+        for t in &mut p.looks.triangles {
+            t.texture = None;
+        }
+        let without = p.render(&camera, &settings, false).unwrap().0;
+
+        // pixels that see a textured triangle at their centre
+        let mut seen = Vec::new();
+        for y in 0..camera.height() {
+            for x in 0..camera.width() {
+                let (o, d) = camera.ray(x as f32 + 0.5, y as f32 + 0.5);
+                if let Some(hit) = p.bvh().intersect(o, d, f32::MAX) {
+                    if textured.binary_search(&(hit.triangle as usize)).is_ok() {
+                        seen.push((x, y));
+                    }
+                }
+            }
+        }
+        assert!(seen.len() > 200, "{rel}: {} textured pixels", seen.len());
+        let lum = |c: [f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+        let stats = |image: &skylit_render::Image| {
+            let v: Vec<f32> = seen.iter().map(|&(x, y)| lum(image.pixel(x, y))).collect();
+            let mean = v.iter().sum::<f32>() / v.len() as f32;
+            let var = v.iter().map(|l| (l - mean).powi(2)).sum::<f32>() / v.len() as f32;
+            (mean, var.sqrt())
+        };
+        let diff = seen
+            .iter()
+            .map(|&(x, y)| (lum(with.pixel(x, y)) - lum(without.pixel(x, y))).abs())
+            .sum::<f32>()
+            / seen.len() as f32;
+        let ((m_with, sd_with), (m_without, sd_without)) = (stats(&with), stats(&without));
+        eprintln!(
+            "{rel}: {} textured pixels; luminance {m_with:.3} ± {sd_with:.3} with textures, {m_without:.3} ± {sd_without:.3} without; mean |difference| {diff:.3}",
+            seen.len()
+        );
+        assert!(
+            diff > 0.03,
+            "{rel}: textures hardly change the picture ({diff})"
+        );
+        assert!(
+            sd_with > 1.3 * sd_without,
+            "{rel}: textured pixels vary no more than untextured ones ({sd_with} vs {sd_without})"
+        );
+    }
+
+    #[test]
+    fn plateau_facades_are_drawn_with_their_textures() {
+        textured_pixels_show_the_texture(
+            "plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+            3,
+        );
+    }
+
+    #[test]
+    fn rotterdam_draws_its_one_present_texture_and_falls_back_for_the_rest() {
+        let rel = "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json";
+        textured_pixels_show_the_texture(rel, 1);
+        if let Some(input) = shared(rel) {
+            let p = prepare(&[input], 2.0, 8);
+            assert!(
+                p.warnings.iter().any(|w| w.contains("textures missing")),
+                "{:?}",
+                p.warnings
+            );
+        }
+    }
+}
+
+mod sun {
+    use skylit::render::CameraChoice;
+    use skylit_render::{Look, RenderSettings, Sun};
+
+    use super::common::*;
+
+    #[test]
+    fn a_wall_facing_the_sun_is_brighter_than_with_the_sun_behind_it() {
+        // one 10 m box; look at its south wall from the south
+        let dir = temp_dir("sun");
+        let path = dir.join("box.gml");
+        std::fs::write(&path, boxes_gml([0.0; 3], &[[0.0, 0.0, 10.0, 10.0, 8.0]])).unwrap();
+        let p = prepare(&[path], 1.0, 16);
+        let camera = p
+            .camera(
+                CameraChoice::LookAt {
+                    eye: [5.0, -30.0, 4.0],
+                    target: [5.0, 0.0, 4.0],
+                },
+                40.0,
+                160,
+                100,
+            )
+            .unwrap();
+        let wall = camera
+            .project(p.scene.frame.to_local(glam::DVec3::new(5.0, 0.0, 4.0)))
+            .unwrap();
+        let lum_with_sun = |azimuth: f32| {
+            let settings = RenderSettings {
+                look: Look::Ao,
+                sun: Sun::new(azimuth, 30.0).unwrap(),
+                ..RenderSettings::default()
+            };
+            lum_at(&p.render(&camera, &settings, false).unwrap().0, wall)
+        };
+        let (facing, behind, side) = (lum_with_sun(180.0), lum_with_sun(0.0), lum_with_sun(90.0));
+        eprintln!("south wall: sun south {facing:.3}, east {side:.3}, north {behind:.3}");
+        assert!(facing > 1.5 * behind, "{facing} vs {behind}");
+        assert!(
+            facing > side && side >= behind,
+            "{facing}, {side}, {behind}"
+        );
+    }
+}
