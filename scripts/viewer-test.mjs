@@ -6,7 +6,7 @@
 //   - the split view shows without AO on the left, with AO on the right;
 //   - AO only is grey;
 //   - clicking the tower's roof shows gml:id "tower", the sky shows nothing;
-//   - zooming changes the view and R resets it.
+//   - zooming changes the view and R resets it; F, W, E walk and climb.
 //
 // Usage: node scripts/viewer-test.mjs URL
 // Prints one line per check and a JSON summary; exit status 1 on failure.
@@ -144,6 +144,21 @@ try {
   const reset = await frame(page);
   const r = difference(home, reset);
   check(r.mean < 0.01, 'R resets the view', `mean |Δ| ${r.mean.toFixed(3)}`);
+
+  // walk/fly: F switches the mode, held W walks ahead, E climbs
+  await page.keyboard.press('f');
+  const fly = await page.evaluate(() => document.getElementById('fly').getAttribute('aria-pressed'));
+  const eye0 = await page.evaluate(() => window.skylit.viewer.camera.eye());
+  await page.keyboard.down('w');
+  await page.keyboard.down('e');
+  await page.waitForTimeout(400);
+  await page.keyboard.up('w');
+  await page.keyboard.up('e');
+  const eye1 = await page.evaluate(() => window.skylit.viewer.camera.eye());
+  const walked = Math.hypot(eye1[0] - eye0[0], eye1[2] - eye0[2]);
+  check(fly === 'true' && walked > 1 && eye1[1] > eye0[1], 'F, W and E walk ahead and climb', `${walked.toFixed(1)} m ahead, ${(eye1[1] - eye0[1]).toFixed(1)} m up`);
+  await page.keyboard.press('f');
+  await page.keyboard.press('r');
 
   check(problems.length === 0, 'no console errors, failed requests or HTTP errors', problems.join('; '));
 } finally {
