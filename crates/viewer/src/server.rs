@@ -19,6 +19,10 @@ use crate::ViewerError;
 /// Ctrl-C feels immediate, long enough to cost nothing.
 const POLL: Duration = Duration::from_millis(20);
 
+/// How long [`Server::serve`] waits after the stop for responses still
+/// being written.
+pub const STOP_GRACE: Duration = Duration::from_secs(2);
+
 /// Limits of the server.
 #[derive(Debug, Clone, Copy)]
 pub struct ServerOptions {
@@ -130,11 +134,12 @@ impl Server {
     }
 
     /// Answers requests until `stop` becomes true, then returns once the
-    /// connections in flight have finished (each is bounded by the timeouts).
+    /// connections in flight have finished or [`STOP_GRACE`] has passed
+    /// (browsers keep idle preconnected sockets open; those are not
+    /// waited for).
     pub fn serve(&self, stop: &AtomicBool) -> Result<(), ViewerError> {
         let active = Arc::new(AtomicUsize::new(0));
         let loopback_only = self.is_loopback();
-        let mut workers: Vec<thread::JoinHandle<()>> = Vec::new();
         while !stop.load(Ordering::Relaxed) {
             let stream = match self.listener.accept() {
                 Ok((stream, _peer)) => stream,
@@ -165,7 +170,6 @@ impl Server {
                     });
                 }
             };
-            workers.retain(|w| !w.is_finished());
             if active.load(Ordering::Acquire) >= self.options.max_connections {
                 refuse_busy(stream, self.options);
                 continue;
@@ -181,15 +185,13 @@ impl Server {
                     let _ = handle(stream, &site, options, loopback_only);
                     counter.fetch_sub(1, Ordering::AcqRel);
                 });
-            match spawned {
-                Ok(worker) => workers.push(worker),
-                Err(_) => {
-                    active.fetch_sub(1, Ordering::AcqRel);
-                }
+            if spawned.is_err() {
+                active.fetch_sub(1, Ordering::AcqRel);
             }
         }
-        for w in workers {
-            let _ = w.join();
+        let until = Instant::now() + STOP_GRACE;
+        while active.load(Ordering::Acquire) > 0 && Instant::now() < until {
+            thread::sleep(POLL);
         }
         Ok(())
     }
@@ -374,8 +376,13 @@ mod tests {
     }
 
     #[test]
-    fn stops_when_the_flag_is_set() {
+    fn stops_when_the_flag_is_set_even_with_an_idle_connection_open() {
         let run = Running::start(ServerOptions::default());
-        drop(run); // joins the serving thread: it returned
+        // a browser's preconnected socket that never sends a request
+        let _idle = TcpStream::connect(run.addr).unwrap();
+        thread::sleep(Duration::from_millis(100));
+        let t = Instant::now();
+        drop(run); // sets the flag and joins the serving thread
+        assert!(t.elapsed() < ServerOptions::default().head_timeout);
     }
 }

@@ -35,6 +35,8 @@ export class Controls {
   }
 
   down(e) {
+    // take the focus from a slider or button, so that arrow keys walk again
+    if (document.activeElement instanceof HTMLElement) document.activeElement.blur();
     this.canvas.setPointerCapture(e.pointerId);
     this.pointers.set(e.pointerId, { x: e.clientX, y: e.clientY, button: e.button, shift: e.shiftKey });
     this.pressAt = this.pointers.size === 1 ? { x: e.clientX, y: e.clientY, moved: false } : null;
@@ -96,8 +98,10 @@ export class Controls {
   }
 
   key(e, pressed) {
-    if (e.target instanceof HTMLInputElement && e.target.type !== 'range' && e.target.type !== 'checkbox') return;
     const k = e.key.toLowerCase();
+    // arrows belong to a focused slider or button; letters are always ours
+    const input = e.target instanceof HTMLElement && e.target.closest('input, button, select, textarea');
+    if (input && (k.startsWith('arrow') || e.target.type === 'text')) return;
     if (pressed && !e.repeat && !e.ctrlKey && !e.metaKey) {
       if (k === 'f') {
         this.setFly(!this.fly);
