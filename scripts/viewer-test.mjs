@@ -151,12 +151,22 @@ try {
   const eye0 = await page.evaluate(() => window.skylit.viewer.camera.eye());
   await page.keyboard.down('w');
   await page.keyboard.down('e');
-  await page.waitForTimeout(400);
+  // software rendering draws few frames a second: wait for the walk, not for a time
+  await page
+    .waitForFunction(
+      (e0) => {
+        const e = window.skylit.viewer.camera.eye();
+        return Math.hypot(e[0] - e0[0], e[2] - e0[2]) > 5 && e[1] > e0[1];
+      },
+      eye0,
+      { timeout: 30000, polling: 50 },
+    )
+    .catch(() => {});
   await page.keyboard.up('w');
   await page.keyboard.up('e');
   const eye1 = await page.evaluate(() => window.skylit.viewer.camera.eye());
   const walked = Math.hypot(eye1[0] - eye0[0], eye1[2] - eye0[2]);
-  check(fly === 'true' && walked > 1 && eye1[1] > eye0[1], 'F, W and E walk ahead and climb', `${walked.toFixed(1)} m ahead, ${(eye1[1] - eye0[1]).toFixed(1)} m up`);
+  check(fly === 'true' && walked > 5 && eye1[1] > eye0[1], 'F, W and E walk ahead and climb', `${walked.toFixed(1)} m ahead, ${(eye1[1] - eye0[1]).toFixed(1)} m up`);
   await page.keyboard.press('f');
   await page.keyboard.press('r');
 
