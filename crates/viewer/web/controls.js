@@ -3,8 +3,8 @@
 // Orbit mode (default): left drag orbits, right drag / shift+drag pans,
 // wheel zooms, two fingers pinch-zoom and pan. Walk/fly mode (F): drag
 // looks around, W A S D (or arrows) walk along the ground, Q / E go down
-// and up, Shift runs, wheel moves ahead. R resets the view. A click that
-// did not drag picks.
+// and up, Shift runs, wheel moves ahead. R resets the view, H hides the
+// panel. A click that did not drag picks.
 
 const DRAG_PX = 4; // movement below which a press counts as a click
 
@@ -110,6 +110,10 @@ export class Controls {
       if (k === 'r') {
         this.camera.home();
         this.on.changed();
+        return;
+      }
+      if (k === 'h') {
+        this.on.togglePanel?.();
         return;
       }
     }

@@ -22,6 +22,9 @@ class Viewer {
       changed: () => this.requestFrame(),
       click: (x, y) => this.showPick(this.pick(x, y)),
       mode: (fly) => $('fly').setAttribute('aria-pressed', String(fly)),
+      togglePanel: () => {
+        $('panel').hidden = !$('panel').hidden;
+      },
     });
     this.pending = false;
     window.addEventListener('resize', () => this.requestFrame());
