@@ -144,7 +144,7 @@ enum Command {
         samples: u32,
         /// Sun of the direct light: AZIMUTH,ELEVATION in degrees, azimuth
         /// clockwise from north (0 to 360), elevation above the horizon
-        /// (more than 0, at most 90).
+        /// (more than 0, at most 90); the default is south-south-west, 45° up.
         #[arg(long, value_parser = parse_sun, default_value = "200,45")]
         sun: skylit::render::Sun,
         #[command(flatten)]

@@ -440,6 +440,38 @@ mod glb {
     }
 
     #[test]
+    fn vertex_mode_glb_renders_its_vertex_light() {
+        let dir = temp_dir("glb-vertices");
+        let glb = dir.join("district.glb");
+        let mut bake = quick_bake(vec![example_gml()], glb.clone(), 2.0, 16);
+        bake.mode = skylit::bake::Mode::Vertices;
+        skylit::bake::bake(&bake, &Quiet).expect("bake");
+        let p = prepare(&[glb], 2.0, 16);
+        assert!(p.looks.light_maps.is_empty());
+        let vertex = p
+            .looks
+            .triangles
+            .iter()
+            .filter(|t| matches!(t.light, skylit_render::Light::Vertex(_)))
+            .count();
+        assert_eq!(
+            vertex,
+            p.looks.triangles.len(),
+            "every triangle has vertex light"
+        );
+        let camera = p.camera(CameraChoice::Top, 40.0, 240, 150).unwrap();
+        let settings = RenderSettings {
+            look: Look::AoOnly,
+            ..RenderSettings::default()
+        };
+        let (image, _) = p.render(&camera, &settings, false).unwrap();
+        let out = dir.join("ao.png");
+        std::fs::write(&out, skylit::render::encode_png(&image).unwrap()).unwrap();
+        let (_, _, px) = read_png(&out);
+        assert_not_blank(&px, background_u8(), "vertex-mode GLB");
+    }
+
+    #[test]
     fn broken_glb_is_an_error_naming_the_file() {
         let dir = temp_dir("glb-broken");
         let glb = dir.join("district.glb");
@@ -491,6 +523,10 @@ mod textures {
             ..RenderSettings::default()
         };
         let with = p.render(&camera, &settings, false).unwrap().0;
+        // kept for a look: the picture with textures
+        let out = temp_dir(&format!("textures-{textures}")).join("with.png");
+        std::fs::write(&out, skylit::render::encode_png(&with).unwrap()).unwrap();
+        eprintln!("{rel}: wrote {}", out.display());
         for t in &mut p.looks.triangles {
             t.texture = None;
         }
