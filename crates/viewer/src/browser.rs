@@ -1,6 +1,7 @@
 //! Opening the default browser: `xdg-open` on Linux and the BSDs, `open`
 //! on macOS, `cmd /c start` on Windows. A failure is reported, not fatal:
-//! the URL is printed anyway.
+//! the URL is printed anyway. The opener runs in a process group of its
+//! own, so that Ctrl-C in the terminal stops the server, not the browser.
 
 use std::process::{Command, Stdio};
 
@@ -13,6 +14,10 @@ pub fn open_browser(url: &str) -> Result<(), String> {
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null());
+    // its own process group: a browser that the opener starts must not get
+    // the terminal's Ctrl-C meant for `skylit view`
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
     let program = format!("{:?}", command.get_program());
     let mut child = command
         .spawn()
