@@ -313,6 +313,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn texture_lod_is_log2_of_texels_per_sample() {
+        use crate::image::{Decoded, Texture, Wrap};
+        let image = Decoded {
+            width: 256,
+            height: 256,
+            rgb: vec![[0.5; 3]; 256 * 256],
+        };
+        let texture = Texture::from_srgb(&image, Wrap::Repeat);
+        // the whole texture on a 1 m × 1 m right triangle pair: 256 texels per metre
+        let uv = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let lod = |sample_m: f32, cos: f32| texture_lod(&texture, &uv, 1.0, cos, || sample_m);
+        assert!((lod(1.0 / 256.0, 1.0)).abs() < 1e-4, "one texel per sample");
+        assert!(
+            (lod(4.0 / 256.0, 1.0) - 2.0).abs() < 1e-4,
+            "four texels per sample"
+        );
+        assert!(
+            (lod(1.0 / 256.0, 0.25) - 1.0).abs() < 1e-4,
+            "oblique: 1/sqrt(cos)"
+        );
+        assert_eq!(texture_lod(&texture, &[[0.0; 2]; 3], 1.0, 1.0, || 1.0), 0.0);
+    }
+
+    #[test]
     fn jitter_is_in_the_unit_square_and_varies() {
         let mut seen = std::collections::BTreeSet::new();
         for s in 0..16 {

@@ -396,6 +396,16 @@ mod glb {
             "{name}: same local frame"
         );
         assert_eq!(city.looks.textures.len(), back.looks.textures.len());
+        // the city objects came back from EXT_structural_metadata
+        let ids = |p: &skylit::render::Prepared| -> Vec<String> {
+            p.scene.objects.iter().map(|o| o.id.clone()).collect()
+        };
+        let back_ids = ids(&back);
+        assert_eq!(
+            back_ids[..back_ids.len() - 1],
+            ids(&city)[..],
+            "{name}: objects"
+        );
         eprintln!(
             "{name}: {} textures, {} light-map pages, {} and {} triangles",
             city.looks.textures.len(),
