@@ -10,10 +10,13 @@
 //! colour factor, `baseColorTexture` and `occlusionTexture` on either
 //! texture coordinate set; samplers' wrap modes; the city objects of the
 //! EXT_structural_metadata property table (`gml_id`, `type`); the origin
-//! and CRS in `asset.extras.skylit`. Left out, as skylit never writes them:
-//! node transforms and hierarchies (every mesh is taken as placed in the
-//! local frame), external buffers and images, sparse accessors, other
-//! primitive modes (an error), KHR texture transforms.
+//! and CRS in `asset.extras.skylit`. Left out, as skylit never writes them,
+//! and an error when found: node transforms (every mesh is taken as placed
+//! in the local frame), sparse accessors, required extensions (Draco,
+//! meshopt), external buffers, primitive modes other than triangles.
+//! External images leave their surfaces to the colour factor (colour
+//! textures, with a warning) or fail (light maps). Node hierarchies and
+//! optional extensions such as KHR_texture_transform are ignored.
 //!
 //! glTF axes `(x, y, z) = (east, up, -north)` go back to the local frame
 //! (east, north, up) through [`skylit_export::gltf_to_enu`]. Each triangle
@@ -110,8 +113,11 @@ impl<'a> Reader<'a> {
             what,
         };
         let chunks = skylit_export::split_glb(bytes).map_err(|e| bad(e.to_string()))?;
-        let root: Root = serde_json::from_slice(chunks.json)
+        let raw: serde_json::Value = serde_json::from_slice(chunks.json)
             .map_err(|e| bad(format!("glTF JSON does not parse: {e}")))?;
+        unsupported(&raw).map_err(bad)?;
+        let root: Root = serde_json::from_value(raw)
+            .map_err(|e| bad(format!("glTF JSON does not fit glTF 2.0: {e}")))?;
         if !root.asset.version.starts_with("2.") {
             return Err(bad(format!(
                 "glTF version {:?}, only 2.x is read",
@@ -717,6 +723,46 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// What the typed reading would silently get wrong: required extensions
+/// (compression, texture transforms), sparse accessors, node transforms.
+fn unsupported(raw: &serde_json::Value) -> Result<(), String> {
+    if let Some(required) = raw["extensionsRequired"]
+        .as_array()
+        .filter(|r| !r.is_empty())
+    {
+        let names: Vec<&str> = required.iter().filter_map(|v| v.as_str()).collect();
+        return Err(format!(
+            "requires the extensions {}, which are not read",
+            names.join(", ")
+        ));
+    }
+    let list = |key: &str| raw[key].as_array().cloned().unwrap_or_default();
+    if let Some(i) = list("accessors")
+        .iter()
+        .position(|a| a.get("sparse").is_some())
+    {
+        return Err(format!("accessor {i} is sparse, which is not read"));
+    }
+    for (i, node) in list("nodes").iter().enumerate() {
+        let identity = match node.get("matrix").and_then(|m| m.as_array()) {
+            None => true,
+            Some(m) => m
+                .iter()
+                .enumerate()
+                .all(|(k, v)| v.as_f64() == Some(if k % 5 == 0 { 1.0 } else { 0.0 })),
+        };
+        let moved = ["translation", "rotation", "scale"]
+            .iter()
+            .any(|k| node.get(*k).is_some());
+        if !identity || moved {
+            return Err(format!(
+                "node {i} has a transform; skylit writes meshes in the local frame and reads only those"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Enough zero bytes for any element of an accessor without a buffer view.
 const ZEROS: [u8; 64] = [0; 64];
 
@@ -826,6 +872,19 @@ mod tests {
         );
         let e = err(&glb(&json, &[0; 24]));
         assert!(e.contains("accessor 0") && e.contains("run past"), "{e}");
+        // what the typed reading would get wrong
+        let moved = json.replace(
+            r#""meshes""#,
+            r#""nodes":[{"mesh":0,"translation":[1,0,0]}],"meshes""#,
+        );
+        assert!(err(&glb(&moved, &[0; 24])).contains("node 0 has a transform"));
+        let sparse = json.replace(r#""type":"VEC3""#, r#""type":"VEC3","sparse":{}"#);
+        assert!(err(&glb(&sparse, &[0; 24])).contains("accessor 0 is sparse"));
+        let draco = json.replace(
+            r#""meshes""#,
+            r#""extensionsRequired":["KHR_draco_mesh_compression"],"meshes""#,
+        );
+        assert!(err(&glb(&draco, &[0; 24])).contains("KHR_draco_mesh_compression"));
         // a mode other than triangles
         let json = json.replace(r#""attributes""#, r#""mode":1,"attributes""#);
         let e = err(&glb(&json, &[0; 24]));
