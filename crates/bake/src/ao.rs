@@ -23,10 +23,12 @@
 use glam::Vec3;
 use rayon::prelude::*;
 use skylit_sky::{CosineLattice, DirectionSet, Directions, PointFrame, Sky, SkyError};
+use skylit_visibility::directional::PointSums;
 use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 
-/// Interleaved subsets for the standard error.
-const SUBSETS: usize = 8;
+/// Interleaved subsets for the standard error (the per-direction backends'
+/// [`skylit_visibility::directional::SUBSETS`]).
+const SUBSETS: usize = skylit_visibility::directional::SUBSETS;
 
 /// Directions generated and traced together (one traversal stack each).
 const BUNDLE: usize = 64;
@@ -355,6 +357,48 @@ impl AoEngine {
         (out, stats)
     }
 }
+
+/// The point-independent half of the global-set estimator: per subset,
+/// `Σ w max(0, d.z)` over the set's directions (subset `i % K`), summed in
+/// the same order as the ray path so that both give the same bits.
+pub fn global_denominators(set: &Directions) -> [f32; SUBSETS] {
+    let mut den = [0.0f32; SUBSETS];
+    let k = SUBSETS.min(set.len()).max(1);
+    for (i, (d, w)) in set.dirs().iter().zip(set.weights()).enumerate() {
+        den[i % k] += w * d.z;
+    }
+    den
+}
+
+/// A point's estimate from the sums a per-direction backend accumulated
+/// for it over the global set (`den` from [`global_denominators`] of the
+/// same set, `traced` the directions in front of its surface): the same
+/// formula and standard error as [`AoEngine::estimate`] with that set.
+pub fn estimate_from_sums(
+    sums: &PointSums,
+    den: &[f32; SUBSETS],
+    count: usize,
+    traced: u32,
+) -> Estimate {
+    combine(
+        &SubsetSums {
+            num: sums.num,
+            den: *den,
+            traced,
+        },
+        count,
+        1.0,
+        true,
+    )
+}
+
+/// The estimate of a point that cannot be estimated (non-finite position,
+/// normal that cannot be normalised).
+pub const NO_ESTIMATE: Estimate = Estimate {
+    value: f32::NAN,
+    std_error: f32::NAN,
+    rays_traced: 0,
+};
 
 /// Value and standard error from the subset sums.
 ///

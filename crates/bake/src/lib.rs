@@ -6,8 +6,11 @@
 //!
 //! - [`ao`]: the per-point AO estimator ([`ao::AoEngine`]).
 //! - [`lightmap`]: the per-texel bake of atlas pages ([`lightmap::bake_lightmaps`]).
+//! - [`directional`]: the same bake with a per-direction visibility backend
+//!   and a global direction set ([`directional::bake_lightmaps_directional`]).
 //! - [`vertices`]: the per-vertex bake with adaptive subdivision ([`vertices::bake_vertices`]).
 
 pub mod ao;
+pub mod directional;
 pub mod lightmap;
 pub mod vertices;

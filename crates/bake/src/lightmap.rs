@@ -22,7 +22,7 @@ use skylit_scene::Scene;
 use skylit_sky::{Directions, Sky, SkyError};
 use skylit_visibility::TraceStats;
 
-use crate::ao::{AoEngine, AoSettings};
+use crate::ao::{AoEngine, AoSettings, Estimate};
 
 /// One baked page: values row-major, `size × size`.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,7 +81,7 @@ impl LightMaps {
 }
 
 /// A texel with its value and standard error.
-type BakedTexel = (TexelRef, f32, f32);
+pub(crate) type BakedTexel = (TexelRef, f32, f32);
 
 /// The open-sky value of a surface with normal `n`: A with nothing in the
 /// way (1 for flat ground, 0.5 for a wall under the uniform sky). Dividing
@@ -146,24 +146,14 @@ pub fn bake_lightmaps(
             let mut stats = LightMapStats::default();
             let mut out = Vec::new();
             atlas.for_each_texel(scene, chart, |texel, samples| {
-                let (mut sum, mut var, mut n) = (0.0f32, 0.0f32, 0u32);
-                for s in samples {
+                let estimates = samples.iter().map(|s| {
                     let e = engine.estimate_counted(s.p, s.n, &mut stats.trace);
                     stats.rays += u64::from(e.rays_traced);
-                    let open = relative.map_or(1.0, |o| o.value(s.n).max(1e-3));
-                    if e.value.is_finite() {
-                        sum += (e.value / open).min(1.0);
-                        var += (e.std_error / open).powi(2);
-                        n += 1;
-                    }
-                }
+                    (e, s.n)
+                });
+                let (value, se) = texel_value(estimates, relative);
                 stats.samples += samples.len() as u64;
                 stats.texels += 1;
-                let (value, se) = if n > 0 {
-                    (sum / n as f32, var.sqrt() / n as f32)
-                } else {
-                    (0.0, 0.0)
-                };
                 out.push((texel, value, se));
             });
             let total = done.fetch_add(out.len() as u64, Ordering::Relaxed) + out.len() as u64;
@@ -172,8 +162,65 @@ pub fn bake_lightmaps(
         })
         .collect();
 
-    // write the values into their pages
-    let mut pages: Vec<LightMapPage> = atlas
+    // write the values into their pages, dilate
+    let mut stats = LightMapStats::default();
+    for (_, s) in &charts {
+        stats.texels += s.texels;
+        stats.samples += s.samples;
+        stats.rays += s.rays;
+        stats.trace.merge(s.trace);
+    }
+    let pages = finish_pages(
+        scene,
+        atlas,
+        charts.iter().flat_map(|(t, _)| t.iter().copied()),
+    );
+    stats.seconds = start.elapsed().as_secs_f64();
+    LightMaps { pages, stats }
+}
+
+/// A texel's value and standard error from its samples' estimates (and
+/// normals, for `relative`): the mean of the finite ones, each divided by
+/// its open-sky value with `relative` (at most 1); `(0, 0)` when none is
+/// finite. Shared by every texel bake.
+pub(crate) fn texel_value(
+    estimates: impl Iterator<Item = (Estimate, Vec3)>,
+    relative: Option<&OpenSky>,
+) -> (f32, f32) {
+    let (mut sum, mut var, mut n) = (0.0f32, 0.0f32, 0u32);
+    for (e, normal) in estimates {
+        let open = relative.map_or(1.0, |o| o.value(normal).max(1e-3));
+        if e.value.is_finite() {
+            sum += (e.value / open).min(1.0);
+            var += (e.std_error / open).powi(2);
+            n += 1;
+        }
+    }
+    if n > 0 {
+        (sum / n as f32, var.sqrt() / n as f32)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// The pages of `atlas` with `texels` written in and dilated into gutters
+/// and empty space. Shared by every texel bake.
+pub(crate) fn finish_pages(
+    scene: &Scene,
+    atlas: &Atlas,
+    texels: impl Iterator<Item = BakedTexel>,
+) -> Vec<LightMapPage> {
+    let mut pages = empty_pages(atlas);
+    for t in texels {
+        put_texel(&mut pages, t);
+    }
+    dilate_pages(scene, atlas, &mut pages);
+    pages
+}
+
+/// One zeroed, uncovered page per atlas page.
+pub(crate) fn empty_pages(atlas: &Atlas) -> Vec<LightMapPage> {
+    atlas
         .pages
         .iter()
         .map(|p| {
@@ -185,26 +232,21 @@ pub fn bake_lightmaps(
                 covered: vec![false; n],
             }
         })
-        .collect();
-    let mut stats = LightMapStats::default();
-    for (texels, s) in charts {
-        stats.texels += s.texels;
-        stats.samples += s.samples;
-        stats.rays += s.rays;
-        stats.trace.merge(s.trace);
-        for (t, value, se) in texels {
-            let page = &mut pages[t.page as usize];
-            let i = t.y as usize * page.size as usize + t.x as usize;
-            page.values[i] = value;
-            page.std_error[i] = se;
-            page.covered[i] = true;
-        }
-    }
+        .collect()
+}
 
-    // dilate into gutters and empty space
+/// Writes one baked texel into its page.
+pub(crate) fn put_texel(pages: &mut [LightMapPage], (t, value, se): BakedTexel) {
+    let page = &mut pages[t.page as usize];
+    let i = t.y as usize * page.size as usize + t.x as usize;
+    page.values[i] = value;
+    page.std_error[i] = se;
+    page.covered[i] = true;
+}
+
+/// Dilates every page's values into gutters and empty space.
+pub(crate) fn dilate_pages(scene: &Scene, atlas: &Atlas, pages: &mut [LightMapPage]) {
     pages.par_iter_mut().enumerate().for_each(|(i, page)| {
         atlas.dilate_page(scene, i as u32, &mut page.values);
     });
-    stats.seconds = start.elapsed().as_secs_f64();
-    LightMaps { pages, stats }
 }

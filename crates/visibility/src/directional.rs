@@ -140,7 +140,8 @@ const MERGE_BLOCK: usize = 4096;
 /// Runs a per-direction backend: `lit(scratch, j, bits)` sets bit `i` of
 /// `bits` (zeroed, one bit per point, 64 to a word) for the points lit
 /// from direction `j` (only bits of points in front of their surface, `d_j
-/// · n_i > 0`, are read). Directions are computed in parallel, a chunk at a
+/// · n_i > 0`, are read) and returns the work it did, in the backend's own
+/// terms. Directions are computed in parallel, a chunk at a
 /// time, each task with its own scratch from `init`; the bits are then added
 /// to `out` point by point in direction order, with the same operations as
 /// [`BvhDirectional`], so equal visibility gives bit-identical sums whatever
@@ -149,7 +150,7 @@ pub(crate) fn accumulate_by_direction<S>(
     job: &DirectionalJob<'_>,
     out: &mut [PointSums],
     init: impl Fn() -> S + Sync + Send,
-    lit: impl Fn(&mut S, usize, &mut [u64]) + Sync + Send,
+    lit: impl Fn(&mut S, usize, &mut [u64]) -> TraceStats + Sync + Send,
 ) -> DirectionalStats {
     use rayon::prelude::*;
 
@@ -159,12 +160,19 @@ pub(crate) fn accumulate_by_direction<S>(
     for start in (0..job.dirs.len()).step_by(DIRECTION_CHUNK) {
         let end = job.dirs.len().min(start + DIRECTION_CHUNK);
         // the visibility bits of a chunk of directions, in parallel
-        let bits: Vec<Vec<u64>> = (start..end)
+        let lit_bits: Vec<(Vec<u64>, TraceStats)> = (start..end)
             .into_par_iter()
             .map_init(&init, |scratch, j| {
                 let mut bits = vec![0u64; words];
-                lit(scratch, j, &mut bits);
-                bits
+                let work = lit(scratch, j, &mut bits);
+                (bits, work)
+            })
+            .collect();
+        let bits: Vec<Vec<u64>> = lit_bits
+            .into_iter()
+            .map(|(b, work)| {
+                stats.trace.merge(work);
+                b
             })
             .collect();
         // added up per point, in direction order

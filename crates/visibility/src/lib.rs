@@ -9,7 +9,9 @@
 //! reference the tests compare with. [`directional`] is the contract of the
 //! backends that answer a whole direction set for many points at once;
 //! [`depthmap`] is the paper's depth-image backend (its resolution and bias
-//! rule, [`depthmap::DepthMapParams`], is shared with the GPU backend).
+//! rule, [`depthmap::DepthMapParams`], is shared with the GPU backend);
+//! [`parallel`] is the exact per-direction backend (an irregular z-buffer
+//! over the bake's points, pair for pair the BVH's answers).
 //!
 //! # Why our own BVH
 //!
@@ -51,6 +53,7 @@ pub mod depthmap;
 pub mod directional;
 mod offset;
 pub mod oracle;
+pub mod parallel;
 mod stats;
 
 pub use bvh::{Bvh, Hit, Ray};

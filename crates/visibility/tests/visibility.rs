@@ -466,3 +466,204 @@ mod self_intersection {
         }
     }
 }
+
+/// The per-direction backends against the BVH: the exact parallel
+/// projection pair for pair on real models, the depth images within their
+/// documented error.
+mod directional_backends {
+    use super::scenes::Rng;
+    use super::*;
+    use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
+    use skylit_visibility::directional::{
+        BvhDirectional, DirectionalBackend, DirectionalJob, PointSums,
+    };
+    use skylit_visibility::parallel::ParallelProjection;
+
+    /// A model's occluders and about `count` sample points on its baked
+    /// surfaces (area-weighted, deterministic), offset along the polygon
+    /// normal as the bake does.
+    pub struct Sampled {
+        pub triangles: Vec<[Vec3; 3]>,
+        pub origins: Vec<Vec3>,
+        pub normals: Vec<Vec3>,
+    }
+
+    pub fn sampled(path: &str, count: usize, seed: u64) -> Option<Sampled> {
+        if !std::path::Path::new(path).exists() {
+            eprintln!("skipped: {path} missing");
+            return None;
+        }
+        let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
+            .expect("model loads");
+        let triangles = scene.triangle_corners();
+        let baked: Vec<_> = scene
+            .triangles
+            .iter()
+            .filter(|t| scene.is_baked(t))
+            .collect();
+        let area =
+            |t: &skylit_scene::Triangle| (t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]).length() / 2.0;
+        let total: f32 = baked.iter().map(|t| area(t)).sum();
+        let mut rng = Rng(seed);
+        let (mut origins, mut normals) = (Vec::new(), Vec::new());
+        for t in baked {
+            // expected count, rounded at random
+            let want = area(t) / total * count as f32;
+            let k = want.floor() as usize + usize::from(rng.f32() < want.fract());
+            let n = scene.polygons[t.polygon as usize].normal;
+            for _ in 0..k {
+                let (mut u, mut v) = (rng.f32(), rng.f32());
+                if u + v > 1.0 {
+                    (u, v) = (1.0 - u, 1.0 - v);
+                }
+                let p = t.p[0] + (t.p[1] - t.p[0]) * u + (t.p[2] - t.p[0]) * v;
+                origins.push(offset_ray_origin(p, n));
+                normals.push(n);
+            }
+        }
+        Some(Sampled {
+            triangles,
+            origins,
+            normals,
+        })
+    }
+
+    /// Fibonacci directions over the upper hemisphere, equal weights.
+    pub fn directions(n: usize) -> (Vec<Vec3>, Vec<f32>) {
+        let golden = std::f32::consts::PI * (3.0 - 5.0f32.sqrt());
+        let dirs = (0..n)
+            .map(|i| {
+                let z = 1.0 - (i as f32 + 0.5) / n as f32;
+                let r = (1.0 - z * z).sqrt();
+                let phi = golden * i as f32;
+                Vec3::new(r * phi.cos(), r * phi.sin(), z)
+            })
+            .collect();
+        (dirs, vec![1.0 / n as f32; n])
+    }
+
+    /// Runs `backend` on the sampled model.
+    pub fn run(
+        s: &Sampled,
+        dirs: &[Vec3],
+        weights: &[f32],
+        backend: &dyn DirectionalBackend,
+    ) -> Vec<PointSums> {
+        let job = DirectionalJob {
+            triangles: &s.triangles,
+            origins: &s.origins,
+            normals: &s.normals,
+            dirs,
+            weights,
+            t_max: f32::INFINITY,
+        };
+        let mut out = vec![PointSums::default(); s.origins.len()];
+        backend.accumulate(&job, &mut out);
+        out
+    }
+
+    /// Largest fraction of pairs on which the exact backends may disagree:
+    /// rays through a triangle edge or a point within f32 rounding of an
+    /// occluder's plane, decided differently by the prefilter's safe
+    /// rejects (see `skylit_visibility::parallel`).
+    const TIE_FRACTION: f64 = 1e-5;
+
+    /// Parallel projection and BVH per point; returns the fraction of pairs
+    /// whose visible count differs.
+    fn compare_exact(name: &str, s: &Sampled, n_dirs: usize) -> f64 {
+        let (dirs, weights) = directions(n_dirs);
+        let bvh = Bvh::build(&s.triangles);
+        let want = run(s, &dirs, &weights, &BvhDirectional { bvh: &bvh });
+        let got = run(s, &dirs, &weights, &ParallelProjection);
+        let pairs: u64 = s
+            .normals
+            .iter()
+            .map(|n| dirs.iter().filter(|d| d.dot(*n) > 0.0).count() as u64)
+            .sum();
+        let lit: u64 = want.iter().map(|p| u64::from(p.visible)).sum();
+        let mut differing = 0u64;
+        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
+            if w.visible != g.visible {
+                differing += u64::from(w.visible.abs_diff(g.visible));
+                // name the rays, checked against the brute force
+                for d in &dirs {
+                    if d.dot(s.normals[i]) <= 0.0 {
+                        continue;
+                    }
+                    let o = s.origins[i];
+                    let brute = oracle::occluded(&s.triangles, o, *d, f32::INFINITY);
+                    if brute != bvh.occluded(o, *d, f32::INFINITY) {
+                        eprintln!("{name}: BVH differs from the oracle at {o} {d}");
+                    }
+                }
+            } else {
+                assert_eq!(w, g, "{name}: equal counts give equal sums");
+            }
+        }
+        let fraction = differing as f64 / pairs as f64;
+        eprintln!(
+            "{name}: {} points, {pairs} pairs, {:.1} % lit, {differing} differ ({:.2e})",
+            s.origins.len(),
+            100.0 * lit as f64 / pairs as f64,
+            fraction
+        );
+        assert!(
+            lit > pairs / 4 && lit < pairs,
+            "{name}: a model that shades itself"
+        );
+        fraction
+    }
+
+    fn shared(rel: &str) -> String {
+        format!("{}/../../../shared/data/{rel}", env!("CARGO_MANIFEST_DIR"))
+    }
+
+    #[test]
+    fn parallel_matches_bvh_on_the_example_district() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/district.gml");
+        let s = sampled(path, 20_000, 1).expect("the example is in the repository");
+        assert!(compare_exact("district", &s, 128) <= TIE_FRACTION);
+    }
+
+    #[test]
+    fn parallel_matches_bvh_on_london_lod2() {
+        let Some(s) = sampled(&shared("london_lod2_citygml20/London_LOD2.gml"), 20_000, 2) else {
+            return;
+        };
+        assert!(compare_exact("London", &s, 64) <= TIE_FRACTION);
+    }
+
+    #[test]
+    fn parallel_matches_bvh_on_zurich_lod2() {
+        let Some(s) = sampled(
+            &shared("cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json"),
+            20_000,
+            3,
+        ) else {
+            return;
+        };
+        assert!(compare_exact("Zurich", &s, 64) <= TIE_FRACTION);
+    }
+
+    #[test]
+    fn depth_maps_stay_close_to_exact_on_the_example_district() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/district.gml");
+        let s = sampled(path, 20_000, 4).expect("the example is in the repository");
+        let (dirs, weights) = directions(128);
+        let bvh = Bvh::build(&s.triangles);
+        let exact = run(&s, &dirs, &weights, &BvhDirectional { bvh: &bvh });
+        let params = DepthMapParams::auto(0.25, extent_m(&s.triangles));
+        let approx = run(&s, &dirs, &weights, &DepthMaps { params });
+        // per point: the fraction of its sky weight that differs
+        let mut err = 0.0f64;
+        for (e, a) in exact.iter().zip(&approx) {
+            let ne: f32 = e.num.iter().sum();
+            let na: f32 = a.num.iter().sum();
+            err += f64::from((ne - na).abs());
+        }
+        // weights sum to 1 over the hemisphere; open ground has Σ w cos ≈ 1/2
+        let mean = err / exact.len() as f64 / 0.5;
+        eprintln!("district depth maps at 0.25 m: mean |ΔA| ≈ {mean:.4}");
+        assert!(mean < 0.02, "{mean}");
+    }
+}

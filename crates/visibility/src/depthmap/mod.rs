@@ -18,6 +18,8 @@ pub use params::{image_basis, project, DepthMapParams, Tile, MAX_IMAGE_SIDE_PX, 
 
 use glam::Vec3;
 
+use crate::TraceStats;
+
 use crate::directional::{
     accumulate_by_direction, DirectionalBackend, DirectionalJob, DirectionalStats, PointSums,
 };
@@ -48,6 +50,7 @@ impl DirectionalBackend for DepthMaps {
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
             self.lit(job, j, scratch, bits);
+            TraceStats::default()
         })
     }
 }

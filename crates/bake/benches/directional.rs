@@ -1,0 +1,304 @@
+//! Per-direction visibility benchmark: the bench city
+//! (`shared/bench/city.gml`), the atlas at its default texel size (or
+//! `--texel M`), a global set of 256 directions (`--directions N`), every
+//! covered texel's sample points or a fixed fraction of the charts
+//! (`--fraction F`, a run of consecutive charts in the bake's Morton
+//! order holding that fraction of the texels, so as compact as one of the
+//! bake's batches: the rate is measured on those and the whole bake's time extrapolated from it).
+//!
+//! For each backend (`bvh`, `parallel`, `depth-maps`; `--backends a,b`):
+//! wall time, sample points per second and point-direction pairs per
+//! second, and its error against the exact result (per texel: mean and
+//! 99th percentile of |A − A_exact|, and the fraction of pairs whose
+//! visibility differs). Threads: rayon's default, so run it once with
+//! `RAYON_NUM_THREADS=1` and once with `RAYON_NUM_THREADS=2`. Fixed
+//! inputs, no randomness; the numbers go into the notes.
+//!
+//! `cargo bench -p skylit-bake --bench directional -- --fraction 0.05`
+
+use std::time::Instant;
+
+use glam::Vec3;
+use skylit_atlas::{Atlas, AtlasOptions};
+use skylit_bake::ao::{estimate_from_sums, global_denominators, morton_order};
+use skylit_sky::{Directions, Sky};
+use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
+use skylit_visibility::directional::{
+    BvhDirectional, DirectionalBackend, DirectionalJob, PointSums,
+};
+use skylit_visibility::parallel::ParallelProjection;
+use skylit_visibility::{offset_ray_origin, Bvh};
+
+/// Points per backend call, as the bake batches them.
+const BATCH: usize = 2_000_000;
+
+fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+}
+
+fn main() {
+    let fraction: f64 = arg("--fraction").unwrap_or(1.0);
+    let n_dirs: u32 = arg("--directions").unwrap_or(256);
+    let texel: Option<f32> = arg("--texel");
+    let backends: String = arg("--backends").unwrap_or_else(|| "bvh,parallel,depth-maps".into());
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/bench/city.gml"
+    );
+    if !std::path::Path::new(path).exists() {
+        eprintln!("skipped: {path} missing");
+        return;
+    }
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "load average at start: {}; threads: {}",
+        load.trim(),
+        rayon::current_num_threads()
+    );
+
+    // scene, atlas, directions
+    let t = Instant::now();
+    let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
+        .expect("bench city loads");
+    let occluders = scene.triangle_corners();
+    let atlas = Atlas::build(
+        &scene,
+        &AtlasOptions {
+            texel_size_m: texel,
+            ..AtlasOptions::default()
+        },
+    )
+    .expect("atlas");
+    let set = Directions::fibonacci(n_dirs, Sky::Uniform).expect("directions");
+    let bvh = Bvh::build(&occluders);
+    let covered: u64 = atlas
+        .charts
+        .iter()
+        .map(|c| u64::from(c.covered_texels))
+        .sum();
+    println!(
+        "scene: {} triangles; atlas: texel {:.3} m, {} charts, {covered} covered texels; {} directions (setup {:.1} s)",
+        occluders.len(),
+        atlas.texel_size_m,
+        atlas.charts.len(),
+        set.len(),
+        t.elapsed().as_secs_f64()
+    );
+
+    // the sample points of a contiguous run of charts in the bake's Morton
+    // order (a compact part of the city, as one batch of the bake is),
+    // starting in the middle
+    let centres: Vec<(Vec3, Vec3)> = atlas
+        .charts
+        .iter()
+        .map(|c| {
+            let t = scene.triangles[c.triangles[0] as usize].p;
+            ((t[0] + t[1] + t[2]) / 3.0, Vec3::Z)
+        })
+        .collect();
+    let order = morton_order(&centres);
+    let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
+    let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
+    let (mut origins, mut normals, mut texel_of) = (Vec::new(), Vec::new(), Vec::new());
+    let mut texels = 0u32;
+    for &chart in order.iter().cycle().skip(first).take(order.len()) {
+        if u64::from(texels) >= wanted {
+            break;
+        }
+        atlas.for_each_texel(&scene, chart, |_, samples| {
+            for s in samples {
+                let n = s.n.normalize_or_zero();
+                if s.p.is_finite() && n != Vec3::ZERO {
+                    origins.push(offset_ray_origin(s.p, n));
+                    normals.push(n);
+                    texel_of.push(texels);
+                }
+            }
+            texels += 1;
+        });
+    }
+    println!(
+        "measured: a Morton-order run of charts: {texels} texels ({:.2} % of all), {} sample points",
+        100.0 * f64::from(texels) / covered as f64,
+        origins.len()
+    );
+
+    // run the backends
+    let params = DepthMapParams::auto(atlas.texel_size_m, extent_m(&occluders));
+    let bvh_backend = BvhDirectional { bvh: &bvh };
+    let depth = DepthMaps { params };
+    let den = global_denominators(&set);
+    let mut exact: Option<Vec<PointSums>> = None;
+    for name in backends.split(',') {
+        let backend: &dyn DirectionalBackend = match name {
+            "bvh" => &bvh_backend,
+            "parallel" => &ParallelProjection,
+            "depth-maps" => &depth,
+            other => {
+                eprintln!("unknown backend {other}");
+                continue;
+            }
+        };
+        let t = Instant::now();
+        let cpu0 = cpu_seconds();
+        let mut sums = vec![PointSums::default(); origins.len()];
+        let mut pairs = 0u64;
+        let mut work = skylit_visibility::TraceStats::default();
+        for start in (0..origins.len()).step_by(BATCH) {
+            let end = origins.len().min(start + BATCH);
+            let job = DirectionalJob {
+                triangles: &occluders,
+                origins: &origins[start..end],
+                normals: &normals[start..end],
+                dirs: set.dirs(),
+                weights: set.weights(),
+                t_max: f32::INFINITY,
+            };
+            let s = backend.accumulate(&job, &mut sums[start..end]);
+            pairs += s.pairs;
+            work.merge(s.trace);
+        }
+        let secs = t.elapsed().as_secs_f64();
+        let cpu = cpu_seconds() - cpu0;
+        let whole = secs * covered as f64 / f64::from(texels.max(1));
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!(
+            "{name:>10}: {secs:8.2} s wall, {cpu:8.2} s CPU, {:7.3} M samples/s, {:8.2} M pairs/s; whole bake ≈ {whole:.0} s; load {}",
+            origins.len() as f64 / secs / 1e6,
+            pairs as f64 / secs / 1e6,
+            load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        );
+        let visible: u64 = sums.iter().map(|s| u64::from(s.visible)).sum();
+        println!(
+            "            {:.1} % of pairs lit; work per pair: {:.2} rays/points looked at, {:.2} nodes/cells visited, {:.2} packs/exact tests",
+            100.0 * visible as f64 / pairs.max(1) as f64,
+            work.rays as f64 / pairs.max(1) as f64,
+            work.nodes_visited as f64 / pairs.max(1) as f64,
+            work.packs_tested as f64 / pairs.max(1) as f64
+        );
+        // error against the exact result (the first exact backend run)
+        match &exact {
+            None if name != "depth-maps" => exact = Some(sums),
+            None => println!("            (no exact result to compare with)"),
+            Some(reference) => {
+                report_error(reference, &sums, &normals, &texel_of, &set, &den);
+                if name == "parallel" && std::env::var_os("SKYLIT_BENCH_TIES").is_some() {
+                    show_ties(reference, &sums, &origins, &normals, &set, &occluders, &bvh);
+                }
+            }
+        }
+    }
+}
+
+/// Per-texel |A − A_exact| (mean, p99, max) and the fraction of pairs whose
+/// visibility differs.
+fn report_error(
+    exact: &[PointSums],
+    got: &[PointSums],
+    normals: &[Vec3],
+    texel_of: &[u32],
+    set: &Directions,
+    den: &[f32; 8],
+) {
+    let texels = texel_of.last().map_or(0, |t| *t as usize + 1);
+    let mut sum = vec![(0.0f64, 0.0f64, 0u32); texels];
+    let (mut diff_pairs, mut pairs) = (0u64, 0u64);
+    for i in 0..exact.len() {
+        let traced = set
+            .dirs()
+            .iter()
+            .filter(|d| d.dot(normals[i]) > 0.0)
+            .count() as u32;
+        pairs += u64::from(traced);
+        diff_pairs += u64::from(exact[i].visible.abs_diff(got[i].visible));
+        let a = estimate_from_sums(&exact[i], den, set.len(), traced).value;
+        let b = estimate_from_sums(&got[i], den, set.len(), traced).value;
+        let s = &mut sum[texel_of[i] as usize];
+        s.0 += f64::from(a);
+        s.1 += f64::from(b);
+        s.2 += 1;
+    }
+    let mut errors: Vec<f64> = sum
+        .iter()
+        .filter(|s| s.2 > 0)
+        .map(|s| ((s.0 - s.1) / f64::from(s.2)).abs())
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    let p99 = errors
+        .get(((errors.len() as f64 * 0.99) as usize).min(errors.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(0.0);
+    println!(
+        "            vs exact per texel: mean {mean:.5}, p99 {p99:.5}, max {:.5}; visible-count difference {:.5} % of pairs",
+        errors.last().copied().unwrap_or(0.0),
+        100.0 * diff_pairs as f64 / pairs.max(1) as f64
+    );
+}
+
+/// User + system CPU seconds of this process so far (Linux; 0 elsewhere):
+/// on a shared machine a steadier measure than wall time.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // fields after the command name, which is in parentheses
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 here
+    (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
+}
+
+/// The first few pairs on which an exact backend differs from the BVH,
+/// with the brute force's verdict (`SKYLIT_BENCH_TIES=1`).
+fn show_ties(
+    exact: &[PointSums],
+    got: &[PointSums],
+    origins: &[Vec3],
+    normals: &[Vec3],
+    set: &Directions,
+    occluders: &[[Vec3; 3]],
+    bvh: &Bvh,
+) {
+    let brute = skylit_visibility::oracle::Packed::new(occluders);
+    let mut shown = 0;
+    for i in 0..exact.len() {
+        if exact[i].visible == got[i].visible || shown >= 8 {
+            continue;
+        }
+        for (j, d) in set.dirs().iter().enumerate() {
+            if d.dot(normals[i]) <= 0.0 {
+                continue;
+            }
+            let one = DirectionalJob {
+                triangles: occluders,
+                origins: &origins[i..=i],
+                normals: &normals[i..=i],
+                dirs: &set.dirs()[j..=j],
+                weights: &set.weights()[j..=j],
+                t_max: f32::INFINITY,
+            };
+            let mut s = [PointSums::default()];
+            ParallelProjection.accumulate(&one, &mut s);
+            let b = !bvh.occluded(origins[i], *d, f32::INFINITY);
+            let o = !brute.occluded(origins[i], *d, f32::INFINITY);
+            if (s[0].visible == 1) != b {
+                let hit =
+                    skylit_visibility::oracle::intersect(occluders, origins[i], *d, f32::INFINITY);
+                println!(
+                    "tie: point {i} {} n {} dir {j} {d}: bvh lit {b}, oracle lit {o}, parallel lit {}; nearest hit {hit:?}",
+                    origins[i], normals[i], s[0].visible == 1
+                );
+                if let Some((_, t)) = hit {
+                    println!("     triangle {:?}", occluders[t as usize]);
+                }
+                shown += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! The per-texel bake with a per-direction visibility backend
+//! ([`skylit_visibility::directional::DirectionalBackend`]: the paper's
+//! parallel projection, exact or as depth images, or the BVH answering the
+//! same question ray by ray).
+//!
+//! Such a backend answers one global direction set for many points at
+//! once, so the bake gathers the sample points first, in batches of at most
+//! `batch_points`, and hands each batch to the backend. Charts go in the
+//! Morton order of their centres, so a batch covers a compact part of the
+//! scene (small depth images, few triangles over the points); a chart with
+//! more samples than a batch is split between texels. The sums become
+//! estimates with the same formula as [`crate::ao::AoEngine`] with that set
+//! ([`crate::ao::estimate_from_sums`]), texels with the same mean as the ray
+//! path, and the pages are written and dilated by the same code. With
+//! [`skylit_visibility::directional::BvhDirectional`] the pages are
+//! bit-identical to [`crate::lightmap::bake_lightmaps`] with an engine for
+//! `DirectionSet::Global` of the same set.
+//!
+//! Memory: a batch holds 76 bytes per sample point (position and normal,
+//! job origin and normal, sums) plus its texel list, and the backend's own
+//! working set for that many points; nothing grows with the bake's size
+//! except the pages themselves.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+use skylit_atlas::{Atlas, TexelRef};
+use skylit_scene::Scene;
+use skylit_sky::Directions;
+use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, PointSums};
+use skylit_visibility::offset_ray_origin;
+
+use crate::ao::{estimate_from_sums, global_denominators, morton_order, Estimate, NO_ESTIMATE};
+use crate::lightmap::{
+    dilate_pages, empty_pages, put_texel, texel_value, LightMapStats, LightMaps, OpenSky,
+};
+
+/// Default sample points per batch: about 150 MB for the batch and a
+/// comparable working set per backend thread.
+pub const DEFAULT_BATCH_POINTS: usize = 2_000_000;
+
+/// How a per-direction texel bake runs.
+#[derive(Clone, Copy)]
+pub struct DirectionalBake<'a> {
+    /// The visibility backend.
+    pub backend: &'a dyn DirectionalBackend,
+    /// The occluding triangles ([`Scene::triangle_corners`]; a BVH backend
+    /// must have been built over the same ones).
+    pub occluders: &'a [[Vec3; 3]],
+    /// The global direction set (with its sky weights).
+    pub directions: &'a Directions,
+    /// Occluders farther than this (metres) are ignored; `None`: any.
+    pub max_distance: Option<f32>,
+    /// Sample points per batch (at least one texel's worth).
+    pub batch_points: usize,
+}
+
+/// Sample points of whole texels, waiting for the backend.
+#[derive(Default)]
+struct Batch {
+    /// Texel and its first sample in `points`.
+    texels: Vec<(TexelRef, u32)>,
+    /// Position and normal of each sample, as the atlas gave them.
+    points: Vec<(Vec3, Vec3)>,
+}
+
+impl Batch {
+    fn clear(&mut self) {
+        self.texels.clear();
+        self.points.clear();
+    }
+}
+
+/// Bakes every covered texel of `atlas` with `bake`'s backend and
+/// direction set. Every sample point of a texel sees the whole set (as the
+/// ray path with a global set does). With `relative`, each sample's A is
+/// divided by its open-sky value. `progress` gets the texels done so far.
+pub fn bake_lightmaps_directional(
+    scene: &Scene,
+    atlas: &Atlas,
+    bake: &DirectionalBake<'_>,
+    relative: Option<&OpenSky>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> LightMaps {
+    let start = Instant::now();
+    let den = global_denominators(bake.directions);
+    let spt = atlas.options.samples_per_texel.max(1) as usize;
+    let batch_points = bake.batch_points.max(spt);
+    let mut pages = empty_pages(atlas);
+    let mut stats = LightMapStats::default();
+    let done = AtomicU64::new(0);
+
+    // charts in the Morton order of their centres
+    let order = chart_order(scene, atlas);
+
+    // gather whole texels into batches; bake each batch when full
+    let mut batch = Batch::default();
+    let mut window: Vec<u32> = Vec::new();
+    let mut window_points = 0usize;
+    let flush = |batch: &mut Batch, pages: &mut Vec<_>, stats: &mut LightMapStats| {
+        for t in bake_batch(batch, bake, &den, relative, stats) {
+            put_texel(pages, t);
+        }
+        let n = batch.texels.len() as u64;
+        progress(done.fetch_add(n, Ordering::Relaxed) + n);
+        batch.clear();
+    };
+    for (k, &chart) in order.iter().enumerate() {
+        let points = atlas.charts[chart as usize].covered_texels as usize * spt;
+        window.push(chart);
+        window_points += points;
+        let last = k + 1 == order.len();
+        let next = order.get(k + 1).map_or(0, |&c| {
+            atlas.charts[c as usize].covered_texels as usize * spt
+        });
+        if !last && window_points + next <= batch_points {
+            continue;
+        }
+        if window.len() == 1 && window_points > batch_points {
+            // one large chart: streamed texel by texel
+            atlas.for_each_texel(scene, chart, |texel, samples| {
+                if batch.points.len() + samples.len() > batch_points {
+                    flush(&mut batch, &mut pages, &mut stats);
+                }
+                batch.texels.push((texel, batch.points.len() as u32));
+                batch.points.extend(samples.iter().map(|s| (s.p, s.n)));
+            });
+        } else {
+            // small charts gathered in parallel
+            let gathered: Vec<Batch> = window
+                .par_iter()
+                .map(|&c| {
+                    let mut b = Batch::default();
+                    atlas.for_each_texel(scene, c, |texel, samples| {
+                        b.texels.push((texel, b.points.len() as u32));
+                        b.points.extend(samples.iter().map(|s| (s.p, s.n)));
+                    });
+                    b
+                })
+                .collect();
+            for b in gathered {
+                if !batch.points.is_empty() && batch.points.len() + b.points.len() > batch_points {
+                    flush(&mut batch, &mut pages, &mut stats);
+                }
+                let base = batch.points.len() as u32;
+                batch
+                    .texels
+                    .extend(b.texels.iter().map(|&(t, first)| (t, base + first)));
+                batch.points.extend(b.points);
+            }
+        }
+        window.clear();
+        window_points = 0;
+    }
+    if !batch.texels.is_empty() {
+        flush(&mut batch, &mut pages, &mut stats);
+    }
+
+    // dilate into gutters and empty space
+    dilate_pages(scene, atlas, &mut pages);
+    stats.seconds = start.elapsed().as_secs_f64();
+    LightMaps { pages, stats }
+}
+
+/// Chart indices sorted by the Morton code of their first triangle's centre.
+fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
+    let centres: Vec<(Vec3, Vec3)> = atlas
+        .charts
+        .iter()
+        .map(|c| {
+            let centre = c.triangles.first().map_or(Vec3::ZERO, |&t| {
+                let p = scene.triangles[t as usize].p;
+                (p[0] + p[1] + p[2]) / 3.0
+            });
+            (centre, Vec3::Z)
+        })
+        .collect();
+    morton_order(&centres)
+}
+
+/// Runs the backend on one batch; returns its texels' values.
+fn bake_batch(
+    batch: &Batch,
+    bake: &DirectionalBake<'_>,
+    den: &[f32; skylit_visibility::directional::SUBSETS],
+    relative: Option<&OpenSky>,
+    stats: &mut LightMapStats,
+) -> Vec<(TexelRef, f32, f32)> {
+    // the job: offset origins and unit normals of the points that are points
+    let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
+    for &(p, n) in &batch.points {
+        let n = n.normalize_or_zero();
+        if !p.is_finite() || n == Vec3::ZERO {
+            slot.push(u32::MAX);
+            continue;
+        }
+        slot.push(origins.len() as u32);
+        origins.push(offset_ray_origin(p, n));
+        normals.push(n);
+    }
+    let set = bake.directions;
+    let job = DirectionalJob {
+        triangles: bake.occluders,
+        origins: &origins,
+        normals: &normals,
+        dirs: set.dirs(),
+        weights: set.weights(),
+        t_max: bake.max_distance.unwrap_or(f32::INFINITY),
+    };
+    let mut sums = vec![PointSums::default(); origins.len()];
+    let s = bake.backend.accumulate(&job, &mut sums);
+    stats.rays += s.pairs;
+    stats.trace.merge(s.trace);
+    stats.samples += batch.points.len() as u64;
+    stats.texels += batch.texels.len() as u64;
+
+    // estimates, then texels
+    let estimates: Vec<Estimate> = slot
+        .par_iter()
+        .map(|&k| {
+            if k == u32::MAX {
+                return NO_ESTIMATE;
+            }
+            let n = normals[k as usize];
+            let traced = set.dirs().iter().filter(|d| d.dot(n) > 0.0).count() as u32;
+            estimate_from_sums(&sums[k as usize], den, set.len(), traced)
+        })
+        .collect();
+    let end = batch.points.len() as u32;
+    (0..batch.texels.len())
+        .into_par_iter()
+        .map(|t| {
+            let (texel, first) = batch.texels[t];
+            let last = batch.texels.get(t + 1).map_or(end, |x| x.1);
+            let samples =
+                (first..last).map(|i| (estimates[i as usize], batch.points[i as usize].1));
+            let (value, se) = texel_value(samples, relative);
+            (texel, value, se)
+        })
+        .collect()
+}
