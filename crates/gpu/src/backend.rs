@@ -2,11 +2,13 @@
 //!
 //! One `accumulate` call runs these steps:
 //!
-//! 1. recentre: triangles and points move by the centre of their common
-//!    bounding box (f32 keeps its precision near the origin);
-//! 2. images: each direction gets its depth image ([`grid::image_for`]),
-//!    cut into tiles no larger than the device's texture limit; the tiles
-//!    of all directions, in direction order, are the *views*;
+//! 1. the rule: the job's [`DepthMapParams`] (the ones set, else automatic),
+//!    exactly as the CPU depth-map backend uses them; coordinates stay in
+//!    the local frame, as there;
+//! 2. images: each direction's image covers the projection of the points'
+//!    bounding box, cut into tiles of the CPU rule's grid no larger than
+//!    the device's 2D texture limit; the tiles of all directions, in
+//!    direction order, are the *views*;
 //! 3. upload: triangle vertices (split where a buffer would exceed the
 //!    device's limit) and the points in batches (storage binding size and
 //!    dispatch size limits), each batch with its own sums;
@@ -15,8 +17,12 @@
 //!    compute dispatch per batch tests each point against all views of the
 //!    chunk and adds the free ones to its sums;
 //! 5. read back every batch's sums once and add them to the caller's.
+//!
+//! `t_max` is not honoured, as in the CPU depth-map backend (an image keeps
+//! only the surface nearest the sky, not its distance).
 
 use glam::Vec3;
+use skylit_visibility::depthmap::{extent_m, DepthMapParams};
 use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, DirectionalStats};
 use skylit_visibility::directional::{PointSums, SUBSETS};
 use wgpu::util::DeviceExt;
@@ -37,8 +43,9 @@ const TILE_EDGE_MAX: u32 = 4096;
 const WORKGROUP: u32 = 64;
 /// Bytes per point in the largest per-point buffer (two `vec4<f32>` sums).
 const POINT_BYTES: u64 = 32;
-/// Default depth texel edge (m) until the caller sets one.
-pub const DEFAULT_TEXEL_M: f32 = 0.25;
+/// Bake texel size (m) of the automatic rule when no [`DepthMapParams`]
+/// are set: the example city's default texel size is about this.
+pub const DEFAULT_TEXEL_M: f32 = 0.5;
 
 /// The depth-image visibility backend on a GPU (or a software Vulkan
 /// driver): per direction an orthographic depth image of the triangles,
@@ -52,14 +59,14 @@ pub struct GpuDepthMaps {
     test_pipeline: wgpu::ComputePipeline,
     depth_layout: wgpu::BindGroupLayout,
     test_layout: wgpu::BindGroupLayout,
-    texel_m: f32,
+    params: Option<DepthMapParams>,
 }
 
 impl std::fmt::Debug for GpuDepthMaps {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GpuDepthMaps")
             .field("adapter", &self.adapter_info())
-            .field("texel_m", &self.texel_m)
+            .field("params", &self.params)
             .finish()
     }
 }
@@ -205,14 +212,29 @@ impl GpuDepthMaps {
             test_pipeline,
             depth_layout,
             test_layout,
-            texel_m: DEFAULT_TEXEL_M,
+            params: None,
         })
     }
 
-    /// The same backend with depth texels of `texel_m` metres.
-    pub fn with_texel_m(mut self, texel_m: f32) -> GpuDepthMaps {
-        self.texel_m = texel_m;
+    /// The same backend with the CPU depth-map backend's rule `params`
+    /// (give it the same [`DepthMapParams`] as
+    /// [`DepthMaps`](skylit_visibility::depthmap::DepthMaps) to get the same
+    /// images). Without it each job gets
+    /// `DepthMapParams::auto(DEFAULT_TEXEL_M, extent of its triangles)`.
+    pub fn with_params(mut self, params: DepthMapParams) -> GpuDepthMaps {
+        self.params = Some(params);
         self
+    }
+
+    /// Sets the rule, as [`GpuDepthMaps::with_params`] does.
+    pub fn set_params(&mut self, params: DepthMapParams) {
+        self.params = Some(params);
+    }
+
+    /// The rule for `job`: the one set, else the automatic one.
+    pub fn params_for(&self, job: &DirectionalJob<'_>) -> DepthMapParams {
+        self.params
+            .unwrap_or_else(|| DepthMapParams::auto(DEFAULT_TEXEL_M, extent_m(job.triangles)))
     }
 
     /// The adapter in use: name, backend, device type and driver, e.g.
@@ -248,43 +270,45 @@ impl DirectionalBackend for GpuDepthMaps {
         }
         let device = &self.ctx.device;
         let limits = &self.ctx.limits;
+        let params = self.params_for(job);
 
-        // recentre on the bounding box of triangles and points
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for p in job.triangles.iter().flatten().chain(job.origins) {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
-        let centre = (lo + hi) * 0.5;
-        let (lo, hi) = (lo - centre, hi - centre);
+        // the boxes of the points and of everything (finite values only,
+        // as the CPU backend skips the rest)
+        let finite_box = |it: &mut dyn Iterator<Item = Vec3>| {
+            it.filter(|p| p.is_finite()).fold(
+                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(p), hi.max(p)),
+            )
+        };
+        let points_box = finite_box(&mut job.origins.iter().copied());
+        let tris_box = finite_box(&mut job.triangles.iter().flatten().copied());
+        let all_box = (points_box.0.min(tris_box.0), points_box.1.max(tris_box.1));
 
         // images, tiles and views, in direction order
         let edge = limits.max_texture_dimension_2d.min(TILE_EDGE_MAX);
-        let bias = grid::bias_for(self.texel_m);
         let mut views = Vec::new();
         let (mut tile_w, mut tile_h) = (1, 1);
-        for (j, (&d, &w)) in job.dirs.iter().zip(job.weights).enumerate() {
-            let image = grid::image_for(d, lo, hi, self.texel_m);
-            for tile in grid::tiles(&image, edge) {
-                tile_w = tile_w.max(tile.width);
-                tile_h = tile_h.max(tile.height);
-                views.push((
-                    ViewUniform::new(&image, tile, j, w, bias, job.t_max),
-                    tile,
-                ));
+        if points_box.0.x <= points_box.1.x {
+            for (j, (&d, &w)) in job.dirs.iter().zip(job.weights).enumerate() {
+                for (uniform, tile) in grid::views_of(&params, edge, j, d, w, points_box, all_box) {
+                    tile_w = tile_w.max(tile.width);
+                    tile_h = tile_h.max(tile.height);
+                    views.push((uniform, tile));
+                }
             }
         }
-        let layer_bytes = tile_w as u64 * tile_h as u64 * 4;
+        let layer_bytes = u64::from(tile_w) * u64::from(tile_h) * 4;
         let layers = (LAYER_BUDGET_BYTES / layer_bytes)
             .clamp(1, MAX_VIEWS as u64)
-            .min(limits.max_texture_array_layers as u64) as u32;
+            .min(u64::from(limits.max_texture_array_layers)) as u32;
 
         // upload the triangles, split at the buffer size limit
         let vertices: Vec<[f32; 3]> = job
             .triangles
             .iter()
+            .filter(|t| t.iter().all(|c| c.is_finite()))
             .flatten()
-            .map(|p| (*p - centre).to_array())
+            .map(|p| p.to_array())
             .collect();
         let per_buffer = ((limits.max_buffer_size / 36) * 3).max(3) as usize;
         let vertex_buffers: Vec<(wgpu::Buffer, u32)> = vertices
@@ -362,7 +386,7 @@ impl DirectionalBackend for GpuDepthMaps {
             .step_by(batch_points)
             .map(|start| {
                 let end = job.origins.len().min(start + batch_points);
-                self.upload_batch(job, start..end, centre, &views_buffer, &chunk_buffer, &array_view)
+                self.upload_batch(job, start..end, &views_buffer, &chunk_buffer, &array_view)
             })
             .collect();
 
@@ -432,12 +456,11 @@ impl DirectionalBackend for GpuDepthMaps {
 }
 
 impl GpuDepthMaps {
-    /// Uploads points `range` of `job` (recentred) with zeroed sums.
+    /// Uploads points `range` of `job` with zeroed sums.
     fn upload_batch(
         &self,
         job: &DirectionalJob<'_>,
         range: std::ops::Range<usize>,
-        centre: Vec3,
         views: &wgpu::Buffer,
         chunk: &wgpu::Buffer,
         depth: &wgpu::TextureView,
@@ -446,7 +469,7 @@ impl GpuDepthMaps {
         let points = range.len();
         let origins: Vec<[f32; 4]> = job.origins[range.clone()]
             .iter()
-            .map(|p| (*p - centre).extend(1.0).to_array())
+            .map(|p| p.extend(1.0).to_array())
             .collect();
         let normals: Vec<[f32; 4]> = job.normals[range]
             .iter()
@@ -459,8 +482,16 @@ impl GpuDepthMaps {
                 usage: wgpu::BufferUsages::STORAGE | extra,
             })
         };
-        let origins = storage("origins", bytemuck::cast_slice(&origins), wgpu::BufferUsages::empty());
-        let normals = storage("normals", bytemuck::cast_slice(&normals), wgpu::BufferUsages::empty());
+        let origins = storage(
+            "origins",
+            bytemuck::cast_slice(&origins),
+            wgpu::BufferUsages::empty(),
+        );
+        let normals = storage(
+            "normals",
+            bytemuck::cast_slice(&normals),
+            wgpu::BufferUsages::empty(),
+        );
         let sums = storage(
             "sums",
             bytemuck::cast_slice(&vec![0.0f32; points * SUBSETS]),
@@ -535,8 +566,9 @@ impl GpuDepthMaps {
         device
             .poll(wgpu::PollType::wait_indefinitely())
             .expect("GPU work finishes");
-        let sums_out = bytemuck::cast_slice::<u8, f32>(&sums.slice(..).get_mapped_range().expect("mapped"))
-            .to_vec();
+        let sums_out =
+            bytemuck::cast_slice::<u8, f32>(&sums.slice(..).get_mapped_range().expect("mapped"))
+                .to_vec();
         let counts_out =
             bytemuck::cast_slice::<u8, u32>(&counts.slice(..).get_mapped_range().expect("mapped"))
                 .to_vec();

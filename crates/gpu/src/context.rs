@@ -27,10 +27,9 @@ impl Context {
         let instance = wgpu::Instance::new(desc);
 
         // high performance first, then anything (software adapters included)
-        let mut adapter = match wgpu::util::initialize_adapter_from_env(&instance, None).await {
-            Ok(adapter) => Some(adapter),
-            Err(_) => None,
-        };
+        let mut adapter = wgpu::util::initialize_adapter_from_env(&instance, None)
+            .await
+            .ok();
         if adapter.is_none() {
             adapter = instance
                 .request_adapter(&wgpu::RequestAdapterOptions {

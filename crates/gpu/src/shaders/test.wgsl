@@ -1,7 +1,7 @@
 // Tests every sample point against the chunk's depth images and adds the
 // free directions to the point's sums. One invocation owns one point and
 // loops over the views in direction order, so the float sums are added in
-// the same order on every run (no atomics).
+// the same order on every run (no atomics), and in the CPU backends' order.
 
 // x: views in this chunk
 @group(0) @binding(1) var<uniform> chunk: vec4<u32>;
@@ -27,26 +27,28 @@ fn test(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < chunk.x; k++) {
         let view = views[k];
         let cos = dot(view.d.xyz, n);
-        if (cos <= 0.0) {
+        if (!(cos > 0.0)) {
             continue;
         }
-        // the image texel the point falls in, then the tile's: integer
-        // texel indices, so that a direction's tiles take each point once
-        let col = i32(floor((dot(o, view.u.xyz) - view.u.w) * view.depth.x)) - i32(view.tile.x);
-        let row = i32(floor((dot(o, view.v.xyz) - view.v.w) * view.depth.x)) - i32(view.tile.y);
-        if (col < 0 || row < 0 || col >= i32(view.tile.z) || row >= i32(view.tile.w)) {
+        c.y += view.index.y;
+        // the pixel of the global grid, then the tile's: each direction's
+        // tiles take each point once
+        let pixel_m = view.u.w;
+        let col = i32(floor(dot(o, view.u.xyz) / pixel_m)) - view.tile.x;
+        let row = i32(floor(dot(o, view.v.xyz) / pixel_m)) - view.tile.y;
+        if (col < 0 || row < 0 || col >= view.tile.z || row >= view.tile.w) {
             continue;
         }
-        c.y += 1u;
+        // the bias of DepthMapParams::bias_m
+        let cc = clamp(cos, 1e-6, 1.0);
+        let slope = min(sqrt(max(1.0 - cc * cc, 0.0)) / cc, view.bias.z);
+        let s_biased = dot(o, view.d.xyz) + pixel_m * (view.bias.x + view.bias.y * slope);
         let z = textureLoad(depth, vec2<i32>(col, row), i32(k), 0);
-        let s_p = dot(o, view.d.xyz);
-        let s_occ = view.d.w - z * view.depth.y;
-        let slope = min(sqrt(max(1.0 - cos * cos, 0.0)) / cos, view.bias.z);
-        let bias = view.bias.x + view.bias.y * slope;
-        let free = z >= 1.0 || s_occ <= s_p + bias || s_occ - s_p >= view.bias.w;
-        if (free) {
+        // z = 1: nothing drawn there (depth -inf)
+        let lit = z >= 1.0 || view.d.w - z * view.depth.x <= s_biased;
+        if (lit) {
             c.x += 1u;
-            let w = view.depth.z * cos;
+            let w = view.depth.y * cos;
             let slot = view.index.x % 8u;
             if (slot < 4u) {
                 lo[slot] += w;

@@ -1,21 +1,24 @@
-// One depth image tile of one direction (the Rust side is `grid::ViewUniform`).
-// The image plane has axes u (columns) and v (rows); depth s = p . d grows
-// towards the sky, and the image keeps the largest s per texel.
+// One tile of one direction's depth image (the Rust side is
+// `grid::ViewUniform`). The rule is the CPU depth-map backend's
+// (`skylit_visibility::depthmap`): a point p projects to x = p.u, y = p.v
+// and depth s = p.d (towards the sky); pixel (i, j) covers
+// [i a, (i+1) a) x [j a, (j+1) a), a = pixel_m; the image keeps the
+// largest s per pixel.
 struct View {
-    // xyz: the image's column axis (unit); w: u of the image's first column edge (m)
+    // xyz: the image's column axis u (unit); w: pixel_m (m)
     u: vec4<f32>,
-    // xyz: the image's row axis (unit); w: v of the image's first row edge (m)
+    // xyz: the image's row axis v (unit); w: unused
     v: vec4<f32>,
     // xyz: the direction towards the sky (unit); w: s_max, the near plane (m)
     d: vec4<f32>,
-    // x: texels per metre; y: s_max - s_min (m); z: the direction's weight
+    // x: s_max - s_min (m); y: the direction's weight; z, w: unused
     depth: vec4<f32>,
-    // x: bias constant (m); y: bias per unit tan(slope) (m); z: largest tan(slope);
-    // w: t_max (m)
+    // x: bias_px; y: slope_px; z: max_slope; w: unused
     bias: vec4<f32>,
-    // x, y: the tile's first column and row in the image; z, w: its size (texels)
-    tile: vec4<u32>,
-    // x: direction index; y, z, w: unused
+    // x, y: the tile's first column and row of the global pixel grid;
+    // z, w: its size in pixels
+    tile: vec4<i32>,
+    // x: direction index; y: 1 on the direction's first tile; z, w: unused
     index: vec4<u32>,
 }
 

@@ -1,0 +1,323 @@
+//! The GPU depth-map backend against the CPU one (same rule, same images):
+//! the analytic scenes, a slice of the example city, tiling and
+//! determinism. Runs on whatever adapter there is (lavapipe in CI); with no
+//! adapter at all each test prints a note and passes, unless
+//! `SKYLIT_REQUIRE_GPU` is set (scripts/test sets it, so CI fails when the
+//! software driver is missing).
+
+use glam::Vec3;
+use skylit_gpu::GpuDepthMaps;
+use skylit_scene::Scene;
+use skylit_sky::{Directions, Sky};
+use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
+use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, PointSums};
+use skylit_visibility::offset_ray_origin;
+
+/// The GPU backend, or `None` (with a note) where no adapter exists and
+/// none is required.
+fn gpu() -> Option<GpuDepthMaps> {
+    match GpuDepthMaps::new() {
+        Ok(gpu) => {
+            eprintln!("adapter: {}", gpu.adapter_info());
+            Some(gpu)
+        }
+        Err(e) if std::env::var_os("SKYLIT_REQUIRE_GPU").is_none() => {
+            eprintln!("skipped: {e} (set SKYLIT_REQUIRE_GPU=1 to make this a failure)");
+            None
+        }
+        Err(e) => panic!("SKYLIT_REQUIRE_GPU is set: {e}"),
+    }
+}
+
+/// Sample points: surface points and their unit normals.
+struct Points {
+    origins: Vec<Vec3>,
+    normals: Vec<Vec3>,
+}
+
+impl Points {
+    fn new(surface: impl IntoIterator<Item = (Vec3, Vec3)>) -> Points {
+        let (origins, normals) = surface
+            .into_iter()
+            .map(|(p, n)| (offset_ray_origin(p, n), n))
+            .unzip();
+        Points { origins, normals }
+    }
+}
+
+/// AO per point from both backends with the same rule.
+fn ao_both(
+    gpu: &mut GpuDepthMaps,
+    triangles: &[[Vec3; 3]],
+    points: &Points,
+    dirs: &Directions,
+    params: DepthMapParams,
+) -> (Vec<f32>, Vec<f32>) {
+    let job = DirectionalJob {
+        triangles,
+        origins: &points.origins,
+        normals: &points.normals,
+        dirs: dirs.dirs(),
+        weights: dirs.weights(),
+        t_max: f32::INFINITY,
+    };
+    let run = |backend: &dyn DirectionalBackend| {
+        let mut out = vec![PointSums::default(); points.origins.len()];
+        let stats = backend.accumulate(&job, &mut out);
+        let ao: Vec<f32> = out
+            .iter()
+            .map(|s| s.num.iter().sum::<f32>() / dirs.horizontal_sum())
+            .collect();
+        (ao, stats.pairs)
+    };
+    let (cpu, cpu_pairs) = run(&DepthMaps { params });
+    gpu.set_params(params);
+    let (on_gpu, gpu_pairs) = run(gpu);
+    assert_eq!(cpu_pairs, gpu_pairs, "both backends ask the same pairs");
+    (cpu, on_gpu)
+}
+
+mod analytic {
+    use super::*;
+    use skylit_scene::synthetic::{self, Probe, Site};
+
+    /// Every analytic scene with its probes, at one site.
+    fn scenes(site: &Site) -> Vec<(&'static str, Scene, Vec<Probe>)> {
+        vec![
+            (
+                "open ground",
+                site.open_ground(100.0),
+                synthetic::open_ground_probes(),
+            ),
+            (
+                "wall",
+                site.wall(200.0, 10.0, 0.5),
+                synthetic::wall_probes(10.0, 0.5),
+            ),
+            (
+                "canyon",
+                site.street_canyon(10.0, 10.0, 400.0),
+                synthetic::street_canyon_probes(10.0, 10.0),
+            ),
+            (
+                "well",
+                site.circular_well(5.0, 10.0, 64),
+                synthetic::circular_well_probes(5.0, 10.0),
+            ),
+            (
+                "courtyard",
+                site.square_courtyard(20.0, 10.0),
+                synthetic::square_courtyard_probes(20.0, 10.0),
+            ),
+        ]
+    }
+
+    fn check_site(site: &Site) {
+        let Some(mut gpu) = gpu() else { return };
+        let dirs = Directions::fibonacci(1024, Sky::Uniform).unwrap();
+        for (name, scene, probes) in scenes(site) {
+            let triangles = scene.triangle_corners();
+            let params = DepthMapParams::auto(0.25, extent_m(&triangles));
+            let points = Points::new(probes.iter().map(|p| (p.p, p.n)));
+            let (cpu, on_gpu) = ao_both(&mut gpu, &triangles, &points, &dirs, params);
+            for ((probe, c), g) in probes.iter().zip(&cpu).zip(&on_gpu) {
+                eprintln!(
+                    "{name}: {}: formula {:.4} cpu {c:.4} gpu {g:.4}",
+                    probe.name, probe.uniform
+                );
+                assert!(
+                    (c - g).abs() <= 0.01,
+                    "{name}: {}: cpu {c} gpu {g}",
+                    probe.name
+                );
+                assert!(
+                    (f64::from(*g) - probe.uniform).abs() <= 0.02,
+                    "{name}: {}: gpu {g}, formula {}",
+                    probe.name,
+                    probe.uniform
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn analytic_scenes_match_the_cpu_depth_maps_in_local_coordinates() {
+        check_site(&Site::local());
+    }
+
+    #[test]
+    fn analytic_scenes_match_the_cpu_depth_maps_in_utm_coordinates() {
+        check_site(&Site::utm());
+    }
+}
+
+mod city {
+    use super::*;
+
+    fn district() -> Option<Scene> {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/district.gml");
+        match skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default()) {
+            Ok((scene, _)) => Some(scene),
+            Err(e) => panic!("examples/district.gml: {e}"),
+        }
+    }
+
+    /// Points on every baked triangle: the centroid and two fixed
+    /// barycentric points, with the triangle's normal.
+    fn points_on(scene: &Scene) -> Points {
+        let mut surface = Vec::new();
+        for t in scene.triangles.iter().filter(|t| scene.is_baked(t)) {
+            let [a, b, c] = t.p;
+            let n = (b - a).cross(c - a);
+            if n.length() < 1e-6 {
+                continue;
+            }
+            let n = n.normalize();
+            for (wa, wb) in [(1.0 / 3.0, 1.0 / 3.0), (0.6, 0.25), (0.15, 0.7)] {
+                surface.push((a * wa + b * wb + c * (1.0 - wa - wb), n));
+            }
+        }
+        Points::new(surface)
+    }
+
+    #[test]
+    fn example_city_matches_the_cpu_depth_maps() {
+        let Some(mut gpu) = gpu() else { return };
+        let Some(scene) = district() else { return };
+        let triangles = scene.triangle_corners();
+        let points = points_on(&scene);
+        let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
+        let params = DepthMapParams::auto(0.5, extent_m(&triangles));
+        let (cpu, on_gpu) = ao_both(&mut gpu, &triangles, &points, &dirs, params);
+        let diffs: Vec<f32> = cpu
+            .iter()
+            .zip(&on_gpu)
+            .map(|(c, g)| (c - g).abs())
+            .collect();
+        let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+        let max = diffs.iter().copied().fold(0.0, f32::max);
+        let over = diffs.iter().filter(|d| **d > 0.01).count();
+        eprintln!(
+            "example city: {} points, mean |gpu - cpu| {mean:.5}, max {max:.4}, {over} over 0.01",
+            diffs.len()
+        );
+        assert!(mean <= 0.001, "mean difference {mean}");
+        // rasteriser ties (top-left rule, sub-pixel snapping) flip single
+        // directions of a few points
+        assert!(
+            over * 1000 <= diffs.len(),
+            "{over} of {} points differ by more than 0.01",
+            diffs.len()
+        );
+    }
+}
+
+mod backend {
+    use super::*;
+
+    /// A small city block: the courtyard scene with points on its floor.
+    fn block() -> (Vec<[Vec3; 3]>, Points) {
+        let scene = skylit_scene::synthetic::square_courtyard(20.0, 10.0);
+        let points = Points::new((0..400).map(|k| {
+            let (x, y) = ((k % 20) as f32 - 9.5, (k / 20) as f32 - 9.5);
+            (Vec3::new(x, y, 0.0), Vec3::Z)
+        }));
+        (scene.triangle_corners(), points)
+    }
+
+    fn sums(gpu: &GpuDepthMaps, triangles: &[[Vec3; 3]], points: &Points) -> Vec<PointSums> {
+        let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
+        let job = DirectionalJob {
+            triangles,
+            origins: &points.origins,
+            normals: &points.normals,
+            dirs: dirs.dirs(),
+            weights: dirs.weights(),
+            t_max: f32::INFINITY,
+        };
+        let mut out = vec![PointSums::default(); points.origins.len()];
+        gpu.accumulate(&job, &mut out);
+        out
+    }
+
+    #[test]
+    fn tiling_does_not_change_the_sums() {
+        let Some(mut gpu) = gpu() else { return };
+        let (triangles, points) = block();
+        let mut params = DepthMapParams::auto(0.25, extent_m(&triangles));
+        gpu.set_params(params);
+        let whole = sums(&gpu, &triangles, &points);
+        params.max_tile_px = 16;
+        gpu.set_params(params);
+        let tiled = sums(&gpu, &triangles, &points);
+        // the same pixels; only rasteriser ties at tile-local sub-pixel
+        // snapping and clipping may flip single directions
+        let flipped: u32 = whole
+            .iter()
+            .zip(&tiled)
+            .map(|(a, b)| a.visible.abs_diff(b.visible))
+            .sum();
+        let pairs: u32 = whole.iter().map(|s| s.visible).sum();
+        eprintln!("tiling: {flipped} of {pairs} free pairs differ");
+        assert!(
+            flipped * 1000 <= pairs,
+            "{flipped} of {pairs} free pairs differ"
+        );
+        assert!(whole.iter().any(|s| s.visible > 0 && s.visible < 256));
+    }
+
+    #[test]
+    fn same_job_gives_bit_identical_sums() {
+        let Some(gpu) = gpu() else { return };
+        let (triangles, points) = block();
+        assert_eq!(
+            sums(&gpu, &triangles, &points),
+            sums(&gpu, &triangles, &points)
+        );
+    }
+
+    #[test]
+    fn sums_are_added_to_what_the_caller_has() {
+        let Some(gpu) = gpu() else { return };
+        let (triangles, points) = block();
+        let once = sums(&gpu, &triangles, &points);
+        let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
+        let job = DirectionalJob {
+            triangles: &triangles,
+            origins: &points.origins,
+            normals: &points.normals,
+            dirs: dirs.dirs(),
+            weights: dirs.weights(),
+            t_max: f32::INFINITY,
+        };
+        let mut twice = once.clone();
+        gpu.accumulate(&job, &mut twice);
+        for (a, b) in once.iter().zip(&twice) {
+            assert_eq!(b.visible, 2 * a.visible);
+        }
+    }
+
+    #[test]
+    fn an_empty_job_changes_nothing() {
+        let Some(gpu) = gpu() else { return };
+        let job = DirectionalJob {
+            triangles: &[],
+            origins: &[],
+            normals: &[],
+            dirs: &[Vec3::Z],
+            weights: &[1.0],
+            t_max: f32::INFINITY,
+        };
+        assert_eq!(gpu.accumulate(&job, &mut []).pairs, 0);
+        // no triangles: everything in front of its surface is free
+        let origins = [Vec3::ZERO];
+        let job = DirectionalJob {
+            origins: &origins,
+            normals: &[Vec3::Z],
+            ..job
+        };
+        let mut out = [PointSums::default()];
+        assert_eq!(gpu.accumulate(&job, &mut out).pairs, 1);
+        assert_eq!(out[0].visible, 1);
+    }
+}
