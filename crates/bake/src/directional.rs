@@ -29,7 +29,9 @@ use rayon::prelude::*;
 use skylit_atlas::{Atlas, TexelRef};
 use skylit_scene::Scene;
 use skylit_sky::Directions;
-use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, PointSums};
+use skylit_visibility::directional::{
+    DirectionalBackend, DirectionalJob, DirectionalStats, PointSums, SUBSETS,
+};
 use skylit_visibility::offset_ray_origin;
 
 use crate::ao::{estimate_from_sums, global_denominators, morton_order, Estimate, NO_ESTIMATE};
@@ -184,13 +186,59 @@ fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
 fn bake_batch(
     batch: &Batch,
     bake: &DirectionalBake<'_>,
-    den: &[f32; skylit_visibility::directional::SUBSETS],
+    den: &[f32; SUBSETS],
     relative: Option<&OpenSky>,
     stats: &mut LightMapStats,
 ) -> Vec<(TexelRef, f32, f32)> {
+    let (estimates, s) = estimate_with(bake, den, &batch.points);
+    stats.rays += s.pairs;
+    stats.trace.merge(s.trace);
+    stats.samples += batch.points.len() as u64;
+    stats.texels += batch.texels.len() as u64;
+    let end = batch.points.len() as u32;
+    (0..batch.texels.len())
+        .into_par_iter()
+        .map(|t| {
+            let (texel, first) = batch.texels[t];
+            let last = batch.texels.get(t + 1).map_or(end, |x| x.1);
+            let samples =
+                (first..last).map(|i| (estimates[i as usize], batch.points[i as usize].1));
+            let (value, se) = texel_value(samples, relative);
+            (texel, value, se)
+        })
+        .collect()
+}
+
+/// AO of surface points `(p, n)` (normals need not be unit) with `bake`'s
+/// backend and direction set, in batches of `bake.batch_points`: the
+/// per-direction counterpart of [`crate::ao::AoEngine::estimate_many`]
+/// (same values as it with that global set, for exact backends). Points
+/// that cannot be estimated get NaN.
+pub fn estimate_points(
+    bake: &DirectionalBake<'_>,
+    points: &[(Vec3, Vec3)],
+) -> (Vec<Estimate>, DirectionalStats) {
+    let den = global_denominators(bake.directions);
+    let mut out = Vec::with_capacity(points.len());
+    let mut stats = DirectionalStats::default();
+    for chunk in points.chunks(bake.batch_points.max(1)) {
+        let (e, s) = estimate_with(bake, &den, chunk);
+        out.extend(e);
+        stats.pairs += s.pairs;
+        stats.trace.merge(s.trace);
+    }
+    (out, stats)
+}
+
+/// One batch of points through the backend, then the estimator.
+fn estimate_with(
+    bake: &DirectionalBake<'_>,
+    den: &[f32; SUBSETS],
+    points: &[(Vec3, Vec3)],
+) -> (Vec<Estimate>, DirectionalStats) {
     // the job: offset origins and unit normals of the points that are points
     let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
-    for &(p, n) in &batch.points {
+    for &(p, n) in points {
         let n = n.normalize_or_zero();
         if !p.is_finite() || n == Vec3::ZERO {
             slot.push(u32::MAX);
@@ -210,14 +258,10 @@ fn bake_batch(
         t_max: bake.max_distance.unwrap_or(f32::INFINITY),
     };
     let mut sums = vec![PointSums::default(); origins.len()];
-    let s = bake.backend.accumulate(&job, &mut sums);
-    stats.rays += s.pairs;
-    stats.trace.merge(s.trace);
-    stats.samples += batch.points.len() as u64;
-    stats.texels += batch.texels.len() as u64;
+    let stats = bake.backend.accumulate(&job, &mut sums);
 
-    // estimates, then texels
-    let estimates: Vec<Estimate> = slot
+    // the estimator's formula, point by point
+    let estimates = slot
         .par_iter()
         .map(|&k| {
             if k == u32::MAX {
@@ -228,16 +272,5 @@ fn bake_batch(
             estimate_from_sums(&sums[k as usize], den, set.len(), traced)
         })
         .collect();
-    let end = batch.points.len() as u32;
-    (0..batch.texels.len())
-        .into_par_iter()
-        .map(|t| {
-            let (texel, first) = batch.texels[t];
-            let last = batch.texels.get(t + 1).map_or(end, |x| x.1);
-            let samples =
-                (first..last).map(|i| (estimates[i as usize], batch.points[i as usize].1));
-            let (value, se) = texel_value(samples, relative);
-            (texel, value, se)
-        })
-        .collect()
+    (estimates, stats)
 }

@@ -497,3 +497,273 @@ mod determinism {
         }
     }
 }
+
+/// The per-direction backends in the bake: the analytic references on
+/// every backend, the texel bake identical to the ray path for exact
+/// backends, and the depth images close to exact on the bench city.
+mod directional_backends {
+    use glam::Vec3;
+    use skylit_atlas::{Atlas, AtlasOptions};
+    use skylit_bake::ao::{morton_order, AoEngine, AoSettings};
+    use skylit_bake::directional::{bake_lightmaps_directional, estimate_points, DirectionalBake};
+    use skylit_bake::lightmap::bake_lightmaps;
+    use skylit_scene::synthetic::{self, Probe, Site};
+    use skylit_scene::Scene;
+    use skylit_sky::{DirectionSet, Directions, Sky};
+    use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
+    use skylit_visibility::directional::{BvhDirectional, DirectionalBackend};
+    use skylit_visibility::parallel::ParallelProjection;
+    use skylit_visibility::Bvh;
+
+    /// The texel size the depth images are sized for in the analytic
+    /// checks (about the bench city's automatic texel, 0.56 m).
+    const TEXEL_M: f32 = 0.5;
+
+    /// Points per probe for the depth images (see the analytic test).
+    const JITTERED: usize = 16;
+
+    /// The analytic scenes of `DESIGN.md` with their probes.
+    fn scenes(site: &Site) -> Vec<(&'static str, Scene, Vec<Probe>)> {
+        vec![
+            (
+                "open ground",
+                site.open_ground(200.0),
+                synthetic::open_ground_probes(),
+            ),
+            (
+                "wall",
+                site.wall(20.0, 10.0, 4.0),
+                synthetic::wall_probes(10.0, 4.0),
+            ),
+            (
+                "street canyon",
+                site.street_canyon(10.0, 10.0, 400.0),
+                synthetic::street_canyon_probes(10.0, 10.0),
+            ),
+            (
+                "circular well",
+                site.circular_well(5.0, 10.0, 64),
+                synthetic::circular_well_probes(5.0, 10.0),
+            ),
+            (
+                "square courtyard",
+                site.square_courtyard(20.0, 10.0),
+                synthetic::square_courtyard_probes(20.0, 10.0),
+            ),
+        ]
+    }
+
+    #[test]
+    fn analytic_scenes_pass_on_every_backend() {
+        let set = Directions::fibonacci(1024, Sky::Uniform).unwrap();
+        for site in [Site::local(), Site::utm()] {
+            for (name, scene, probes) in scenes(&site) {
+                let occluders = scene.triangle_corners();
+                let bvh = Bvh::build(&occluders);
+                let bvh_backend = BvhDirectional { bvh: &bvh };
+                let depth = DepthMaps {
+                    params: DepthMapParams::auto(TEXEL_M, extent_m(&occluders)),
+                };
+                let backends: [(&dyn DirectionalBackend, f64); 3] = [
+                    (&bvh_backend, 0.01),
+                    (&ParallelProjection, 0.01),
+                    (&depth, 0.02),
+                ];
+                // each probe, and copies of it spread over one depth pixel
+                // in its tangent plane: a depth image's answer depends on
+                // where in its pixel a point falls, so its error is a mean
+                // over pixel phase, as over a light map's texels
+                let points: Vec<(Vec3, Vec3)> = probes
+                    .iter()
+                    .flat_map(|p| {
+                        let (t, b) = skylit_sky::tangent_frame(p.n);
+                        (0..JITTERED).map(move |k| {
+                            let a = k as f32 * 2.399_963;
+                            let r = TEXEL_M / 2.0 * ((k as f32 + 0.5) / JITTERED as f32).sqrt();
+                            let q = if k == 0 {
+                                p.p
+                            } else {
+                                p.p + t * (r * a.cos()) + b * (r * a.sin())
+                            };
+                            (q, p.n)
+                        })
+                    })
+                    .collect();
+                for (backend, tolerance) in backends {
+                    let bake = DirectionalBake {
+                        backend,
+                        occluders: &occluders,
+                        directions: &set,
+                        max_distance: None,
+                        batch_points: 1000,
+                    };
+                    let (estimates, _) = estimate_points(&bake, &points);
+                    for (probe, e) in probes.iter().zip(estimates.chunks(JITTERED)) {
+                        // exact backends at the probe itself, depth maps on the mean
+                        let value = if backend.name() == "depth-maps" {
+                            e.iter().map(|e| f64::from(e.value)).sum::<f64>() / JITTERED as f64
+                        } else {
+                            f64::from(e[0].value)
+                        };
+                        let error = (value - probe.uniform).abs();
+                        assert!(
+                            error <= tolerance,
+                            "{name} {} {:?} on {}: {value} vs {}",
+                            probe.name,
+                            site.crs,
+                            backend.name(),
+                            probe.uniform
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn exact_backends_bake_the_same_pages_as_the_ray_path() {
+        let scene = Site::utm().street_canyon(10.0, 12.0, 60.0);
+        let atlas = Atlas::build(
+            &scene,
+            &AtlasOptions {
+                texel_size_m: Some(1.0),
+                page_size: 256,
+                ..AtlasOptions::default()
+            },
+        )
+        .unwrap();
+        let occluders = scene.triangle_corners();
+        let settings = AoSettings {
+            sampling: DirectionSet::Global(64),
+            rays: 64,
+            ..AoSettings::default()
+        };
+        let engine = AoEngine::new(Bvh::build(&occluders), settings).unwrap();
+        let rays = bake_lightmaps(&scene, &atlas, &engine, None, &|_| {});
+        let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
+        let bvh_backend = BvhDirectional { bvh: engine.bvh() };
+        let backends: [&dyn DirectionalBackend; 2] = [&bvh_backend, &ParallelProjection];
+        for backend in backends {
+            // small batches, so that charts are split between them
+            let bake = DirectionalBake {
+                backend,
+                occluders: &occluders,
+                directions: &set,
+                max_distance: None,
+                batch_points: 500,
+            };
+            let maps = bake_lightmaps_directional(&scene, &atlas, &bake, None, &|_| {});
+            assert_eq!(maps.stats.texels, rays.stats.texels);
+            assert_eq!(maps.stats.rays, rays.stats.rays, "{}", backend.name());
+            if backend.name() == "bvh" {
+                // the same rays through the same BVH: the same bits
+                assert!(maps.pages == rays.pages, "bvh: pages differ");
+                continue;
+            }
+            // the parallel projection agrees with the brute force where
+            // the BVH misses a hit of a ray lying exactly in a box face
+            // (axis-aligned walls, a direction with a zero component: 13
+            // of 2.6 M pairs here), so a few texels may differ, by little
+            let (mut differing, mut covered) = (0, 0);
+            for (a, b) in maps.pages.iter().zip(&rays.pages) {
+                assert_eq!(a.covered, b.covered);
+                for ((x, y), c) in a.values.iter().zip(&b.values).zip(&a.covered) {
+                    covered += usize::from(*c);
+                    if c & (x != y) {
+                        differing += 1;
+                        assert!((x - y).abs() < 0.05, "parallel {x} vs ray path {y}");
+                    }
+                }
+            }
+            assert!(
+                differing * 1000 <= covered,
+                "{differing} of {covered} texels differ"
+            );
+        }
+        // and the bake shades: the canyon floor is darker than open ground
+        let covered: Vec<f32> = rays.pages[0]
+            .values
+            .iter()
+            .zip(&rays.pages[0].covered)
+            .filter(|(_, c)| **c)
+            .map(|(v, _)| *v)
+            .collect();
+        assert!(covered.iter().any(|v| *v < 0.5) && covered.iter().any(|v| *v > 0.9));
+    }
+
+    #[test]
+    fn depth_maps_stay_within_0_02_of_exact_on_the_bench_city() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/bench/city.gml"
+        );
+        if !std::path::Path::new(path).exists() {
+            eprintln!("skipped: {path} missing");
+            return;
+        }
+        let (scene, _) =
+            skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default()).unwrap();
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        let occluders = scene.triangle_corners();
+
+        // the texels of a run of charts in the bake's order, in the middle
+        let centres: Vec<(Vec3, Vec3)> = atlas
+            .charts
+            .iter()
+            .map(|c| (scene.triangles[c.triangles[0] as usize].p[0], Vec3::Z))
+            .collect();
+        let order = morton_order(&centres);
+        let (mut points, mut texel_of) = (Vec::new(), Vec::new());
+        let mut texels = 0usize;
+        for &chart in &order[order.len() / 2..] {
+            if texels >= 15_000 {
+                break;
+            }
+            atlas.for_each_texel(&scene, chart, |_, samples| {
+                points.extend(samples.iter().map(|s| (s.p, s.n)));
+                texel_of.extend(std::iter::repeat_n(texels, samples.len()));
+                texels += 1;
+            });
+        }
+        let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
+        let run = |backend: &dyn DirectionalBackend| {
+            let bake = DirectionalBake {
+                backend,
+                occluders: &occluders,
+                directions: &set,
+                max_distance: None,
+                batch_points: 1 << 20,
+            };
+            let values: Vec<f32> = estimate_points(&bake, &points)
+                .0
+                .iter()
+                .map(|e| e.value)
+                .collect();
+            let mut per_texel = vec![0.0f64; texels];
+            for (v, &t) in values.iter().zip(&texel_of) {
+                per_texel[t] += f64::from(*v) / atlas.options.samples_per_texel as f64;
+            }
+            per_texel
+        };
+        let exact = run(&ParallelProjection);
+        let params = DepthMapParams::auto(atlas.texel_size_m, extent_m(&occluders));
+        let approx = run(&DepthMaps { params });
+        let mut errors: Vec<f64> = exact
+            .iter()
+            .zip(&approx)
+            .map(|(a, b)| (a - b).abs())
+            .collect();
+        errors.sort_by(f64::total_cmp);
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let p99 = errors[errors.len() * 99 / 100];
+        eprintln!(
+            "bench city, {texels} texels at {:.2} m, 64 directions: depth maps vs exact per texel: mean {mean:.4}, p99 {p99:.4}",
+            atlas.texel_size_m
+        );
+        assert!(mean <= 0.02, "mean {mean}");
+        assert!(
+            exact.iter().any(|v| *v < 0.6),
+            "a part of the city that shades itself"
+        );
+    }
+}

@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
 use skylit::probe::ProbeOptions;
+use skylit::visibility::VisibilityChoice;
 use skylit::{Lod, LodChoice, ReadOptions};
 use skylit_atlas::AtlasOptions;
 use skylit_bake::ao::AoSettings;
@@ -76,6 +77,8 @@ enum Command {
         #[command(flatten)]
         sky: SkyArgs,
         #[command(flatten)]
+        visibility: VisibilityArgs,
+        #[command(flatten)]
         read: ReadArgs,
         /// No progress bar.
         #[arg(short, long)]
@@ -94,6 +97,8 @@ enum Command {
         output: Option<PathBuf>,
         #[command(flatten)]
         sky: SkyArgs,
+        #[command(flatten)]
+        visibility: VisibilityArgs,
         #[command(flatten)]
         read: ReadArgs,
         /// No progress bar.
@@ -220,6 +225,39 @@ impl SkyArgs {
     }
 }
 
+/// The visibility backend flag (bake and probe).
+#[derive(clap::Args)]
+struct VisibilityArgs {
+    /// Who answers "is the sky visible?": auto (the fastest exact one for the
+    /// job), bvh (ray by ray), parallel (exact parallel projection per
+    /// direction), depth-maps (the paper's depth images, approximate), gpu
+    /// (depth images on the GPU; needs the gpu feature). The per-direction
+    /// ones use one global set of --rays directions.
+    #[arg(long, value_enum, default_value_t = VisibilityArg::Auto)]
+    visibility: VisibilityArg,
+}
+
+impl VisibilityArgs {
+    fn choice(&self) -> VisibilityChoice {
+        match self.visibility {
+            VisibilityArg::Auto => VisibilityChoice::Auto,
+            VisibilityArg::Bvh => VisibilityChoice::Bvh,
+            VisibilityArg::Parallel => VisibilityChoice::Parallel,
+            VisibilityArg::DepthMaps => VisibilityChoice::DepthMaps,
+            VisibilityArg::Gpu => VisibilityChoice::Gpu,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum VisibilityArg {
+    Auto,
+    Bvh,
+    Parallel,
+    DepthMaps,
+    Gpu,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum SkyArg {
     /// Uniform sky: the value is the sky view factor.
@@ -297,6 +335,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             png16,
             look,
             sky,
+            visibility,
             read,
             quiet,
         } => {
@@ -326,6 +365,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     LookArg::Occlusion => LookChoice::Occlusion,
                     LookArg::Baked => LookChoice::Baked,
                 },
+                visibility: visibility.choice(),
             };
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;
@@ -337,6 +377,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             points,
             output,
             sky,
+            visibility,
             read,
             quiet,
         } => {
@@ -345,6 +386,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 points,
                 read: read.options(),
                 ao: sky.settings(),
+                visibility: visibility.choice(),
             };
             let progress = bar::Bar::new(quiet);
             let result = skylit::probe::probe(&options, &progress)?;
@@ -358,11 +400,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     eprintln!("skylit: {w}");
                 }
                 eprintln!(
-                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s",
+                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})",
                     result.estimates.len(),
                     result.triangles,
                     result.rays,
-                    result.seconds
+                    result.seconds,
+                    result.visibility
                 );
             }
             Ok(ExitCode::SUCCESS)

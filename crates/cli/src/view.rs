@@ -160,6 +160,7 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
         occlusion: Default::default(),
         png16: false,
         look: Default::default(),
+        visibility: Default::default(),
     };
     let progress = crate::bar::Bar::new(args.quiet);
     let summary = skylit::bake::bake(&options, &progress)?;

@@ -83,6 +83,8 @@ pub struct BakeOptions {
     pub png16: bool,
     /// Occlusion texture only, or light also baked into base colours.
     pub look: LookChoice,
+    /// Which visibility backend answers the rays (`--visibility`).
+    pub visibility: crate::visibility::VisibilityChoice,
 }
 
 /// What a bake did: the summary the binary prints.
@@ -120,6 +122,8 @@ pub struct BakeSummary {
     pub seconds: BTreeMap<String, f64>,
     /// Rays per second of the bake step.
     pub rays_per_second: f64,
+    /// The visibility backend that answered them (`bvh`, `parallel`, …).
+    pub visibility: String,
     /// Files written.
     pub outputs: Vec<String>,
     /// Warnings and diagnostics, one line each (counts per kind).
@@ -163,13 +167,15 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     let model = match options.mode {
         Mode::Texels => {
             // BVH, atlas and light maps: the pipeline `skylit render` shares
-            let baked = crate::pipeline::bake_texels(
+            let baked = crate::pipeline::bake_texels_with(
                 &mut loaded,
                 &options.atlas,
                 options.ao,
+                options.visibility,
                 open_sky.as_ref(),
                 progress,
             )?;
+            summary.visibility = baked.backend.name().into();
             let (atlas, maps) = (&baked.atlas, &baked.maps);
             let stats = atlas.stats();
             summary.charts = atlas.charts.len();
@@ -188,6 +194,18 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         Mode::Vertices => {
             let bvh = crate::pipeline::occluders(&mut loaded, progress);
             let engine = AoEngine::new(bvh, options.ao)?;
+            // the vertex bake subdivides as it goes: rays one point at a time
+            summary.visibility = "bvh".into();
+            if !matches!(
+                options.visibility,
+                crate::visibility::VisibilityChoice::Auto
+                    | crate::visibility::VisibilityChoice::Bvh
+            ) {
+                summary.warnings.push(
+                    "per-vertex mode: --visibility answered by bvh (per-direction backends bake texels only)"
+                        .into(),
+                );
+            }
             let t = Instant::now();
             progress.stage("baking vertices", summary.baked_triangles as u64);
             let (triangles, stats) = bake_vertices(
@@ -698,6 +716,7 @@ pub fn render_summary(s: &BakeSummary) -> String {
         "  bake         {} texels, {} samples, {} rays ({} per texel or vertex, {} sky)",
         s.texels, s.samples, s.rays, s.rays_per_texel, s.sky
     );
+    let _ = writeln!(out, "  visibility   {}", s.visibility);
     let _ = writeln!(
         out,
         "  time         {:.2} s total: read {:.2}, atlas {:.2}, bvh {:.2}, bake {:.2} ({:.1} M rays/s), write {:.2}",

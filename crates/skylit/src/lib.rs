@@ -21,6 +21,7 @@ pub mod points;
 pub mod probe;
 pub mod progress;
 pub mod render;
+pub mod visibility;
 
 pub use skylit_read::{Lod, LodChoice, ReadOptions};
 
@@ -62,6 +63,12 @@ pub enum Error {
     /// No input file was given.
     #[error("no input files")]
     NoInputs,
+    /// `--visibility gpu` cannot run: no `gpu` feature, or no usable adapter.
+    #[error("--visibility gpu: {reason}")]
+    GpuUnavailable {
+        /// Why.
+        reason: String,
+    },
     /// The inputs hold no surface that gets light.
     #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
     NothingToBake {

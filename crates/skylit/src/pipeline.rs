@@ -13,12 +13,13 @@ use std::time::Instant;
 
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{bake_lightmaps, per_sample_settings, LightMaps, OpenSky};
+use skylit_bake::lightmap::{per_sample_settings, LightMaps, OpenSky};
 use skylit_read::ReadOptions;
 use skylit_scene::Scene;
 use skylit_visibility::Bvh;
 
 use crate::progress::Progress;
+use crate::visibility::{bake_lightmaps_with, settings_for, Backend, VisibilityChoice};
 use crate::Error;
 
 /// The inputs read into one scene.
@@ -43,6 +44,8 @@ pub struct TexelBake {
     pub maps: LightMaps,
     /// The engine it was baked with; holds the BVH of every triangle.
     pub engine: AoEngine,
+    /// The visibility backend that answered the rays.
+    pub backend: Backend,
 }
 
 /// Reads the inputs into one scene. Fails when nothing in them gets light.
@@ -98,6 +101,26 @@ pub fn bake_texels(
     relative: Option<&OpenSky>,
     progress: &dyn Progress,
 ) -> Result<TexelBake, Error> {
+    bake_texels_with(
+        loaded,
+        atlas_options,
+        ao,
+        VisibilityChoice::Auto,
+        relative,
+        progress,
+    )
+}
+
+/// [`bake_texels`] with the visibility backend chosen by `visibility`
+/// (`--visibility`; see [`crate::visibility`]).
+pub fn bake_texels_with(
+    loaded: &mut Loaded,
+    atlas_options: &AtlasOptions,
+    ao: AoSettings,
+    visibility: VisibilityChoice,
+    relative: Option<&OpenSky>,
+    progress: &dyn Progress,
+) -> Result<TexelBake, Error> {
     let bvh = occluders(loaded, progress);
 
     // the atlas
@@ -112,15 +135,17 @@ pub fn bake_texels(
         .extend(atlas.warnings.iter().map(|w| w.to_string()));
 
     // every texel; the rays of a texel are split among its samples
+    let samples = atlas.stats().covered_texels * u64::from(atlas_options.samples_per_texel);
+    let backend = visibility.resolve(ao.sampling, samples);
     let engine = AoEngine::new(
         bvh,
-        per_sample_settings(ao, atlas_options.samples_per_texel),
+        per_sample_settings(settings_for(backend, ao), atlas_options.samples_per_texel),
     )?;
     let t = Instant::now();
     progress.stage("baking texels", atlas.stats().covered_texels);
-    let maps = bake_lightmaps(&loaded.scene, &atlas, &engine, relative, &|done| {
+    let maps = bake_lightmaps_with(backend, &loaded.scene, &atlas, &engine, relative, &|done| {
         progress.set(done)
-    });
+    })?;
     progress.done();
     loaded
         .seconds
@@ -129,5 +154,6 @@ pub fn bake_texels(
         atlas,
         maps,
         engine,
+        backend,
     })
 }

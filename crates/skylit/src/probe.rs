@@ -29,6 +29,8 @@ pub struct ProbeOptions {
     pub read: ReadOptions,
     /// Sky, sampling, rays, maximum distance.
     pub ao: AoSettings,
+    /// Which visibility backend answers the rays (`--visibility`).
+    pub visibility: crate::visibility::VisibilityChoice,
 }
 
 /// The result: the CSV text and counts for the summary.
@@ -42,6 +44,8 @@ pub struct ProbeResult {
     pub triangles: usize,
     /// Rays traced.
     pub rays: u64,
+    /// The visibility backend that answered them (`bvh`, `parallel`, …).
+    pub visibility: &'static str,
     /// Seconds for reading, BVH and tracing.
     pub seconds: f64,
     /// Diagnostics of reading, one line per kind.
@@ -57,7 +61,13 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
     let occluders = scene.triangle_corners();
-    let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
+    let backend = options
+        .visibility
+        .resolve(options.ao.sampling, points.points.len() as u64);
+    let engine = AoEngine::new(
+        Bvh::build(&occluders),
+        crate::visibility::settings_for(backend, options.ao),
+    )?;
 
     // points and normals into the local frame
     let local: Vec<(Vec3, Vec3)> = points
@@ -72,10 +82,11 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
 
     // trace
     progress.stage("probing", 0);
-    let (estimates, _stats) = engine.estimate_many_counted(&local);
+    let estimates = crate::visibility::estimate_many_with(backend, &engine, &local)?;
     progress.done();
     let rays = estimates.iter().map(|e| u64::from(e.rays_traced)).sum();
     Ok(ProbeResult {
+        visibility: backend.name(),
         csv: render_csv(&points, &estimates),
         estimates,
         triangles: scene.triangles.len(),

@@ -232,6 +232,7 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
         atlas,
         maps,
         engine,
+        ..
     } = baked;
     let (textures, texture_index) = facade_textures(&scene, &mut warnings);
     let triangles = scene

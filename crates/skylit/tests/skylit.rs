@@ -110,6 +110,7 @@ mod bake {
                     rays: 512,
                     ..options.ao
                 },
+                visibility: Default::default(),
             },
             &skylit::progress::Quiet,
         )
@@ -407,6 +408,7 @@ mod probe {
                     rays,
                     ..Default::default()
                 },
+                visibility: Default::default(),
             },
             &skylit::progress::Quiet,
         )
@@ -521,5 +523,54 @@ mod info {
         let f = dir.join("x.gml");
         std::fs::write(&f, "this is not xml").unwrap();
         assert!(skylit::info::info_file(&f, &skylit::ReadOptions::default()).is_err());
+    }
+}
+
+/// `--visibility`: the backend named in the summary, the per-direction
+/// backends agreeing with the BVH on a whole bake, gpu refused without
+/// its feature.
+mod visibility {
+    use skylit::visibility::VisibilityChoice;
+    use skylit_sky::DirectionSet;
+
+    use super::common::*;
+
+    #[test]
+    fn parallel_bake_matches_the_bvh_with_the_same_global_set_and_names_itself() {
+        let dir = temp_dir("visibility");
+        let bake = |choice: VisibilityChoice, name: &str| {
+            let mut options = quick_bake(vec![example_gml()], dir.join(name), 2.0, 32);
+            options.ao.sampling = DirectionSet::Global(32);
+            options.visibility = choice;
+            let summary = run_bake(&options);
+            let text = skylit::bake::render_summary(&summary);
+            (summary, text)
+        };
+        let (bvh, _) = bake(VisibilityChoice::Bvh, "bvh.glb");
+        let (parallel, text) = bake(VisibilityChoice::Parallel, "parallel.glb");
+        let (depth, _) = bake(VisibilityChoice::DepthMaps, "depth.glb");
+        assert_eq!(bvh.visibility, "bvh");
+        assert_eq!(parallel.visibility, "parallel");
+        assert_eq!(depth.visibility, "depth-maps");
+        assert!(text.contains("visibility   parallel"), "{text}");
+        assert_eq!(parallel.rays, bvh.rays);
+        assert_eq!(parallel.texels, bvh.texels);
+        // auto on per-point sampling is the BVH
+        let mut options = quick_bake(vec![example_gml()], dir.join("auto.glb"), 2.0, 16);
+        options.visibility = VisibilityChoice::Auto;
+        assert_eq!(run_bake(&options).visibility, "bvh");
+    }
+
+    #[cfg(not(feature = "gpu"))]
+    #[test]
+    fn gpu_without_the_feature_is_a_clear_error() {
+        let dir = temp_dir("visibility-gpu");
+        let mut options = quick_bake(vec![example_gml()], dir.join("gpu.glb"), 2.0, 16);
+        options.visibility = VisibilityChoice::Gpu;
+        let err = skylit::bake::bake(&options, &skylit::progress::Quiet).unwrap_err();
+        assert!(
+            err.to_string().contains("built without the gpu feature"),
+            "{err}"
+        );
     }
 }
