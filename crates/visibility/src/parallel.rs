@@ -49,9 +49,12 @@ use crate::directional::{
 };
 use crate::TraceStats;
 
-/// Mean points per grid cell: fewer cells cost triangle rasterisation,
-/// more cost points tested that are beside the triangle.
-pub const POINTS_PER_CELL: f32 = 2.0;
+/// Mean points per grid cell (of all the job's points; about half face a
+/// given direction): fewer cells cost triangle rasterisation, more cost
+/// points looked at beside the triangle. On the bench city the time is
+/// flat from 8 to 32 and 25 % higher at 2 (the cells' lowest depth spares
+/// most looks, so large cells cost little).
+pub const POINTS_PER_CELL: f32 = 8.0;
 
 /// Most grid cells per direction (the cell table is 8 bytes a cell).
 const MAX_CELLS: f32 = (1u32 << 24) as f32;
@@ -219,11 +222,14 @@ impl DirectionalBackend for ParallelProjection {
                 }
             })
             .collect();
-        let mut z_low = f32::INFINITY;
+        let (mut blo, mut bhi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         for o in job.origins.iter().filter(|o| o.is_finite()) {
             magnitude = magnitude.max(o.abs().max_element());
-            z_low = z_low.min(o.z);
+            blo = blo.min(*o);
+            bhi = bhi.max(*o);
         }
+        let bounds = (blo, bhi);
+        let z_low = blo.z;
         // every direction climbs (z > 0, the job's contract): a triangle
         // wholly below the lowest point can occlude none
         let climbing = job.dirs.iter().all(|d| d.z > 0.0);
@@ -239,7 +245,7 @@ impl DirectionalBackend for ParallelProjection {
             .collect();
         let margin = margin_m(magnitude, size);
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
-            lit(job, &tris, margin, j, scratch, bits)
+            lit(job, bounds, &tris, margin, j, scratch, bits)
         })
     }
 }
@@ -247,6 +253,7 @@ impl DirectionalBackend for ParallelProjection {
 /// Sets the bits of the points lit from direction `j`.
 fn lit(
     job: &DirectionalJob<'_>,
+    bounds: (Vec3, Vec3),
     tris: &[Prepared],
     margin: f32,
     j: usize,
@@ -255,7 +262,7 @@ fn lit(
 ) -> TraceStats {
     let w = job.dirs[j];
     let (u, v) = image_basis(w);
-    let Some(grid) = bin_points(job, w, u, v, scratch) else {
+    let Some(grid) = bin_points(job, bounds, w, u, v, scratch) else {
         return TraceStats::default();
     };
     let mut work = TraceStats::default();
@@ -293,37 +300,30 @@ struct Frame {
 #[inline(never)]
 fn bin_points(
     job: &DirectionalJob<'_>,
+    bounds: (Vec3, Vec3),
     w: Vec3,
     u: Vec3,
     v: Vec3,
     scratch: &mut Scratch,
 ) -> Option<Grid> {
-    // project
-    let projected = &mut scratch.projected;
-    projected.clear();
-    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-    for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
-        if w.dot(*n) <= 0.0 || !o.is_finite() {
-            continue;
-        }
-        let [x, y, s] = project(*o, u, v, w);
-        lo = [lo[0].min(x), lo[1].min(y)];
-        hi = [hi[0].max(x), hi[1].max(y)];
-        projected.push(BinnedPoint {
-            x,
-            y,
-            s,
-            index: i as u32,
-            o: o.to_array(),
-            cell: 0,
-        });
-    }
-    if projected.is_empty() {
+    // the grid over the projection of the points' box (known before the
+    // points are projected, so one pass projects, bins and counts)
+    let (blo, bhi) = bounds;
+    if blo.x > bhi.x {
         return None;
     }
-    let grid = Grid::new(lo, hi, projected.len());
-
-    // count per cell, then place (`live` is the fill cursor meanwhile)
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for k in 0..8 {
+        let corner = Vec3::new(
+            if k & 1 == 0 { blo.x } else { bhi.x },
+            if k & 2 == 0 { blo.y } else { bhi.y },
+            if k & 4 == 0 { blo.z } else { bhi.z },
+        );
+        let [x, y, _] = project(corner, u, v, w);
+        lo = [lo[0].min(x), lo[1].min(y)];
+        hi = [hi[0].max(x), hi[1].max(y)];
+    }
+    let grid = Grid::new(lo, hi, job.origins.len());
     let ncells = grid.cols as usize * grid.rows as usize;
     let cells = &mut scratch.cells;
     cells.clear();
@@ -335,12 +335,33 @@ fn bin_points(
             min_s: f32::INFINITY,
         },
     );
-    for p in projected.iter_mut() {
-        p.cell = grid.row(p.y) * grid.cols + grid.col(p.x);
-        let cell = &mut cells[p.cell as usize];
+
+    // project, bin and count
+    let projected = &mut scratch.projected;
+    projected.clear();
+    for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
+        if w.dot(*n) <= 0.0 || !o.is_finite() {
+            continue;
+        }
+        let [x, y, s] = project(*o, u, v, w);
+        let c = grid.row(y) * grid.cols + grid.col(x);
+        let cell = &mut cells[c as usize];
         cell.live += 1;
-        cell.min_s = cell.min_s.min(p.s);
+        cell.min_s = cell.min_s.min(s);
+        projected.push(BinnedPoint {
+            x,
+            y,
+            s,
+            index: i as u32,
+            o: o.to_array(),
+            cell: c,
+        });
     }
+    if projected.is_empty() {
+        return None;
+    }
+
+    // place (`live` is the fill cursor meanwhile)
     let mut start = 0;
     for c in cells.iter_mut() {
         c.start = start;

@@ -186,8 +186,8 @@ fn rasterise(p: &DepthMapParams, tile: &Tile, t: &[[f32; 3]; 3], depth: &mut [f3
             continue;
         }
         // centres (i + ½) a in [x_lo, x_hi]
-        let first = ((x_lo / p.pixel_m - 0.5).ceil() as i64).max(col0);
-        let last = ((x_hi / p.pixel_m - 0.5).floor() as i64).min(col1);
+        let first = (-floor_i64(-(x_lo / p.pixel_m - 0.5))).max(col0);
+        let last = floor_i64(x_hi / p.pixel_m - 0.5).min(col1);
         if first > last {
             continue;
         }
@@ -202,6 +202,13 @@ fn rasterise(p: &DepthMapParams, tile: &Tile, t: &[[f32; 3]; 3], depth: &mut [f3
             }
         }
     }
+}
+
+/// `⌊q⌋` as an integer without a libm call (saturating for huge `q`).
+#[inline]
+fn floor_i64(q: f32) -> i64 {
+    let i = q as i64;
+    i - i64::from((i as f32) > q)
 }
 
 /// A scene's bounding-box diagonal, metres (for [`DepthMapParams::auto`]).

@@ -119,7 +119,10 @@ impl DepthMapParams {
     /// The pixel holding image-plane coordinate `x` (either axis).
     #[inline]
     pub fn pixel_of(&self, x: f32) -> i64 {
-        (x / self.pixel_m).floor() as i64
+        // ⌊x / a⌋ without a libm call (baseline x86-64 has no SSE4.1 floor)
+        let q = x / self.pixel_m;
+        let i = q as i64;
+        i - i64::from((i as f32) > q)
     }
 
     /// Image-plane coordinate of the centre of pixel `i` (either axis).
@@ -240,6 +243,21 @@ mod tests {
         let p = DepthMapParams::auto(0.01, 65_536.0 * 2.0);
         assert!((p.pixel_m - 2.0).abs() < 1e-6);
         assert_eq!(DepthMapParams::auto(f32::NAN, -1.0).pixel_m, 1.0);
+        let p = DepthMapParams::auto(0.5, 100.0);
+        for x in [
+            -1.25f32,
+            -1.0,
+            -0.5,
+            -0.25,
+            0.0,
+            0.25,
+            0.5,
+            0.75,
+            1e4 + 0.3,
+            -1e4 - 0.3,
+        ] {
+            assert_eq!(p.pixel_of(x), (x / 0.5).floor() as i64, "{x}");
+        }
     }
 
     #[test]
