@@ -91,11 +91,36 @@ impl DirectionalBackend for BvhDirectional<'_> {
     }
 
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
+        use rayon::prelude::*;
+
+        // points in parallel, in fixed blocks: each point's sums depend on
+        // that point alone, so the thread count changes nothing
+        out.par_chunks_mut(MERGE_BLOCK)
+            .enumerate()
+            .map(|(block, sums)| self.accumulate_block(job, block * MERGE_BLOCK, sums))
+            .reduce(DirectionalStats::default, |mut a, b| {
+                a.pairs += b.pairs;
+                a.trace.merge(b.trace);
+                a
+            })
+    }
+}
+
+impl BvhDirectional<'_> {
+    /// [`DirectionalBackend::accumulate`] for the points `first ..` of the
+    /// job whose sums are `out`, on one thread.
+    fn accumulate_block(
+        &self,
+        job: &DirectionalJob<'_>,
+        first: usize,
+        out: &mut [PointSums],
+    ) -> DirectionalStats {
         let mut stats = DirectionalStats::default();
         let mut dirs = [Vec3::ZERO; BUNDLE];
         let mut contribution = [(0usize, 0.0f32); BUNDLE];
         let mut occluded = [false; BUNDLE];
-        for (i, sums) in out.iter_mut().enumerate() {
+        for (k, sums) in out.iter_mut().enumerate() {
+            let i = first + k;
             let (origin, n) = (job.origins[i], job.normals[i]);
             for start in (0..job.dirs.len()).step_by(BUNDLE) {
                 // directions in front of the surface
