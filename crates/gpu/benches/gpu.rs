@@ -5,8 +5,10 @@
 //! Morton order, as the bake batches them).
 //!
 //! Prints the adapter, then for each backend (`--backends
-//! gpu,depth-maps,parallel` by default: the GPU, the CPU depth maps with
-//! the same rule, the exact parallel projection as the reference): wall
+//! gpu,gpu-compute,depth-maps,parallel` by default: the GPU with its
+//! fixed-function rasteriser, the GPU with the compute rasteriser, the CPU
+//! depth maps with the same rule, the exact parallel projection as the
+//! reference): wall
 //! time (the GPU's includes upload, all passes and read-back; not opening
 //! the device, timed apart), samples/s and pairs/s, and the error against
 //! the exact result per texel (mean, 99th percentile, max) and against the
@@ -20,7 +22,7 @@ use std::time::Instant;
 use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{estimate_from_sums, global_denominators, morton_order};
-use skylit_gpu::GpuDepthMaps;
+use skylit_gpu::{GpuDepthMaps, Raster};
 use skylit_sky::{Directions, Sky};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, PointSums};
@@ -116,6 +118,13 @@ fn main() {
         params.pixel_m, params.max_tile_px
     );
     let gpu = gpu.map(|g| g.with_params(params));
+    let gpu_compute = if backends.contains("gpu-compute") {
+        GpuDepthMaps::new()
+            .ok()
+            .map(|g| g.with_params(params).with_raster(Raster::Compute))
+    } else {
+        None
+    };
     let cpu = DepthMaps { params };
     let job = DirectionalJob {
         triangles: &occluders,
@@ -128,12 +137,13 @@ fn main() {
     let den = global_denominators(&set);
     let mut results: Vec<(String, Vec<PointSums>)> = Vec::new();
     for name in backends.split(',') {
-        let backend: &dyn DirectionalBackend = match (name, &gpu) {
-            ("gpu", Some(g)) => g,
-            ("gpu", None) => continue,
-            ("depth-maps", _) => &cpu,
-            ("parallel", _) => &ParallelProjection,
-            (other, _) => {
+        let backend: &dyn DirectionalBackend = match (name, &gpu, &gpu_compute) {
+            ("gpu", Some(g), _) => g,
+            ("gpu-compute", _, Some(g)) => g,
+            ("gpu" | "gpu-compute", _, _) => continue,
+            ("depth-maps", _, _) => &cpu,
+            ("parallel", _, _) => &ParallelProjection,
+            (other, _, _) => {
                 eprintln!("unknown backend {other}");
                 continue;
             }

@@ -9,39 +9,41 @@
 //!    bounding box, cut into tiles of the CPU rule's grid no larger than
 //!    the device's 2D texture limit; the tiles of all directions, in
 //!    direction order, are the *views*;
-//! 3. upload: triangle vertices (split where a buffer would exceed the
-//!    device's limit) and the points in batches (storage binding size and
-//!    dispatch size limits), each batch with its own sums;
-//! 4. chunks of views: one depth layer per view is rendered (fixed-function
-//!    rasteriser, depth test `less` on `(s_max - s) / range`), then one
-//!    compute dispatch per batch tests each point against all views of the
-//!    chunk and adds the free ones to its sums;
+//! 3. upload: the triangles (vertex buffers split at the buffer size limit,
+//!    or split triangles in one storage buffer for the compute rasteriser)
+//!    and the points in batches (storage binding size and dispatch size
+//!    limits), each batch with its own sums;
+//! 4. chunks of views: one depth layer per view is drawn ([`Raster`]: the
+//!    fixed-function rasteriser with depth test `less` on `(s_max - s) /
+//!    range`, or the compute rasteriser's `atomicMax`), then one compute
+//!    dispatch per batch tests each point against all views of the chunk
+//!    and adds the free ones to its sums;
 //! 5. read back every batch's sums once and add them to the caller's.
 //!
 //! `t_max` is not honoured, as in the CPU depth-map backend (an image keeps
 //! only the surface nearest the sky, not its distance).
 
 use glam::Vec3;
-use skylit_visibility::depthmap::{extent_m, DepthMapParams};
+use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, DirectionalStats};
 use skylit_visibility::directional::{PointSums, SUBSETS};
 use wgpu::util::DeviceExt;
 
 use crate::context::{describe, Context};
 use crate::grid::{self, ViewUniform};
+use crate::pipelines::{Pipelines, MAX_VIEWS};
+use crate::raster::{split_triangles, Raster, MAX_EDGE_PX};
 use crate::GpuError;
 
-/// Views in one uniform array (`MAX_VIEWS` in the shaders). 128 × 112
-/// bytes = 14 KiB stays under the smallest uniform binding limit (16 KiB).
-const MAX_VIEWS: usize = 128;
-/// Depth layers of one chunk may use this much device memory.
-const LAYER_BUDGET_BYTES: u64 = 256 << 20;
+/// Depth layers of one chunk may use this much device memory (more layers:
+/// fewer passes over the points' sums).
+const LAYER_BUDGET_BYTES: u64 = 512 << 20;
 /// Tiles are at most this many texels on a side (and at most the device's
 /// 2D texture limit): 4096² depth texels are 64 MiB.
 const TILE_EDGE_MAX: u32 = 4096;
-/// Compute workgroup size (`@workgroup_size` in `shaders/test.wgsl`).
+/// Compute workgroup size (`@workgroup_size` in the shaders).
 const WORKGROUP: u32 = 64;
-/// Bytes per point in the largest per-point buffer (two `vec4<f32>` sums).
+/// Bytes per point in the largest per-point buffer (the sums, 8 × f32).
 const POINT_BYTES: u64 = 32;
 /// Bake texel size (m) of the automatic rule when no [`DepthMapParams`]
 /// are set: the example city's default texel size is about this.
@@ -49,17 +51,15 @@ pub const DEFAULT_TEXEL_M: f32 = 0.5;
 
 /// The depth-image visibility backend on a GPU (or a software Vulkan
 /// driver): per direction an orthographic depth image of the triangles,
-/// rendered by the rasteriser, then a compute shader that tests every sample
-/// point against it. Same images and bias as the CPU depth-map backend;
-/// deterministic (no atomics; each point's sums are added in direction
-/// order by the one invocation that owns it).
+/// then a compute shader that tests every sample point against it. Same
+/// images and bias as the CPU depth-map backend; deterministic (no float
+/// atomics; each point's sums are added in direction order by the one
+/// invocation that owns it).
 pub struct GpuDepthMaps {
     ctx: Context,
-    depth_pipeline: wgpu::RenderPipeline,
-    test_pipeline: wgpu::ComputePipeline,
-    depth_layout: wgpu::BindGroupLayout,
-    test_layout: wgpu::BindGroupLayout,
+    pipelines: Pipelines,
     params: Option<DepthMapParams>,
+    raster: Raster,
 }
 
 impl std::fmt::Debug for GpuDepthMaps {
@@ -67,152 +67,27 @@ impl std::fmt::Debug for GpuDepthMaps {
         f.debug_struct("GpuDepthMaps")
             .field("adapter", &self.adapter_info())
             .field("params", &self.params)
+            .field("raster", &self.raster)
             .finish()
     }
 }
 
 impl GpuDepthMaps {
     /// Opens a device (a high-performance adapter if there is one, else any,
-    /// software Vulkan included) and compiles the two shaders.
+    /// software Vulkan included) and compiles the shaders. The rasteriser
+    /// is the fixed-function one unless `SKYLIT_GPU_RASTER=compute`.
     pub fn new() -> Result<GpuDepthMaps, GpuError> {
         let ctx = Context::open()?;
-        let device = &ctx.device;
-        let header = format!(
-            "const MAX_VIEWS: u32 = {MAX_VIEWS}u;\n{}",
-            include_str!("shaders/view.wgsl")
-        );
-        let depth_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("depth.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(
-                format!("{header}{}", include_str!("shaders/depth.wgsl")).into(),
-            ),
-        });
-        let test_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("test.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(
-                format!("{header}{}", include_str!("shaders/test.wgsl")).into(),
-            ),
-        });
-
-        // bindings: the views (both), the chunk, the depth layers and one
-        // batch of points (compute)
-        let views_entry = |visibility| wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
+        let pipelines = Pipelines::new(&ctx.device);
+        let raster = match std::env::var("SKYLIT_GPU_RASTER").as_deref() {
+            Ok("compute") => Raster::Compute,
+            _ => Raster::FixedFunction,
         };
-        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let depth_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("depth"),
-            entries: &[views_entry(wgpu::ShaderStages::VERTEX)],
-        });
-        let test_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("test"),
-            entries: &[
-                views_entry(wgpu::ShaderStages::COMPUTE),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2Array,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                storage(3, true),
-                storage(4, true),
-                storage(5, false),
-                storage(6, false),
-            ],
-        });
-
-        // depth only: no fragment stage, both faces, keep the nearest the sky
-        let depth_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("depth"),
-            layout: Some(
-                &device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("depth"),
-                    bind_group_layouts: &[Some(&depth_layout)],
-                    immediate_size: 0,
-                }),
-            ),
-            vertex: wgpu::VertexState {
-                module: &depth_module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: 12,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &[wgpu::VertexAttribute {
-                        format: wgpu::VertexFormat::Float32x3,
-                        offset: 0,
-                        shader_location: 0,
-                    }],
-                })],
-            },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: None,
-            multiview_mask: None,
-            cache: None,
-        });
-        let test_pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("test"),
-            layout: Some(
-                &device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("test"),
-                    bind_group_layouts: &[Some(&test_layout)],
-                    immediate_size: 0,
-                }),
-            ),
-            module: &test_module,
-            entry_point: Some("test"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
         Ok(GpuDepthMaps {
             ctx,
-            depth_pipeline,
-            test_pipeline,
-            depth_layout,
-            test_layout,
+            pipelines,
             params: None,
+            raster,
         })
     }
 
@@ -231,6 +106,17 @@ impl GpuDepthMaps {
         self.params = Some(params);
     }
 
+    /// The same backend drawing with `raster`.
+    pub fn with_raster(mut self, raster: Raster) -> GpuDepthMaps {
+        self.raster = raster;
+        self
+    }
+
+    /// The rasteriser in use.
+    pub fn raster(&self) -> Raster {
+        self.raster
+    }
+
     /// The rule for `job`: the one set, else the automatic one.
     pub fn params_for(&self, job: &DirectionalJob<'_>) -> DepthMapParams {
         self.params
@@ -239,7 +125,7 @@ impl GpuDepthMaps {
 
     /// The adapter in use: name, backend, device type and driver, e.g.
     /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu, driver llvmpipe Mesa
-    /// 22.3.6)".
+    /// 22.3.6 (LLVM 15.0.6))".
     pub fn adapter_info(&self) -> String {
         describe(&self.ctx.info)
     }
@@ -258,17 +144,63 @@ struct Batch {
     bind_group: wgpu::BindGroup,
 }
 
+/// The depth layers of one chunk and what draws them.
+enum Layers {
+    /// Fixed-function: a depth texture array, one view per layer, and the
+    /// vertex buffers.
+    Texture {
+        layers: Vec<wgpu::TextureView>,
+        array: wgpu::TextureView,
+        vertices: Vec<(wgpu::Buffer, u32)>,
+        bind_group: wgpu::BindGroup,
+    },
+    /// Compute: one storage buffer of 32-bit words and the split triangles.
+    Buffer {
+        image: wgpu::Buffer,
+        triangles: u32,
+        bind_group: wgpu::BindGroup,
+    },
+}
+
 impl DirectionalBackend for GpuDepthMaps {
     fn name(&self) -> &'static str {
         "gpu"
     }
 
+    /// Runs [`GpuDepthMaps::try_accumulate`]; should the device fail (lost,
+    /// out of memory), says so on stderr and answers with the CPU depth maps
+    /// of the same rule instead (`out` is only written after a complete
+    /// read-back, so nothing is counted twice).
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
+        match self.try_accumulate(job, out) {
+            Ok(stats) => stats,
+            Err(e) => {
+                eprintln!("warning: {e}; using the CPU depth maps instead");
+                DepthMaps {
+                    params: self.params_for(job),
+                }
+                .accumulate(job, out)
+            }
+        }
+    }
+}
+
+impl GpuDepthMaps {
+    /// What [`DirectionalBackend::accumulate`] does, with the device's
+    /// errors (validation, out of memory, device lost) as a [`GpuError`];
+    /// `out` is untouched on error.
+    pub fn try_accumulate(
+        &self,
+        job: &DirectionalJob<'_>,
+        out: &mut [PointSums],
+    ) -> Result<DirectionalStats, GpuError> {
         let mut stats = DirectionalStats::default();
         if job.origins.is_empty() || job.dirs.is_empty() {
-            return stats;
+            return Ok(stats);
         }
         let device = &self.ctx.device;
+        let out_of_memory = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let limits = &self.ctx.limits;
         let params = self.params_for(job);
 
@@ -298,64 +230,15 @@ impl DirectionalBackend for GpuDepthMaps {
             }
         }
         let layer_bytes = u64::from(tile_w) * u64::from(tile_h) * 4;
-        let layers = (LAYER_BUDGET_BYTES / layer_bytes)
+        let mut layers = (LAYER_BUDGET_BYTES / layer_bytes)
             .clamp(1, MAX_VIEWS as u64)
-            .min(u64::from(limits.max_texture_array_layers)) as u32;
+            .min(u64::from(limits.max_texture_array_layers));
+        if self.raster == Raster::Compute {
+            layers = layers.min((limits.max_storage_buffer_binding_size / layer_bytes).max(1));
+        }
+        let layers = layers as u32;
 
-        // upload the triangles, split at the buffer size limit
-        let vertices: Vec<[f32; 3]> = job
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|c| c.is_finite()))
-            .flatten()
-            .map(|p| p.to_array())
-            .collect();
-        let per_buffer = ((limits.max_buffer_size / 36) * 3).max(3) as usize;
-        let vertex_buffers: Vec<(wgpu::Buffer, u32)> = vertices
-            .chunks(per_buffer)
-            .map(|chunk| {
-                let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("vertices"),
-                    contents: bytemuck::cast_slice(chunk),
-                    usage: wgpu::BufferUsages::VERTEX,
-                });
-                (buffer, chunk.len() as u32)
-            })
-            .collect();
-
-        // the depth layers, one per view of a chunk
-        let depth = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("depth layers"),
-            size: wgpu::Extent3d {
-                width: tile_w,
-                height: tile_h,
-                depth_or_array_layers: layers,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Depth32Float,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let layer_views: Vec<wgpu::TextureView> = (0..layers)
-            .map(|k| {
-                depth.create_view(&wgpu::TextureViewDescriptor {
-                    label: Some("depth layer"),
-                    dimension: Some(wgpu::TextureViewDimension::D2),
-                    base_array_layer: k,
-                    array_layer_count: Some(1),
-                    ..Default::default()
-                })
-            })
-            .collect();
-        let array_view = depth.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("depth layers"),
-            dimension: Some(wgpu::TextureViewDimension::D2Array),
-            ..Default::default()
-        });
-
-        // uniforms: the chunk's views and their count
+        // uniforms: the chunk's views; their count and the layer layout
         let views_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("views"),
             size: (MAX_VIEWS * std::mem::size_of::<ViewUniform>()) as u64,
@@ -368,173 +251,345 @@ impl DirectionalBackend for GpuDepthMaps {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let depth_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("depth"),
-            layout: &self.depth_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: views_buffer.as_entire_binding(),
-            }],
-        });
+
+        // the depth layers and the triangles
+        let store = self.layers(
+            job,
+            &params,
+            (tile_w, tile_h, layers),
+            &views_buffer,
+            &chunk_buffer,
+        );
 
         // upload the points in batches that fit a binding and a dispatch
         let batch_points = (limits.max_storage_buffer_binding_size / POINT_BYTES)
             .min(limits.max_buffer_size / POINT_BYTES)
-            .min(limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64)
+            .min(u64::from(limits.max_compute_workgroups_per_dimension) * u64::from(WORKGROUP))
             .max(1) as usize;
+        let depth_resource = match &store {
+            Layers::Texture { array, .. } => wgpu::BindingResource::TextureView(array),
+            Layers::Buffer { image, .. } => image.as_entire_binding(),
+        };
         let batches: Vec<Batch> = (0..job.origins.len())
             .step_by(batch_points)
             .map(|start| {
                 let end = job.origins.len().min(start + batch_points);
-                self.upload_batch(job, start..end, &views_buffer, &chunk_buffer, &array_view)
+                self.upload_batch(
+                    job,
+                    start..end,
+                    [
+                        views_buffer.as_entire_binding(),
+                        chunk_buffer.as_entire_binding(),
+                        depth_resource.clone(),
+                    ],
+                )
             })
             .collect();
 
-        // render and test chunk by chunk
+        // draw and test chunk by chunk
         for chunk in views.chunks(layers as usize) {
             let uniforms: Vec<ViewUniform> = chunk.iter().map(|(u, _)| *u).collect();
-            self.ctx
-                .queue
-                .write_buffer(&views_buffer, 0, bytemuck::cast_slice(&uniforms));
-            self.ctx.queue.write_buffer(
+            let queue = &self.ctx.queue;
+            queue.write_buffer(&views_buffer, 0, bytemuck::cast_slice(&uniforms));
+            let triangles = match &store {
+                Layers::Buffer { triangles, .. } => *triangles,
+                Layers::Texture { .. } => 0,
+            };
+            queue.write_buffer(
                 &chunk_buffer,
                 0,
-                bytemuck::cast_slice(&[chunk.len() as u32, 0, 0, 0]),
+                bytemuck::cast_slice(&[chunk.len() as u32, triangles, tile_w * tile_h, tile_w]),
             );
             let mut encoder = device.create_command_encoder(&Default::default());
-            for (k, (_, tile)) in chunk.iter().enumerate() {
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("depth"),
-                    color_attachments: &[],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &layer_views[k],
-                        depth_ops: Some(wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(1.0),
-                            store: wgpu::StoreOp::Store,
-                        }),
-                        stencil_ops: None,
-                    }),
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_viewport(0.0, 0.0, tile.width as f32, tile.height as f32, 0.0, 1.0);
-                pass.set_pipeline(&self.depth_pipeline);
-                pass.set_bind_group(0, &depth_bind_group, &[]);
-                let k = k as u32;
-                for (buffer, count) in &vertex_buffers {
-                    pass.set_vertex_buffer(0, buffer.slice(..));
-                    pass.draw(0..*count, k..k + 1);
-                }
-            }
+            self.draw(&mut encoder, &store, chunk);
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
-                pass.set_pipeline(&self.test_pipeline);
+                pass.set_pipeline(match &store {
+                    Layers::Texture { .. } => &self.pipelines.test_texture,
+                    Layers::Buffer { .. } => &self.pipelines.test_buffer,
+                });
                 for batch in &batches {
                     pass.set_bind_group(0, &batch.bind_group, &[]);
                     pass.dispatch_workgroups((batch.points as u32).div_ceil(WORKGROUP), 1, 1);
                 }
             }
-            self.ctx.queue.submit([encoder.finish()]);
+            queue.submit([encoder.finish()]);
         }
 
-        // read back once per batch
-        let mut start = 0;
+        // read back once per batch, then add up (only when all went well)
+        let mut read = Vec::with_capacity(batches.len());
         for batch in &batches {
-            let (sums, counts) = self.read_batch(batch);
+            read.push(self.read_batch(batch));
+        }
+        for scope in [validation, out_of_memory] {
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(self.error(e.to_string()));
+            }
+        }
+        let mut start = 0;
+        for (batch, read) in batches.iter().zip(read) {
+            let (sums, counts) = read?;
             for (i, sums_i) in out[start..start + batch.points].iter_mut().enumerate() {
                 for k in 0..SUBSETS {
                     sums_i.num[k] += sums[i * SUBSETS + k];
                 }
                 sums_i.visible += counts[2 * i];
-                stats.pairs += counts[2 * i + 1] as u64;
+                stats.pairs += u64::from(counts[2 * i + 1]);
             }
             start += batch.points;
         }
-        stats
+        Ok(stats)
     }
-}
 
-impl GpuDepthMaps {
-    /// Uploads points `range` of `job` with zeroed sums.
+    /// A [`GpuError::Device`] on this adapter.
+    fn error(&self, message: String) -> GpuError {
+        GpuError::Device {
+            adapter: self.adapter_info(),
+            message,
+        }
+    }
+
+    /// The depth layers (`(width, height, layers)`) and the triangles in
+    /// the form the rasteriser in use wants.
+    fn layers(
+        &self,
+        job: &DirectionalJob<'_>,
+        params: &DepthMapParams,
+        (tile_w, tile_h, layers): (u32, u32, u32),
+        views: &wgpu::Buffer,
+        chunk: &wgpu::Buffer,
+    ) -> Layers {
+        let device = &self.ctx.device;
+        let limits = &self.ctx.limits;
+        match self.raster {
+            Raster::FixedFunction => {
+                // vertex buffers, split at the buffer size limit
+                let vertices: Vec<[f32; 3]> = job
+                    .triangles
+                    .iter()
+                    .filter(|t| t.iter().all(|c| c.is_finite()))
+                    .flatten()
+                    .map(|p| p.to_array())
+                    .collect();
+                let per_buffer = ((limits.max_buffer_size / 36) * 3).max(3) as usize;
+                let vertices = vertices
+                    .chunks(per_buffer)
+                    .map(|part| {
+                        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("vertices"),
+                            contents: bytemuck::cast_slice(part),
+                            usage: wgpu::BufferUsages::VERTEX,
+                        });
+                        (buffer, part.len() as u32)
+                    })
+                    .collect();
+                let depth = device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("depth layers"),
+                    size: wgpu::Extent3d {
+                        width: tile_w,
+                        height: tile_h,
+                        depth_or_array_layers: layers,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Depth32Float,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                });
+                let layer_views = (0..layers)
+                    .map(|k| {
+                        depth.create_view(&wgpu::TextureViewDescriptor {
+                            label: Some("depth layer"),
+                            dimension: Some(wgpu::TextureViewDimension::D2),
+                            base_array_layer: k,
+                            array_layer_count: Some(1),
+                            ..Default::default()
+                        })
+                    })
+                    .collect();
+                let array = depth.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("depth layers"),
+                    dimension: Some(wgpu::TextureViewDimension::D2Array),
+                    ..Default::default()
+                });
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("depth"),
+                    layout: &self.pipelines.depth_layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: views.as_entire_binding(),
+                    }],
+                });
+                Layers::Texture {
+                    layers: layer_views,
+                    array,
+                    vertices,
+                    bind_group,
+                }
+            }
+            Raster::Compute => {
+                let split = split_triangles(job.triangles, MAX_EDGE_PX * params.pixel_m);
+                // a storage buffer may not be empty: one degenerate triangle
+                let contents: Vec<[f32; 9]> = if split.is_empty() {
+                    vec![[0.0; 9]]
+                } else {
+                    split
+                };
+                let triangles = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("triangles"),
+                    contents: bytemuck::cast_slice(&contents),
+                    usage: wgpu::BufferUsages::STORAGE,
+                });
+                let image = device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("depth layers"),
+                    size: u64::from(tile_w) * u64::from(tile_h) * u64::from(layers) * 4,
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("raster"),
+                    layout: &self.pipelines.raster_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: views.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: chunk.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: triangles.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 3,
+                            resource: image.as_entire_binding(),
+                        },
+                    ],
+                });
+                Layers::Buffer {
+                    image,
+                    triangles: contents.len() as u32,
+                    bind_group,
+                }
+            }
+        }
+    }
+
+    /// Draws the depth layers of `chunk`'s views.
+    fn draw(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        store: &Layers,
+        chunk: &[(ViewUniform, skylit_visibility::depthmap::Tile)],
+    ) {
+        match store {
+            Layers::Texture {
+                layers,
+                vertices,
+                bind_group,
+                ..
+            } => {
+                for (k, (_, tile)) in chunk.iter().enumerate() {
+                    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                        label: Some("depth"),
+                        color_attachments: &[],
+                        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                            view: &layers[k],
+                            depth_ops: Some(wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(1.0),
+                                store: wgpu::StoreOp::Store,
+                            }),
+                            stencil_ops: None,
+                        }),
+                        timestamp_writes: None,
+                        occlusion_query_set: None,
+                        multiview_mask: None,
+                    });
+                    pass.set_viewport(0.0, 0.0, tile.width as f32, tile.height as f32, 0.0, 1.0);
+                    pass.set_pipeline(&self.pipelines.depth);
+                    pass.set_bind_group(0, bind_group, &[]);
+                    let k = k as u32;
+                    for (buffer, count) in vertices {
+                        pass.set_vertex_buffer(0, buffer.slice(..));
+                        pass.draw(0..*count, k..k + 1);
+                    }
+                }
+            }
+            Layers::Buffer {
+                image,
+                triangles,
+                bind_group,
+            } => {
+                encoder.clear_buffer(image, 0, None);
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(&self.pipelines.raster);
+                pass.set_bind_group(0, bind_group, &[]);
+                let groups = triangles
+                    .div_ceil(WORKGROUP)
+                    .min(self.ctx.limits.max_compute_workgroups_per_dimension);
+                pass.dispatch_workgroups(groups, chunk.len() as u32, 1);
+            }
+        }
+    }
+
+    /// Uploads points `range` of `job` with zeroed sums; `shared` are the
+    /// test's bindings 0 to 2 (views, chunk, depth layers).
     fn upload_batch(
         &self,
         job: &DirectionalJob<'_>,
         range: std::ops::Range<usize>,
-        views: &wgpu::Buffer,
-        chunk: &wgpu::Buffer,
-        depth: &wgpu::TextureView,
+        shared: [wgpu::BindingResource<'_>; 3],
     ) -> Batch {
         let device = &self.ctx.device;
         let points = range.len();
-        let origins: Vec<[f32; 4]> = job.origins[range.clone()]
-            .iter()
-            .map(|p| p.extend(1.0).to_array())
-            .collect();
-        let normals: Vec<[f32; 4]> = job.normals[range]
-            .iter()
-            .map(|n| n.extend(0.0).to_array())
-            .collect();
-        let storage = |label, contents: &[u8], extra| {
+        // packed xyz, 12 bytes a point (`array<f32>` in the shader)
+        let packed = |v: &[Vec3]| v.iter().map(|p| p.to_array()).collect::<Vec<[f32; 3]>>();
+        let input = |label, v: &[Vec3]| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
-                contents,
-                usage: wgpu::BufferUsages::STORAGE | extra,
+                contents: bytemuck::cast_slice(&packed(v)),
+                usage: wgpu::BufferUsages::STORAGE,
             })
         };
-        let origins = storage(
-            "origins",
-            bytemuck::cast_slice(&origins),
-            wgpu::BufferUsages::empty(),
-        );
-        let normals = storage(
-            "normals",
-            bytemuck::cast_slice(&normals),
-            wgpu::BufferUsages::empty(),
-        );
-        let sums = storage(
-            "sums",
-            bytemuck::cast_slice(&vec![0.0f32; points * SUBSETS]),
-            wgpu::BufferUsages::COPY_SRC,
-        );
-        let counts = storage(
-            "counts",
-            bytemuck::cast_slice(&vec![0u32; points * 2]),
-            wgpu::BufferUsages::COPY_SRC,
-        );
+        let origins = input("origins", &job.origins[range.clone()]);
+        let normals = input("normals", &job.normals[range]);
+        // outputs: wgpu zero-initialises new buffers
+        let output = |label, size| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let sums = output("sums", (points * SUBSETS * 4) as u64);
+        let counts = output("counts", (points * 2 * 4) as u64);
+        let layout = match self.raster {
+            Raster::FixedFunction => &self.pipelines.test_texture_layout,
+            Raster::Compute => &self.pipelines.test_buffer_layout,
+        };
+        let mut entries: Vec<wgpu::BindGroupEntry<'_>> = shared
+            .into_iter()
+            .enumerate()
+            .map(|(binding, resource)| wgpu::BindGroupEntry {
+                binding: binding as u32,
+                resource,
+            })
+            .collect();
+        for (binding, buffer) in [(3, &origins), (4, &normals), (5, &sums), (6, &counts)] {
+            entries.push(wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            });
+        }
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("test"),
-            layout: &self.test_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: views.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: chunk.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(depth),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: origins.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: normals.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: sums.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: counts.as_entire_binding(),
-                },
-            ],
+            layout,
+            entries: &entries,
         });
         Batch {
             points,
@@ -545,7 +600,7 @@ impl GpuDepthMaps {
     }
 
     /// Copies a batch's sums and counts back to the host.
-    fn read_batch(&self, batch: &Batch) -> (Vec<f32>, Vec<u32>) {
+    fn read_batch(&self, batch: &Batch) -> Result<(Vec<f32>, Vec<u32>), GpuError> {
         let device = &self.ctx.device;
         let staging = |size| {
             device.create_buffer(&wgpu::BufferDescriptor {
@@ -565,13 +620,23 @@ impl GpuDepthMaps {
         counts.slice(..).map_async(wgpu::MapMode::Read, |_| {});
         device
             .poll(wgpu::PollType::wait_indefinitely())
-            .expect("GPU work finishes");
-        let sums_out =
-            bytemuck::cast_slice::<u8, f32>(&sums.slice(..).get_mapped_range().expect("mapped"))
-                .to_vec();
-        let counts_out =
-            bytemuck::cast_slice::<u8, u32>(&counts.slice(..).get_mapped_range().expect("mapped"))
-                .to_vec();
-        (sums_out, counts_out)
+            .map_err(|e| self.error(e.to_string()))?;
+        // 4-byte words, whatever the mapping's alignment
+        let words = |b: &wgpu::Buffer| {
+            b.slice(..)
+                .get_mapped_range()
+                .map(|v| {
+                    v.chunks_exact(4)
+                        .map(|w| [w[0], w[1], w[2], w[3]])
+                        .collect::<Vec<[u8; 4]>>()
+                })
+                .map_err(|e| self.error(e.to_string()))
+        };
+        let sums = words(&sums)?.into_iter().map(f32::from_ne_bytes).collect();
+        let counts = words(&counts)?
+            .into_iter()
+            .map(u32::from_ne_bytes)
+            .collect();
+        Ok((sums, counts))
     }
 }

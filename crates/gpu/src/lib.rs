@@ -12,9 +12,15 @@
 //! - [`GpuDepthMaps`]: the backend; [`GpuDepthMaps::new`] opens a device
 //!   (a high-performance adapter, else any, Mesa's software lavapipe
 //!   included) and says which in [`GpuDepthMaps::adapter_info`];
+//! - [`Raster`]: who draws the depth images: the fixed-function rasteriser
+//!   (default) or a compute shader with the CPU rule's coverage exactly
+//!   (`atomicMax` on the depth bits; for GPUs whose fixed-function raster
+//!   is weak, as data-centre parts are);
 //! - `context`: adapter and device; `grid`: one direction's image, its
 //!   tiles and the bias (the CPU backend's rule, in one place);
-//!   `backend`: batching, the passes, read-back; `shaders/`: WGSL.
+//!   `pipelines`: shaders and pipelines; `raster`: the compute
+//!   rasteriser's triangle split; `backend`: batching, the passes,
+//!   read-back; `shaders/`: WGSL.
 //!
 //! Limits are the adapter's: points go in batches that fit a storage
 //! binding and one dispatch, images are cut into tiles no larger than the
@@ -22,15 +28,19 @@
 //! larger than the buffer limit. The sums stay on the device across all
 //! directions and are read back once.
 //!
-//! Deterministic: no atomics. One invocation owns one point and adds its
-//! directions in order, so the same job gives the same sums, bit for bit,
-//! on the same adapter and driver.
+//! Deterministic: no float atomics. One invocation owns one point and adds
+//! its directions in order, so the same job gives the same sums, bit for
+//! bit, on the same adapter and driver (the compute rasteriser's
+//! `atomicMax` on depth bits does not depend on the order either).
 
 mod backend;
 mod context;
 mod grid;
+mod pipelines;
+mod raster;
 
 pub use backend::{GpuDepthMaps, DEFAULT_TEXEL_M};
+pub use raster::Raster;
 
 /// What can go wrong opening or using the GPU.
 #[derive(Debug, thiserror::Error)]

@@ -6,7 +6,7 @@
 //! software driver is missing).
 
 use glam::Vec3;
-use skylit_gpu::GpuDepthMaps;
+use skylit_gpu::{GpuDepthMaps, Raster};
 use skylit_scene::Scene;
 use skylit_sky::{Directions, Sky};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
@@ -45,14 +45,19 @@ impl Points {
     }
 }
 
-/// AO per point from both backends with the same rule.
+/// Both rasterisers.
+const RASTERS: [Raster; 2] = [Raster::FixedFunction, Raster::Compute];
+
+/// AO per point from the CPU and the GPU backend (rasteriser `raster`) with
+/// the same rule.
 fn ao_both(
-    gpu: &mut GpuDepthMaps,
+    gpu: GpuDepthMaps,
+    raster: Raster,
     triangles: &[[Vec3; 3]],
     points: &Points,
     dirs: &Directions,
     params: DepthMapParams,
-) -> (Vec<f32>, Vec<f32>) {
+) -> (GpuDepthMaps, Vec<f32>, Vec<f32>) {
     let job = DirectionalJob {
         triangles,
         origins: &points.origins,
@@ -71,10 +76,10 @@ fn ao_both(
         (ao, stats.pairs)
     };
     let (cpu, cpu_pairs) = run(&DepthMaps { params });
-    gpu.set_params(params);
-    let (on_gpu, gpu_pairs) = run(gpu);
+    let gpu = gpu.with_params(params).with_raster(raster);
+    let (on_gpu, gpu_pairs) = run(&gpu);
     assert_eq!(cpu_pairs, gpu_pairs, "both backends ask the same pairs");
-    (cpu, on_gpu)
+    (gpu, cpu, on_gpu)
 }
 
 mod analytic {
@@ -112,17 +117,21 @@ mod analytic {
         ]
     }
 
-    fn check_site(site: &Site) {
+    /// The probes of every scene with `n` directions on rasteriser
+    /// `raster`: GPU and CPU depth maps within 0.01 of each other, and with
+    /// 1024 directions within 0.02 of the formula (the depth maps' bound).
+    fn check_site(site: &Site, raster: Raster, n: u32) {
         let Some(mut gpu) = gpu() else { return };
-        let dirs = Directions::fibonacci(1024, Sky::Uniform).unwrap();
+        let dirs = Directions::fibonacci(n, Sky::Uniform).unwrap();
         for (name, scene, probes) in scenes(site) {
             let triangles = scene.triangle_corners();
             let params = DepthMapParams::auto(0.25, extent_m(&triangles));
             let points = Points::new(probes.iter().map(|p| (p.p, p.n)));
-            let (cpu, on_gpu) = ao_both(&mut gpu, &triangles, &points, &dirs, params);
+            let (cpu, on_gpu);
+            (gpu, cpu, on_gpu) = ao_both(gpu, raster, &triangles, &points, &dirs, params);
             for ((probe, c), g) in probes.iter().zip(&cpu).zip(&on_gpu) {
                 eprintln!(
-                    "{name}: {}: formula {:.4} cpu {c:.4} gpu {g:.4}",
+                    "{name} ({raster:?}, {n} directions): {}: formula {:.4} cpu {c:.4} gpu {g:.4}",
                     probe.name, probe.uniform
                 );
                 assert!(
@@ -130,24 +139,33 @@ mod analytic {
                     "{name}: {}: cpu {c} gpu {g}",
                     probe.name
                 );
-                assert!(
-                    (f64::from(*g) - probe.uniform).abs() <= 0.02,
-                    "{name}: {}: gpu {g}, formula {}",
-                    probe.name,
-                    probe.uniform
-                );
+                if n >= 1024 {
+                    assert!(
+                        (f64::from(*g) - probe.uniform).abs() <= 0.02,
+                        "{name}: {}: gpu {g}, formula {}",
+                        probe.name,
+                        probe.uniform
+                    );
+                }
             }
         }
     }
 
     #[test]
     fn analytic_scenes_match_the_cpu_depth_maps_in_local_coordinates() {
-        check_site(&Site::local());
+        check_site(&Site::local(), Raster::FixedFunction, 1024);
     }
 
     #[test]
     fn analytic_scenes_match_the_cpu_depth_maps_in_utm_coordinates() {
-        check_site(&Site::utm());
+        check_site(&Site::utm(), Raster::FixedFunction, 1024);
+    }
+
+    /// Fewer directions: the compute rasteriser is slow on a software
+    /// driver (it loops over pixels per triangle on the CPU's threads).
+    #[test]
+    fn analytic_scenes_match_the_cpu_depth_maps_with_the_compute_rasteriser() {
+        check_site(&Site::local(), Raster::Compute, 128);
     }
 }
 
@@ -188,27 +206,30 @@ mod city {
         let points = points_on(&scene);
         let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
         let params = DepthMapParams::auto(0.5, extent_m(&triangles));
-        let (cpu, on_gpu) = ao_both(&mut gpu, &triangles, &points, &dirs, params);
-        let diffs: Vec<f32> = cpu
-            .iter()
-            .zip(&on_gpu)
-            .map(|(c, g)| (c - g).abs())
-            .collect();
-        let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
-        let max = diffs.iter().copied().fold(0.0, f32::max);
-        let over = diffs.iter().filter(|d| **d > 0.01).count();
-        eprintln!(
-            "example city: {} points, mean |gpu - cpu| {mean:.5}, max {max:.4}, {over} over 0.01",
-            diffs.len()
-        );
-        assert!(mean <= 0.001, "mean difference {mean}");
-        // rasteriser ties (top-left rule, sub-pixel snapping) flip single
-        // directions of a few points
-        assert!(
-            over * 1000 <= diffs.len(),
-            "{over} of {} points differ by more than 0.01",
-            diffs.len()
-        );
+        for raster in RASTERS {
+            let (cpu, on_gpu);
+            (gpu, cpu, on_gpu) = ao_both(gpu, raster, &triangles, &points, &dirs, params);
+            let diffs: Vec<f32> = cpu
+                .iter()
+                .zip(&on_gpu)
+                .map(|(c, g)| (c - g).abs())
+                .collect();
+            let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+            let max = diffs.iter().copied().fold(0.0, f32::max);
+            let over = diffs.iter().filter(|d| **d > 0.01).count();
+            eprintln!(
+                "example city ({raster:?}): {} points, mean |gpu - cpu| {mean:.5}, max {max:.4}, {over} over 0.01",
+                diffs.len()
+            );
+            assert!(mean <= 0.001, "{raster:?}: mean difference {mean}");
+            // rasteriser ties (edge rules, rounding) flip single directions
+            // of a few points
+            assert!(
+                over * 1000 <= diffs.len(),
+                "{raster:?}: {over} of {} points differ by more than 0.01",
+                diffs.len()
+            );
+        }
     }
 }
 
@@ -240,30 +261,54 @@ mod backend {
         out
     }
 
+    /// Free pairs that differ between two runs, and all free pairs.
+    fn flipped(a: &[PointSums], b: &[PointSums]) -> (u32, u32) {
+        let flipped = a
+            .iter()
+            .zip(b)
+            .map(|(a, b)| a.visible.abs_diff(b.visible))
+            .sum();
+        (flipped, a.iter().map(|s| s.visible).sum())
+    }
+
     #[test]
     fn tiling_does_not_change_the_sums() {
         let Some(mut gpu) = gpu() else { return };
         let (triangles, points) = block();
-        let mut params = DepthMapParams::auto(0.25, extent_m(&triangles));
-        gpu.set_params(params);
-        let whole = sums(&gpu, &triangles, &points);
-        params.max_tile_px = 16;
-        gpu.set_params(params);
-        let tiled = sums(&gpu, &triangles, &points);
-        // the same pixels; only rasteriser ties at tile-local sub-pixel
-        // snapping and clipping may flip single directions
-        let flipped: u32 = whole
-            .iter()
-            .zip(&tiled)
-            .map(|(a, b)| a.visible.abs_diff(b.visible))
-            .sum();
-        let pairs: u32 = whole.iter().map(|s| s.visible).sum();
-        eprintln!("tiling: {flipped} of {pairs} free pairs differ");
-        assert!(
-            flipped * 1000 <= pairs,
-            "{flipped} of {pairs} free pairs differ"
-        );
-        assert!(whole.iter().any(|s| s.visible > 0 && s.visible < 256));
+        let params = DepthMapParams::auto(0.25, extent_m(&triangles));
+        let tiny_tiles = DepthMapParams {
+            max_tile_px: 32,
+            ..params
+        };
+        for raster in RASTERS {
+            gpu = gpu.with_raster(raster);
+            gpu.set_params(params);
+            let whole = sums(&gpu, &triangles, &points);
+            gpu.set_params(tiny_tiles);
+            let tiled = sums(&gpu, &triangles, &points);
+            // the same pixels; only ties at tile-local rounding (and, for
+            // the fixed-function rasteriser, sub-pixel snapping and
+            // clipping) may flip single directions
+            let (flipped, pairs) = flipped(&whole, &tiled);
+            eprintln!("tiling ({raster:?}): {flipped} of {pairs} free pairs differ");
+            assert!(
+                flipped * 1000 <= pairs,
+                "{raster:?}: {flipped} of {pairs} differ"
+            );
+            assert!(whole.iter().any(|s| s.visible > 0 && s.visible < 256));
+        }
+    }
+
+    #[test]
+    fn both_rasterisers_draw_the_same_images() {
+        let Some(gpu) = gpu() else { return };
+        let (triangles, points) = block();
+        let fixed = sums(&gpu, &triangles, &points);
+        let gpu = gpu.with_raster(Raster::Compute);
+        let compute = sums(&gpu, &triangles, &points);
+        let (flipped, pairs) = flipped(&fixed, &compute);
+        eprintln!("fixed-function vs compute: {flipped} of {pairs} free pairs differ");
+        assert!(flipped * 1000 <= pairs, "{flipped} of {pairs} differ");
     }
 
     #[test]

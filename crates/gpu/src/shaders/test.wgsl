@@ -3,11 +3,14 @@
 // loops over the views in direction order, so the float sums are added in
 // the same order on every run (no atomics), and in the CPU backends' order.
 
-// x: views in this chunk
+// `occluder_above(k, col, row, view, s)` comes from test_texture.wgsl (the
+// rasteriser's depth layers) or test_buffer.wgsl (the compute rasteriser's).
+
+// x: views in this chunk; z: words per layer; w: words per row (buffer)
 @group(0) @binding(1) var<uniform> chunk: vec4<u32>;
-@group(0) @binding(2) var depth: texture_depth_2d_array;
-@group(0) @binding(3) var<storage, read> origins: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> normals: array<vec4<f32>>;
+// packed xyz, three floats a point
+@group(0) @binding(3) var<storage, read> origins: array<f32>;
+@group(0) @binding(4) var<storage, read> normals: array<f32>;
 // two per point: num[0..4], num[4..8]
 @group(0) @binding(5) var<storage, read_write> sums: array<vec4<f32>>;
 // x: free pairs; y: pairs asked (d . n > 0)
@@ -19,8 +22,8 @@ fn test(@builtin(global_invocation_id) id: vec3<u32>) {
     if (i >= arrayLength(&counts)) {
         return;
     }
-    let o = origins[i].xyz;
-    let n = normals[i].xyz;
+    let o = vec3<f32>(origins[3u * i], origins[3u * i + 1u], origins[3u * i + 2u]);
+    let n = vec3<f32>(normals[3u * i], normals[3u * i + 1u], normals[3u * i + 2u]);
     var lo = sums[2u * i];
     var hi = sums[2u * i + 1u];
     var c = counts[i];
@@ -43,10 +46,7 @@ fn test(@builtin(global_invocation_id) id: vec3<u32>) {
         let cc = clamp(cos, 1e-6, 1.0);
         let slope = min(sqrt(max(1.0 - cc * cc, 0.0)) / cc, view.bias.z);
         let s_biased = dot(o, view.d.xyz) + pixel_m * (view.bias.x + view.bias.y * slope);
-        let z = textureLoad(depth, vec2<i32>(col, row), i32(k), 0);
-        // z = 1: nothing drawn there (depth -inf)
-        let lit = z >= 1.0 || view.d.w - z * view.depth.x <= s_biased;
-        if (lit) {
+        if (!occluder_above(k, col, row, view, s_biased)) {
             c.x += 1u;
             let w = view.depth.y * cos;
             let slot = view.index.x % 8u;
