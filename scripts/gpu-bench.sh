@@ -69,14 +69,16 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv 2>/dev/null
 ls /usr/share/vulkan/icd.d /etc/vulkan/icd.d 2>/dev/null || echo "(no Vulkan ICD folders)"
 
 # --- the benchmark -----------------------------------------------------------------
-# the whole city on the GPU alone, then a tenth of it with the CPU depth maps
-# beside it for the difference (the exact reference takes minutes on CPUs)
+# the whole city on the GPU alone (both rasterisers: fixed-function and the
+# compute shader), then a tenth of it with the CPU depth maps beside it for
+# the difference (the exact reference takes minutes on CPUs); then the bake
+# with SKYLIT_GPU_RASTER=compute too
 export SKYLIT_BENCH_CITY="$city"
-say "gpu-bench --backends gpu ${BENCH_ARGS:-}"
+say "gpu-bench --backends gpu,gpu-compute ${BENCH_ARGS:-}"
 # shellcheck disable=SC2086
-"$bin/gpu-bench" --backends gpu ${BENCH_ARGS:-}
-say "gpu-bench --backends gpu,depth-maps --fraction 0.1"
-"$bin/gpu-bench" --backends gpu,depth-maps --fraction 0.1
+"$bin/gpu-bench" --backends gpu,gpu-compute ${BENCH_ARGS:-}
+say "gpu-bench --backends gpu,gpu-compute,depth-maps --fraction 0.1"
+"$bin/gpu-bench" --backends gpu,gpu-compute,depth-maps --fraction 0.1
 
 # --- the whole bake ------------------------------------------------------------------
 out="$(mktemp -d)"
@@ -86,5 +88,10 @@ start=$(date +%s%N)
 end=$(date +%s%N)
 ms=$(((end - start) / 1000000))
 printf 'skylit bake --visibility gpu: %d.%03d s wall\n' $((ms / 1000)) $((ms % 1000))
+start=$(date +%s%N)
+SKYLIT_GPU_RASTER=compute "$bin/skylit" bake "$city" --visibility gpu --rays 256 -o "$out/city-compute.glb"
+end=$(date +%s%N)
+ms=$(((end - start) / 1000000))
+printf 'skylit bake --visibility gpu (SKYLIT_GPU_RASTER=compute): %d.%03d s wall\n' $((ms / 1000)) $((ms % 1000))
 ls -la "$out"
 rm -rf "$out"
