@@ -35,11 +35,14 @@ use crate::Error;
 
 /// Sample points from which `auto` answers a global direction set with
 /// the parallel projection instead of the BVH. Measured on the bench city
-/// (256 directions, one thread): parallel was 1.3–1.5× faster per pair
-/// from 160,000 points on; below about 10⁵ points a batch covers so
-/// little of the scene that the per-direction work on the triangles
-/// (projecting all of them) weighs more than the points gain.
-pub const AUTO_PARALLEL_MIN_POINTS: u64 = 100_000;
+/// (`cargo bench -p skylit-bake --bench directional`, 256 directions, one
+/// thread, CPU time, a compact run of charts as a bake batch is): parallel
+/// took 0.09 s against the BVH's 0.18 s at 4,480 points, 1.37 s against
+/// 1.81 s at 64,128, 24.2 s against 37.2 s at 997,248. Its fixed cost is
+/// per direction and triangle (every triangle is projected for every
+/// direction), so for a few scattered points, such as a small probe file
+/// over a whole city, the BVH wins; 2,000 points is a safe side of that.
+pub const AUTO_PARALLEL_MIN_POINTS: u64 = 2_000;
 
 /// The `--visibility` choice, typed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
