@@ -573,4 +573,31 @@ mod visibility {
             "{err}"
         );
     }
+
+    /// With the feature (CI: lavapipe) the GPU bakes what the CPU depth
+    /// maps bake and names itself; with no adapter at all it is a clear
+    /// error, which passes only where SKYLIT_REQUIRE_GPU is unset.
+    #[cfg(feature = "gpu")]
+    #[test]
+    fn gpu_bakes_like_the_depth_maps_and_names_itself() {
+        let dir = temp_dir("visibility-gpu");
+        let bake = |choice: VisibilityChoice, name: &str| {
+            let mut options = quick_bake(vec![example_gml()], dir.join(name), 2.0, 32);
+            options.ao.sampling = DirectionSet::Global(32);
+            options.visibility = choice;
+            skylit::bake::bake(&options, &skylit::progress::Quiet)
+        };
+        let gpu = match bake(VisibilityChoice::Gpu, "gpu.glb") {
+            Ok(summary) => summary,
+            Err(e) if std::env::var_os("SKYLIT_REQUIRE_GPU").is_none() => {
+                eprintln!("skipped: {e}");
+                return;
+            }
+            Err(e) => panic!("SKYLIT_REQUIRE_GPU is set: {e}"),
+        };
+        let depth = bake(VisibilityChoice::DepthMaps, "depth.glb").unwrap();
+        assert_eq!(gpu.visibility, "gpu");
+        assert_eq!(gpu.texels, depth.texels);
+        assert_eq!(gpu.rays, depth.rays);
+    }
 }
