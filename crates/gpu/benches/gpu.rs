@@ -50,7 +50,8 @@ fn main() {
     let fraction: f64 = arg("--fraction").unwrap_or(1.0);
     let n_dirs: u32 = arg("--directions").unwrap_or(256);
     let texel: Option<f32> = arg("--texel");
-    let backends: String = arg("--backends").unwrap_or_else(|| "gpu,depth-maps,parallel".into());
+    let backends: String =
+        arg("--backends").unwrap_or_else(|| "gpu,gpu-compute,depth-maps,parallel".into());
     let path = std::env::var("SKYLIT_BENCH_CITY").unwrap_or_else(|_| {
         concat!(
             env!("CARGO_MANIFEST_DIR"),
