@@ -38,7 +38,7 @@ use crate::Error;
 /// (`cargo bench -p skylit-bake --bench directional`, 256 directions, one
 /// thread, CPU time, a compact run of charts as a bake batch is): parallel
 /// took 0.09 s against the BVH's 0.18 s at 4,480 points, 1.37 s against
-/// 1.81 s at 64,128, 24.2 s against 37.2 s at 997,248. Its fixed cost is
+/// 1.81 s at 64,128, 18.9 s against 37.5 s at 997,248. Its fixed cost is
 /// per direction and triangle (every triangle is projected for every
 /// direction), so for a few scattered points, such as a small probe file
 /// over a whole city, the BVH wins; 2,000 points is a safe side of that.
