@@ -308,6 +308,25 @@ mod structure {
     }
 
     #[test]
+    fn a_ray_in_a_box_face_plane_finds_what_the_oracle_finds() {
+        // the triangle's top edge lies in the plane y = 0, and so does the
+        // ray (direction y = 0): it meets the edge at (5, 0, 0); the box of
+        // the triangle ends at y = 0, where the ray starts
+        let t = [[
+            Vec3::new(5.0, 0.0, -1.0),
+            Vec3::new(5.0, 0.0, 1.0),
+            Vec3::new(5.0, -1.0, 0.0),
+        ]];
+        let bvh = Bvh::build(&t);
+        bvh.assert_well_formed();
+        for dir in [Vec3::X, Vec3::new(1.0, 0.0, 0.1).normalize()] {
+            let want = skylit_visibility::oracle::occluded(&t, Vec3::ZERO, dir, f32::INFINITY);
+            assert!(want, "the oracle counts the edge as a hit");
+            assert_eq!(bvh.occluded(Vec3::ZERO, dir, f32::INFINITY), want, "{dir}");
+        }
+    }
+
+    #[test]
     fn identical_and_degenerate_triangles_build_a_valid_tree() {
         let mut triangles = vec![[Vec3::ZERO, Vec3::X, Vec3::Y]; 1000];
         triangles.push([Vec3::ONE; 3]);

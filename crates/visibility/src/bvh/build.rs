@@ -160,8 +160,8 @@ impl Bvh {
             };
             let n = &mut self.nodes[index];
             for axis in 0..3 {
-                n.bounds[2 * axis][slot] = node.bounds.lo[axis];
-                n.bounds[2 * axis + 1][slot] = node.bounds.hi[axis];
+                n.bounds[2 * axis][slot] = pad_down(node.bounds.lo[axis]);
+                n.bounds[2 * axis + 1][slot] = pad_up(node.bounds.hi[axis]);
             }
             n.child[slot] = link;
             if link & LEAF_BIT != 0 {
@@ -355,3 +355,22 @@ fn median_split(prims: &mut [Prim], cbounds: &Aabb) -> usize {
     prims.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
     mid
 }
+
+/// Box faces are moved outward by at least one ulp and at least
+/// [`FACE_PAD_M`]: a ray that runs exactly in a box's face plane (a zero
+/// direction component, whose reciprocal the traversal makes ±1e30) would
+/// otherwise leave the box at t = 0 and miss the hits on that face which the
+/// per-triangle test (and the oracle) finds. With the pad it stays inside
+/// for 1e10 m.
+const FACE_PAD_M: f32 = 1e-20;
+
+/// `x` moved down by the face pad.
+fn pad_down(x: f32) -> f32 {
+    x.next_down().min(x - FACE_PAD_M)
+}
+
+/// `x` moved up by the face pad.
+fn pad_up(x: f32) -> f32 {
+    x.next_up().max(x + FACE_PAD_M)
+}
+
