@@ -17,13 +17,23 @@
 # libvulkan.so.1; --prepare copies this machine's loader along). Without
 # one wgpu finds only a software adapter or none, and the output says so.
 #
-# Environment: SKYLIT_BENCH_CITY (default ../shared/bench/city.gml),
+# A device run: `run` with carry ["target-gpu-bench"] and the command
+# `scripts/gpu-bench.sh`, timeout_s about 400.
+#
+# Environment: SKYLIT_BENCH_CITY (default: target-gpu-bench/city.gml, else
+# ../shared/bench/city.gml),
 # BENCH_ARGS (extra arguments for the benchmark, e.g. "--fraction 0.1").
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 bin=target-gpu-bench
-city="${SKYLIT_BENCH_CITY:-$PWD/../shared/bench/city.gml}"
+# the bench city: as given, else the copy --prepare made (a device machine
+# gets the working tree, not ../shared), else ../shared
+city="${SKYLIT_BENCH_CITY:-}"
+if [ -z "$city" ]; then
+    city="$PWD/../shared/bench/city.gml"
+    [ -e "$PWD/$bin/city.gml" ] && city="$PWD/$bin/city.gml"
+fi
 say() { printf '==> %s\n' "$*"; }
 
 # --- building ------------------------------------------------------------------
@@ -39,6 +49,8 @@ build() {
         grep -o '"executable":"[^"]*"' | tail -1 | cut -d'"' -f4)"
     cp "$exe" "$bin/gpu-bench"
     strip "$bin/skylit" "$bin/gpu-bench" 2>/dev/null || true
+    # the bench city (7.5 MiB) travels with the binaries
+    cp "$PWD/../shared/bench/city.gml" "$bin/city.gml" 2>/dev/null || true
     for lib in /usr/lib/x86_64-linux-gnu/libvulkan.so.1 /usr/lib/libvulkan.so.1; do
         if [ -e "$lib" ]; then
             cp -L "$lib" "$bin/"

@@ -93,7 +93,7 @@ impl GpuDepthMaps {
 
     /// The same backend with the CPU depth-map backend's rule `params`
     /// (give it the same [`DepthMapParams`] as
-    /// [`DepthMaps`](skylit_visibility::depthmap::DepthMaps) to get the same
+    /// [`DepthMaps`] to get the same
     /// images). Without it each job gets
     /// `DepthMapParams::auto(DEFAULT_TEXEL_M, extent of its triangles)`.
     pub fn with_params(mut self, params: DepthMapParams) -> GpuDepthMaps {
