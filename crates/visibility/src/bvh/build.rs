@@ -373,4 +373,3 @@ fn pad_down(x: f32) -> f32 {
 fn pad_up(x: f32) -> f32 {
     x.next_up().max(x + FACE_PAD_M)
 }
-
