@@ -10,9 +10,14 @@
 //!
 //! Charts are baked in parallel; every texel depends only on its own sample
 //! points (whose directions are seeded from their positions), so the pages
-//! are the same whatever the thread count.
+//! are the same whatever the thread count. Each chart's texels are written
+//! into their pages as soon as the chart is done, so the bake holds the
+//! pages (9 bytes per page texel: value, standard error, covered) and the
+//! texel lists of the charts in flight (12 + 8 bytes per texel), not a list
+//! of every texel of the model.
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, PoisonError};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -50,6 +55,17 @@ pub struct LightMapStats {
     pub trace: TraceStats,
     /// Wall time of the bake, seconds.
     pub seconds: f64,
+}
+
+impl LightMapStats {
+    /// The counts of `self` and `other` added up (the time is `self`'s).
+    pub fn merged(mut self, other: LightMapStats) -> LightMapStats {
+        self.texels += other.texels;
+        self.samples += other.samples;
+        self.rays += other.rays;
+        self.trace.merge(other.trace);
+        self
+    }
 }
 
 /// The light maps of a scene.
@@ -139,8 +155,11 @@ pub fn bake_lightmaps(
     let start = Instant::now();
     let done = AtomicU64::new(0);
 
-    // bake chart by chart, in parallel
-    let charts: Vec<(Vec<BakedTexel>, LightMapStats)> = (0..atlas.charts.len() as u32)
+    // bake chart by chart, in parallel; each chart's texels go into their
+    // pages as soon as it is done (each texel belongs to one chart, so the
+    // order of the writes changes nothing)
+    let pages = Mutex::new(empty_pages(atlas));
+    let mut stats = (0..atlas.charts.len() as u32)
         .into_par_iter()
         .map(|chart| {
             let mut stats = LightMapStats::default();
@@ -156,25 +175,21 @@ pub fn bake_lightmaps(
                 stats.texels += 1;
                 out.push((texel, value, se));
             });
+            {
+                let mut pages = pages.lock().unwrap_or_else(PoisonError::into_inner);
+                for &t in &out {
+                    put_texel(&mut pages, t);
+                }
+            }
             let total = done.fetch_add(out.len() as u64, Ordering::Relaxed) + out.len() as u64;
             progress(total);
-            (out, stats)
+            stats
         })
-        .collect();
+        .reduce(LightMapStats::default, LightMapStats::merged);
 
-    // write the values into their pages, dilate
-    let mut stats = LightMapStats::default();
-    for (_, s) in &charts {
-        stats.texels += s.texels;
-        stats.samples += s.samples;
-        stats.rays += s.rays;
-        stats.trace.merge(s.trace);
-    }
-    let pages = finish_pages(
-        scene,
-        atlas,
-        charts.iter().flat_map(|(t, _)| t.iter().copied()),
-    );
+    // dilate into gutters and empty space
+    let mut pages = pages.into_inner().unwrap_or_else(PoisonError::into_inner);
+    dilate_pages(scene, atlas, &mut pages);
     stats.seconds = start.elapsed().as_secs_f64();
     LightMaps { pages, stats }
 }
@@ -201,21 +216,6 @@ pub(crate) fn texel_value(
     } else {
         (0.0, 0.0)
     }
-}
-
-/// The pages of `atlas` with `texels` written in and dilated into gutters
-/// and empty space. Shared by every texel bake.
-pub(crate) fn finish_pages(
-    scene: &Scene,
-    atlas: &Atlas,
-    texels: impl Iterator<Item = BakedTexel>,
-) -> Vec<LightMapPage> {
-    let mut pages = empty_pages(atlas);
-    for t in texels {
-        put_texel(&mut pages, t);
-    }
-    dilate_pages(scene, atlas, &mut pages);
-    pages
 }
 
 /// One zeroed, uncovered page per atlas page.
