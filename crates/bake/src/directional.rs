@@ -59,6 +59,9 @@ pub struct DirectionalBake<'a> {
     pub batch_points: usize,
 }
 
+/// Points per task when the sums become estimates.
+const ESTIMATE_BLOCK: usize = 4096;
+
 /// Sample points of whole texels, waiting for the backend.
 #[derive(Default)]
 struct Batch {
@@ -260,16 +263,29 @@ fn estimate_with(
     let mut sums = vec![PointSums::default(); origins.len()];
     let stats = bake.backend.accumulate(&job, &mut sums);
 
-    // the estimator's formula, point by point
+    let (normals, sums) = (&normals, &sums);
+    // the estimator's formula, point by point; the directions in front of
+    // a normal are counted once per run of points with that normal (a
+    // texel's samples, most of a polygon's texels)
     let estimates = slot
-        .par_iter()
-        .map(|&k| {
-            if k == u32::MAX {
-                return NO_ESTIMATE;
-            }
-            let n = normals[k as usize];
-            let traced = set.dirs().iter().filter(|d| d.dot(n) > 0.0).count() as u32;
-            estimate_from_sums(&sums[k as usize], den, set.len(), traced)
+        .par_chunks(ESTIMATE_BLOCK)
+        .flat_map_iter(|block| {
+            let mut last: Option<(Vec3, u32)> = None;
+            block.iter().map(move |&k| {
+                if k == u32::MAX {
+                    return NO_ESTIMATE;
+                }
+                let n = normals[k as usize];
+                let traced = match last {
+                    Some((m, traced)) if m == n => traced,
+                    _ => {
+                        let traced = set.dirs().iter().filter(|d| d.dot(n) > 0.0).count() as u32;
+                        last = Some((n, traced));
+                        traced
+                    }
+                };
+                estimate_from_sums(&sums[k as usize], den, set.len(), traced)
+            })
         })
         .collect();
     (estimates, stats)

@@ -158,6 +158,10 @@ pub fn estimate_many_with(
     })
 }
 
+/// Sample points per GPU call: 16 M, about 1.2 GB of host memory for the
+/// batch; the device splits it further to fit its limits.
+const GPU_BATCH_POINTS: usize = 8 * DEFAULT_BATCH_POINTS;
+
 /// Runs `f` with the per-direction bake of `backend`: `engine`'s
 /// occluders (the BVH's triangles) and global set, depth images with
 /// [`DepthMapParams::auto`] for texels of `texel_m`.
@@ -190,7 +194,13 @@ fn with_directional<R>(
         occluders,
         directions: &directions,
         max_distance: settings.max_distance,
-        batch_points: DEFAULT_BATCH_POINTS,
+        // a GPU call renders every view once for its points: fewer, larger
+        // batches (76 bytes a point on the host)
+        batch_points: if backend == Backend::Gpu {
+            GPU_BATCH_POINTS
+        } else {
+            DEFAULT_BATCH_POINTS
+        },
     };
     Ok(f(&bake))
 }
