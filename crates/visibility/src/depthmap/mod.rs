@@ -12,11 +12,16 @@
 //! surface towards the sky, not how far it is): the backend answers for
 //! `t_max = ∞` whatever the job says.
 
+mod image;
 mod params;
+mod points;
 
 pub use params::{image_basis, project, DepthMapParams, Tile, MAX_IMAGE_SIDE_PX, PIXELS_PER_TEXEL};
 
 use glam::Vec3;
+
+use image::{BlockImage, BLOCK, TILE_PX};
+use points::Points;
 
 use crate::TraceStats;
 
@@ -34,12 +39,16 @@ pub struct DepthMaps {
 /// Per-task buffers, reused from direction to direction.
 #[derive(Default)]
 struct Scratch {
-    /// Projected points in front of their surface: `x, y, s + bias`, index.
-    points: Vec<([f32; 3], u32)>,
+    /// Per point: its cell in the tile's image.
+    cells: Vec<u32>,
+    /// Per point: depth plus bias.
+    s_biased: Vec<f32>,
     /// Projected triangles: `(x, y, s)` per corner.
     tris: Vec<[[f32; 3]; 3]>,
-    /// One tile's depths.
-    depth: Vec<f32>,
+    /// The tiles with points, where there is more than one.
+    tiles: Vec<(i32, i32)>,
+    /// The sparse image of one tile.
+    image: BlockImage,
 }
 
 impl DirectionalBackend for DepthMaps {
@@ -48,39 +57,31 @@ impl DirectionalBackend for DepthMaps {
     }
 
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
+        let points = Points::new(job.origins, job.normals);
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
-            self.lit(job, j, scratch, bits);
+            self.lit(job, &points, j, scratch, bits);
             TraceStats::default()
         })
     }
 }
 
 impl DepthMaps {
-    /// Sets the bits of the points lit from direction `j`.
-    fn lit(&self, job: &DirectionalJob<'_>, j: usize, scratch: &mut Scratch, bits: &mut [u64]) {
+    /// Sets the bits of the points lit from direction `j` (`points` are
+    /// the job's).
+    fn lit(
+        &self,
+        job: &DirectionalJob<'_>,
+        points: &Points,
+        j: usize,
+        scratch: &mut Scratch,
+        bits: &mut [u64],
+    ) {
         let p = &self.params;
         let w = job.dirs[j];
         let (u, v) = image_basis(w);
-
-        // project the points in front of their surface, with their bias
-        scratch.points.clear();
-        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-        for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
-            let cos = w.dot(*n);
-            if cos <= 0.0 {
-                continue;
-            }
-            let [x, y, s] = project(*o, u, v, w);
-            if !(x.is_finite() && y.is_finite() && s.is_finite()) {
-                continue;
-            }
-            lo = [lo[0].min(x), lo[1].min(y)];
-            hi = [hi[0].max(x), hi[1].max(y)];
-            scratch.points.push(([x, y, s + p.bias_m(cos)], i as u32));
-        }
-        if scratch.points.is_empty() {
+        let Some(whole) = points.pixel_box(p, u, v) else {
             return;
-        }
+        };
 
         // project the triangles once for all tiles
         scratch.tris.clear();
@@ -91,124 +92,39 @@ impl DepthMaps {
                 .map(|t| t.map(|c| project(c, u, v, w))),
         );
 
-        // render each tile, then test its points
-        for tile in p.tiles(lo, hi) {
-            let len = tile.width as usize * tile.height as usize;
-            scratch.depth.clear();
-            scratch.depth.resize(len, f32::NEG_INFINITY);
-            for t in &scratch.tris {
-                rasterise(p, &tile, t, &mut scratch.depth);
+        // one tile over the points' box, or the tiles that hold points
+        let ((i0, i1), (j0, j1)) = whole;
+        let one = i64::from(i1) - i64::from(i0) < i64::from(TILE_PX)
+            && i64::from(j1) - i64::from(j0) < i64::from(TILE_PX);
+        scratch.tiles.clear();
+        if one {
+            scratch.tiles.push((0, 0));
+        } else {
+            points.tiles(p, w, whole, &mut scratch.tiles);
+        }
+
+        // per tile: the points' cells and the blocks' floors, the
+        // triangles, the tests
+        let Scratch {
+            cells,
+            s_biased,
+            tris,
+            tiles,
+            image,
+        } = scratch;
+        for &(ti, tj) in tiles.iter() {
+            let (ci, cj) = (i0 + ti * TILE_PX, j0 + tj * TILE_PX);
+            let width = (i64::from(i1) - i64::from(ci) + 1).min(i64::from(TILE_PX)) as usize;
+            let height = (i64::from(j1) - i64::from(cj) + 1).min(i64::from(TILE_PX)) as usize;
+            image.reset(ci, cj, width.div_ceil(BLOCK), height.div_ceil(BLOCK));
+            points.project(p, w, image, cells, s_biased, bits);
+            image.allocate();
+            for t in tris.iter() {
+                image.draw(p, t);
             }
-            for &([x, y, s_biased], i) in &scratch.points {
-                let (pi, pj) = (p.pixel_of(x), p.pixel_of(y));
-                if !tile.contains(pi, pj) {
-                    continue;
-                }
-                let k = (pj - tile.j0) as usize * tile.width as usize + (pi - tile.i0) as usize;
-                if scratch.depth[k] <= s_biased {
-                    bits[i as usize / 64] |= 1 << (i % 64);
-                }
-            }
+            image.test(cells, s_biased, bits);
         }
     }
-}
-
-/// Draws one projected triangle into `depth` (the tile's pixels, row by
-/// row), keeping the largest `s` per pixel: the coverage rule of
-/// [`DepthMapParams`] (pixel centre inside or on an edge), evaluated a row
-/// at a time as the span of centres where all three edge functions are
-/// ≥ 0, and the plane's depth at each centre, clamped to the corners'
-/// range (rounding never lifts a surface above its highest corner).
-fn rasterise(p: &DepthMapParams, tile: &Tile, t: &[[f32; 3]; 3], depth: &mut [f32]) {
-    // orient counter-clockwise; edge-on triangles cover nothing
-    let [a, mut b, mut c] = *t;
-    let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-    if area2 == 0.0 || !area2.is_finite() {
-        return;
-    }
-    if area2 < 0.0 {
-        std::mem::swap(&mut b, &mut c);
-    }
-    let area2 = area2.abs();
-
-    // the pixel rows and columns the triangle's box touches in this tile
-    let xmin = a[0].min(b[0]).min(c[0]);
-    let xmax = a[0].max(b[0]).max(c[0]);
-    let ymin = a[1].min(b[1]).min(c[1]);
-    let ymax = a[1].max(b[1]).max(c[1]);
-    let col0 = p.pixel_of(xmin).max(tile.i0);
-    let col1 = p.pixel_of(xmax).min(tile.i0 + i64::from(tile.width) - 1);
-    let row0 = p.pixel_of(ymin).max(tile.j0);
-    let row1 = p.pixel_of(ymax).min(tile.j0 + i64::from(tile.height) - 1);
-    if col0 > col1 || row0 > row1 {
-        return;
-    }
-
-    // the plane: s = a.s + gx (x − a.x) + gy (y − a.y)
-    let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
-    let (ds1, ds2) = (b[2] - a[2], c[2] - a[2]);
-    let gx = (ds1 * e2[1] - ds2 * e1[1]) / area2;
-    let gy = (ds2 * e1[0] - ds1 * e2[0]) / area2;
-    let smin = a[2].min(b[2]).min(c[2]);
-    let smax = a[2].max(b[2]).max(c[2]);
-
-    let edges = [(a, b), (b, c), (c, a)];
-    let width = tile.width as usize;
-    for row in row0..=row1 {
-        let y = p.pixel_centre(row);
-        // span of x where every edge function (b − a) × (q − a) is ≥ 0,
-        // E(x) = (bx − ax)(y − ay) − (by − ay)(x − ax); the crossing of
-        // each edge is computed from its corners in a canonical order, so
-        // two triangles sharing an edge get the same x and a centre on it
-        // is covered by both (no cracks)
-        let (mut x_lo, mut x_hi) = (f32::NEG_INFINITY, f32::INFINITY);
-        for (ea, eb) in edges {
-            let dy = eb[1] - ea[1];
-            if dy == 0.0 {
-                if (eb[0] - ea[0]) * (y - ea[1]) < 0.0 {
-                    x_hi = f32::NEG_INFINITY;
-                }
-                continue;
-            }
-            let (q0, q1) = if (ea[1], ea[0]) < (eb[1], eb[0]) {
-                (ea, eb)
-            } else {
-                (eb, ea)
-            };
-            let x = q0[0] + (q1[0] - q0[0]) * ((y - q0[1]) / (q1[1] - q0[1]));
-            if dy > 0.0 {
-                x_hi = x_hi.min(x);
-            } else {
-                x_lo = x_lo.max(x);
-            }
-        }
-        if x_lo.is_nan() || x_hi.is_nan() || x_lo > x_hi {
-            continue;
-        }
-        // centres (i + ½) a in [x_lo, x_hi]
-        let first = (-floor_i64(-(x_lo / p.pixel_m - 0.5))).max(col0);
-        let last = floor_i64(x_hi / p.pixel_m - 0.5).min(col1);
-        if first > last {
-            continue;
-        }
-        let base = a[2] + gy * (y - a[1]);
-        let line = (row - tile.j0) as usize * width;
-        for col in first..=last {
-            let x = p.pixel_centre(col);
-            let s = (base + gx * (x - a[0])).clamp(smin, smax);
-            let d = &mut depth[line + (col - tile.i0) as usize];
-            if s > *d {
-                *d = s;
-            }
-        }
-    }
-}
-
-/// `⌊q⌋` as an integer without a libm call (saturating for huge `q`).
-#[inline]
-fn floor_i64(q: f32) -> i64 {
-    let i = q as i64;
-    i - i64::from((i as f32) > q)
 }
 
 /// A scene's bounding-box diagonal, metres (for [`DepthMapParams::auto`]).
@@ -236,46 +152,62 @@ mod tests {
         }
     }
 
+    /// An image over pixels `0..4 × 0..4`, each holding a point at depth
+    /// −∞ (so that every triangle is drawn).
+    fn image_4x4() -> BlockImage {
+        let mut image = BlockImage::default();
+        image.reset(0, 0, 1, 1);
+        for j in 0..4 {
+            for i in 0..4 {
+                image.add_point(i, j, f32::NEG_INFINITY);
+            }
+        }
+        image.allocate();
+        image
+    }
+
+    fn depths_4x4(image: &BlockImage) -> Vec<f32> {
+        (0..16).map(|k| image.depth_at(k % 4, k / 4)).collect()
+    }
+
     #[test]
-    fn rasterise_fills_the_centres_inside_with_the_plane_depth() {
+    fn draw_fills_the_centres_inside_with_the_plane_depth() {
         let p = params(1.0);
-        let tile = Tile {
-            i0: 0,
-            j0: 0,
-            width: 4,
-            height: 4,
-        };
-        let mut depth = vec![f32::NEG_INFINITY; 16];
+        let mut image = image_4x4();
         // right triangle (0,0)-(4,0)-(0,4), s = x
         let t = [[0.0, 0.0, 0.0], [4.0, 0.0, 4.0], [0.0, 4.0, 0.0]];
-        rasterise(&p, &tile, &t, &mut depth);
+        image.draw(&p, &t);
+        let depth = depths_4x4(&image);
         // centres with x + y <= 4 are covered: 4 + 3 + 2 + 1
         assert_eq!(depth.iter().filter(|d| d.is_finite()).count(), 10);
         assert_eq!(depth[0], 0.5);
         assert_eq!(depth[2], 2.5);
         // the same triangle clockwise gives the same image
-        let mut again = vec![f32::NEG_INFINITY; 16];
-        rasterise(&p, &tile, &[t[0], t[2], t[1]], &mut again);
-        assert_eq!(depth, again);
+        let mut again = image_4x4();
+        again.draw(&p, &[t[0], t[2], t[1]]);
+        assert_eq!(depth, depths_4x4(&again));
     }
 
     #[test]
     fn edge_on_triangles_cover_nothing() {
         let p = params(1.0);
-        let tile = Tile {
-            i0: -2,
-            j0: -2,
-            width: 4,
-            height: 4,
-        };
-        let mut depth = vec![f32::NEG_INFINITY; 16];
-        rasterise(
-            &p,
-            &tile,
-            &[[-1.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 0.0, 2.0]],
-            &mut depth,
-        );
-        assert!(depth.iter().all(|d| *d == f32::NEG_INFINITY));
+        let mut image = image_4x4();
+        image.draw(&p, &[[1.0, 2.0, 0.0], [3.0, 2.0, 1.0], [2.0, 2.0, 2.0]]);
+        assert!(depths_4x4(&image).iter().all(|d| *d == f32::NEG_INFINITY));
+    }
+
+    #[test]
+    fn triangles_below_a_blocks_points_are_not_drawn_there() {
+        let p = params(1.0);
+        let mut image = BlockImage::default();
+        image.reset(0, 0, 1, 1);
+        image.add_point(1, 1, 5.0);
+        image.allocate();
+        // a triangle at s = 5 everywhere cannot rise above the point
+        image.draw(&p, &[[0.0, 0.0, 5.0], [4.0, 0.0, 5.0], [0.0, 4.0, 5.0]]);
+        assert_eq!(image.depth_at(1, 1), f32::NEG_INFINITY);
+        image.draw(&p, &[[0.0, 0.0, 5.0], [4.0, 0.0, 5.0], [0.0, 4.0, 6.0]]);
+        assert!(image.depth_at(1, 1) > 5.0);
     }
 
     #[test]
@@ -313,6 +245,261 @@ mod tests {
         assert_eq!(out[0].num[0], 0.0);
         assert_eq!(out[1].visible, 2);
         assert_eq!(stats.pairs, 4);
+    }
+
+    /// The rule computed the plain way: every tile of the points' box
+    /// drawn in full, every triangle into every tile, each point read from
+    /// its pixel (the backend before the sparse image; kept as the oracle
+    /// of the skipping).
+    mod dense {
+        use super::super::*;
+
+        pub fn lit(p: &DepthMapParams, job: &DirectionalJob<'_>, j: usize) -> Vec<u64> {
+            let mut bits = vec![0u64; job.origins.len().div_ceil(64)];
+            let w = job.dirs[j];
+            let (u, v) = image_basis(w);
+            let mut points = Vec::new();
+            let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+            for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
+                let cos = w.dot(*n);
+                if cos <= 0.0 {
+                    continue;
+                }
+                let [x, y, s] = project(*o, u, v, w);
+                lo = [lo[0].min(x), lo[1].min(y)];
+                hi = [hi[0].max(x), hi[1].max(y)];
+                points.push(([x, y, s + p.bias_m(cos)], i));
+            }
+            let tris: Vec<_> = job
+                .triangles
+                .iter()
+                .map(|t| t.map(|c| project(c, u, v, w)))
+                .collect();
+            for tile in p.tiles(lo, hi) {
+                let mut depth = vec![f32::NEG_INFINITY; tile.width as usize * tile.height as usize];
+                for t in &tris {
+                    rasterise(p, &tile, t, &mut depth);
+                }
+                for &([x, y, s_biased], i) in &points {
+                    let (pi, pj) = (p.pixel_of(x), p.pixel_of(y));
+                    if !tile.contains(pi, pj) {
+                        continue;
+                    }
+                    let k = (pj - tile.j0) as usize * tile.width as usize + (pi - tile.i0) as usize;
+                    if depth[k] <= s_biased {
+                        bits[i / 64] |= 1 << (i % 64);
+                    }
+                }
+            }
+            bits
+        }
+
+        fn rasterise(p: &DepthMapParams, tile: &Tile, t: &[[f32; 3]; 3], depth: &mut [f32]) {
+            let [a, mut b, mut c] = *t;
+            let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            if area2 == 0.0 || !area2.is_finite() {
+                return;
+            }
+            if area2 < 0.0 {
+                std::mem::swap(&mut b, &mut c);
+            }
+            let area2 = area2.abs();
+            let xmin = a[0].min(b[0]).min(c[0]);
+            let xmax = a[0].max(b[0]).max(c[0]);
+            let ymin = a[1].min(b[1]).min(c[1]);
+            let ymax = a[1].max(b[1]).max(c[1]);
+            let col0 = p.pixel_of(xmin).max(tile.i0);
+            let col1 = p.pixel_of(xmax).min(tile.i0 + i64::from(tile.width) - 1);
+            let row0 = p.pixel_of(ymin).max(tile.j0);
+            let row1 = p.pixel_of(ymax).min(tile.j0 + i64::from(tile.height) - 1);
+            if col0 > col1 || row0 > row1 {
+                return;
+            }
+            let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+            let (ds1, ds2) = (b[2] - a[2], c[2] - a[2]);
+            let gx = (ds1 * e2[1] - ds2 * e1[1]) / area2;
+            let gy = (ds2 * e1[0] - ds1 * e2[0]) / area2;
+            let smin = a[2].min(b[2]).min(c[2]);
+            let smax = a[2].max(b[2]).max(c[2]);
+            let edges = [(a, b), (b, c), (c, a)];
+            let width = tile.width as usize;
+            for row in row0..=row1 {
+                let y = p.pixel_centre(row);
+                let (mut x_lo, mut x_hi) = (f32::NEG_INFINITY, f32::INFINITY);
+                for (ea, eb) in edges {
+                    let dy = eb[1] - ea[1];
+                    if dy == 0.0 {
+                        if (eb[0] - ea[0]) * (y - ea[1]) < 0.0 {
+                            x_hi = f32::NEG_INFINITY;
+                        }
+                        continue;
+                    }
+                    let (q0, q1) = if (ea[1], ea[0]) < (eb[1], eb[0]) {
+                        (ea, eb)
+                    } else {
+                        (eb, ea)
+                    };
+                    let x = q0[0] + (q1[0] - q0[0]) * ((y - q0[1]) / (q1[1] - q0[1]));
+                    if dy > 0.0 {
+                        x_hi = x_hi.min(x);
+                    } else {
+                        x_lo = x_lo.max(x);
+                    }
+                }
+                if x_lo.is_nan() || x_hi.is_nan() || x_lo > x_hi {
+                    continue;
+                }
+                let first = ((x_lo / p.pixel_m - 0.5).ceil() as i64).max(col0);
+                let last = ((x_hi / p.pixel_m - 0.5).floor() as i64).min(col1);
+                let base = a[2] + gy * (y - a[1]);
+                let line = (row - tile.j0) as usize * width;
+                for col in first..=last {
+                    let x = p.pixel_centre(col);
+                    let s = (base + gx * (x - a[0])).clamp(smin, smax);
+                    let d = &mut depth[line + (col - tile.i0) as usize];
+                    if s > *d {
+                        *d = s;
+                    }
+                }
+            }
+        }
+    }
+
+    /// A small random city: boxes on a ground plane, sample points on
+    /// every face, offset as the bake does.
+    fn random_city(seed: u64, boxes: usize, size_m: f32) -> (Vec<[Vec3; 3]>, Vec<Vec3>, Vec<Vec3>) {
+        let mut state = seed;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut tris = Vec::new();
+        let quad = |tris: &mut Vec<[Vec3; 3]>, a: Vec3, b: Vec3, c: Vec3, d: Vec3| {
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        };
+        let h = size_m / 2.0;
+        quad(
+            &mut tris,
+            Vec3::new(-h, -h, 0.0),
+            Vec3::new(h, -h, 0.0),
+            Vec3::new(h, h, 0.0),
+            Vec3::new(-h, h, 0.0),
+        );
+        for _ in 0..boxes {
+            let c = Vec3::new((rnd() - 0.5) * size_m, (rnd() - 0.5) * size_m, 0.0);
+            let e = Vec3::new(
+                1.0 + rnd() * size_m / 8.0,
+                1.0 + rnd() * size_m / 8.0,
+                1.0 + rnd() * size_m / 4.0,
+            );
+            let p = |x: f32, y: f32, z: f32| c + Vec3::new(x * e.x, y * e.y, z * e.z);
+            quad(
+                &mut tris,
+                p(-1.0, -1.0, 1.0),
+                p(1.0, -1.0, 1.0),
+                p(1.0, 1.0, 1.0),
+                p(-1.0, 1.0, 1.0),
+            );
+            quad(
+                &mut tris,
+                p(-1.0, -1.0, 0.0),
+                p(1.0, -1.0, 0.0),
+                p(1.0, -1.0, 1.0),
+                p(-1.0, -1.0, 1.0),
+            );
+            quad(
+                &mut tris,
+                p(1.0, -1.0, 0.0),
+                p(1.0, 1.0, 0.0),
+                p(1.0, 1.0, 1.0),
+                p(1.0, -1.0, 1.0),
+            );
+            quad(
+                &mut tris,
+                p(1.0, 1.0, 0.0),
+                p(-1.0, 1.0, 0.0),
+                p(-1.0, 1.0, 1.0),
+                p(1.0, 1.0, 1.0),
+            );
+            quad(
+                &mut tris,
+                p(-1.0, 1.0, 0.0),
+                p(-1.0, -1.0, 0.0),
+                p(-1.0, -1.0, 1.0),
+                p(-1.0, 1.0, 1.0),
+            );
+        }
+        let (mut origins, mut normals) = (Vec::new(), Vec::new());
+        for t in &tris {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+            for _ in 0..40 {
+                let (mut a, mut b) = (rnd(), rnd());
+                if a + b > 1.0 {
+                    (a, b) = (1.0 - a, 1.0 - b);
+                }
+                let q = t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]);
+                origins.push(crate::offset_ray_origin(q, n));
+                normals.push(n);
+            }
+        }
+        (tris, origins, normals)
+    }
+
+    fn directions() -> Vec<Vec3> {
+        (0..24)
+            .map(|k| {
+                let z = 0.02 + 0.97 * (k as f32 + 0.5) / 24.0;
+                let phi = k as f32 * 2.4;
+                Vec3::new(
+                    (1.0 - z * z).sqrt() * phi.cos(),
+                    (1.0 - z * z).sqrt() * phi.sin(),
+                    z,
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sparse_image_gives_the_dense_images_results() {
+        // one tile, and several (4096-pixel tiles at 1 cm pixels)
+        for (seed, pixel_m) in [(1, 0.5), (2, 0.25), (3, 0.01)] {
+            let (tris, origins, normals) = random_city(seed, 12, 60.0);
+            let dirs = directions();
+            let weights = vec![1.0; dirs.len()];
+            let job = DirectionalJob {
+                triangles: &tris,
+                origins: &origins,
+                normals: &normals,
+                dirs: &dirs,
+                weights: &weights,
+                t_max: f32::INFINITY,
+            };
+            let backend = DepthMaps {
+                params: params(pixel_m),
+            };
+            let mut scratch = Scratch::default();
+            let points = Points::new(&origins, &normals);
+            let (mut lit, mut unlit) = (0, 0);
+            // the dense image at 1 cm is large: a few directions
+            let step = if pixel_m < 0.1 { 6 } else { 1 };
+            for j in (0..dirs.len()).step_by(step) {
+                let mut bits = vec![0u64; origins.len().div_ceil(64)];
+                backend.lit(&job, &points, j, &mut scratch, &mut bits);
+                let expected = dense::lit(&backend.params, &job, j);
+                assert_eq!(
+                    bits, expected,
+                    "seed {seed}, pixel {pixel_m} m, direction {j}"
+                );
+                let ones: u32 = bits.iter().map(|b| b.count_ones()).sum();
+                lit += ones;
+                unlit += origins.len() as u32 - ones;
+            }
+            // a test that cannot fail is worthless: both answers occur
+            assert!(lit > 200 && unlit > 200, "{lit} lit, {unlit} not");
+        }
     }
 
     #[test]

@@ -1,0 +1,332 @@
+//! The CPU backend's depth image of one tile: sparse, in blocks of
+//! [`BLOCK`]² pixels, kept only where points are; the scanline rasteriser
+//! that draws into it with the coverage and depth rule of
+//! [`DepthMapParams`]; the point test.
+//!
+//! A point reads only its own pixel, so only the pixels of the blocks that
+//! hold a point need a depth, and a triangle matters for a block only if it
+//! can rise above one of the block's points: when its highest corner is at
+//! or below the block's lowest biased point depth (the block's *floor*),
+//! every depth it could leave there is ≤ every point's `s + bias`, and no
+//! test changes. Such (triangle, block) pairs are skipped; the depths the
+//! image holds then differ from the full image's, the test results do not.
+//! On the bench city (0.56 m pixels) the blocks with points are about 7 %
+//! of the points' box, and the floors halve the pixels drawn in them.
+//!
+//! Points address their pixel by a *cell*, `block << 8 | offset`, with the
+//! blocks numbered row by row with a power-of-two pitch (so a cell is
+//! computed with shifts, four at a time); one extra block after the last
+//! row, the *void*, holds the points that are not tested, with depth NaN
+//! (never lit).
+
+use super::params::DepthMapParams;
+
+/// Side of a block, pixels: 16 floats are one 64-byte row of a block, the
+/// unit the rasteriser writes.
+pub(super) const BLOCK: usize = 16;
+
+/// Side of a tile in blocks: 4096 pixels, so that a cell (`< 2^24`) is an
+/// exact f32 and the block tables stay small (at most 256² entries).
+pub(super) const TILE_BLOCKS: usize = 256;
+
+/// Side of a tile in pixels.
+pub(super) const TILE_PX: i32 = (TILE_BLOCKS * BLOCK) as i32;
+
+/// No slot: a block without points.
+const EMPTY: u32 = u32::MAX;
+
+/// Pixels in a block.
+const BLOCK_PX: usize = BLOCK * BLOCK;
+
+/// A rectangle of blocks over the pixel grid and the depths of its
+/// occupied blocks.
+#[derive(Default)]
+pub(super) struct BlockImage {
+    /// Column of the first pixel of block 0.
+    pub i0: i32,
+    /// Row of the first pixel of block 0.
+    pub j0: i32,
+    /// Blocks per row (at most [`TILE_BLOCKS`]).
+    pub nbx: usize,
+    /// Block rows (at most [`TILE_BLOCKS`]).
+    pub nby: usize,
+    /// `log2` of the block numbering's row pitch (≥ `nbx`).
+    pub pitch_log: u32,
+    /// Per block (row by row, then the void): index of its depths in
+    /// `depth`, or `EMPTY`; slot 0 is the void's.
+    slot: Vec<u32>,
+    /// Per block: the lowest `s + bias` of its points (`+∞` without).
+    floor: Vec<f32>,
+    /// `BLOCK²` depths per occupied block, row by row, `−∞` where nothing
+    /// is drawn.
+    depth: Vec<f32>,
+    /// [`BlockImage::draw`]'s blocks of one block row: first column, first
+    /// depth.
+    active: Vec<(i32, usize)>,
+}
+
+impl BlockImage {
+    /// Starts an empty image of `nbx × nby` blocks (each at most
+    /// [`TILE_BLOCKS`]) whose first pixel is `(i0, j0)`.
+    pub fn reset(&mut self, i0: i32, j0: i32, nbx: usize, nby: usize) {
+        debug_assert!(nbx <= TILE_BLOCKS && nby <= TILE_BLOCKS);
+        self.i0 = i0;
+        self.j0 = j0;
+        self.nbx = nbx;
+        self.nby = nby;
+        self.pitch_log = nbx.next_power_of_two().trailing_zeros();
+        let blocks = (nby << self.pitch_log) + 1;
+        self.slot.clear();
+        self.slot.resize(blocks, EMPTY);
+        self.floor.clear();
+        self.floor.resize(blocks, f32::INFINITY);
+        self.depth.clear();
+    }
+
+    /// The cell of the points that are not tested.
+    pub fn void_cell(&self) -> u32 {
+        ((self.nby << self.pitch_log) << 8) as u32
+    }
+
+    /// Lowers the floor of block `b` (a cell `>> 8`) to `s_biased` and
+    /// marks it as holding a point.
+    #[inline]
+    pub fn add_floor(&mut self, b: usize, s_biased: f32) {
+        self.slot[b] = 0;
+        if s_biased < self.floor[b] {
+            self.floor[b] = s_biased;
+        }
+    }
+
+    /// Gives every block with a point its depths, all `−∞`, and the void
+    /// its NaN.
+    pub fn allocate(&mut self) {
+        let void = self.slot.len() - 1;
+        let mut n = 1u32;
+        for s in &mut self.slot[..void] {
+            if *s != EMPTY {
+                *s = n;
+                n += 1;
+            }
+        }
+        self.slot[void] = 0;
+        self.depth.clear();
+        self.depth.resize(BLOCK_PX, f32::NAN);
+        self.depth.resize(n as usize * BLOCK_PX, f32::NEG_INFINITY);
+    }
+
+    /// Sets bit `k` of `lit` for each point `k` whose depth `s_biased[k]`
+    /// is at or above the image's depth at its cell `cells[k]` (the rule's
+    /// test; the void's NaN never passes).
+    pub fn test(&self, cells: &[u32], s_biased: &[f32], lit: &mut [u64]) {
+        for ((cells, s_biased), word) in cells.chunks(64).zip(s_biased.chunks(64)).zip(lit) {
+            let mut bits = 0u64;
+            for (k, (&c, &s)) in cells.iter().zip(s_biased).enumerate() {
+                let slot = self.slot[(c >> 8) as usize] as usize;
+                let d = self.depth[slot * BLOCK_PX + (c & 0xff) as usize];
+                bits |= u64::from(d <= s) << k;
+            }
+            *word |= bits;
+        }
+    }
+
+    /// The cell of pixel `(i, j)` of the image (tests).
+    #[cfg(test)]
+    pub fn cell_of(&self, i: i32, j: i32) -> u32 {
+        let (x, y) = ((i - self.i0) as usize, (j - self.j0) as usize);
+        let b = ((y / BLOCK) << self.pitch_log) + x / BLOCK;
+        ((b << 8) | ((y % BLOCK) * BLOCK + x % BLOCK)) as u32
+    }
+
+    /// Records a point with `s_biased` in pixel `(i, j)` (tests).
+    #[cfg(test)]
+    pub fn add_point(&mut self, i: i32, j: i32, s_biased: f32) {
+        let b = (self.cell_of(i, j) >> 8) as usize;
+        self.add_floor(b, s_biased);
+    }
+
+    /// The depth of pixel `(i, j)`, which holds a point (tests).
+    #[cfg(test)]
+    pub fn depth_at(&self, i: i32, j: i32) -> f32 {
+        let c = self.cell_of(i, j);
+        self.depth[self.slot[(c >> 8) as usize] as usize * BLOCK_PX + (c & 0xff) as usize]
+    }
+
+    /// Draws one projected triangle, keeping the largest `s` per pixel:
+    /// the coverage rule of [`DepthMapParams`] (pixel centre inside or on
+    /// an edge), evaluated a row at a time as the span of centres where
+    /// all three edge functions are ≥ 0, and the plane's depth at each
+    /// centre, clamped to the corners' range (rounding never lifts a
+    /// surface above its highest corner). Only blocks with points whose
+    /// floor is below the triangle's highest corner are drawn.
+    pub fn draw(&mut self, p: &DepthMapParams, t: &[[f32; 3]; 3]) {
+        // orient counter-clockwise; edge-on triangles cover nothing
+        let [a, mut b, mut c] = *t;
+        let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+        if area2 == 0.0 || !area2.is_finite() {
+            return;
+        }
+        if area2 < 0.0 {
+            std::mem::swap(&mut b, &mut c);
+        }
+        let area2 = area2.abs();
+
+        // the pixel rows and columns the triangle's box touches in the image
+        let xmin = a[0].min(b[0]).min(c[0]);
+        let xmax = a[0].max(b[0]).max(c[0]);
+        let ymin = a[1].min(b[1]).min(c[1]);
+        let ymax = a[1].max(b[1]).max(c[1]);
+        let (i0, j0) = (i64::from(self.i0), i64::from(self.j0));
+        let col0 = p.pixel_of(xmin).max(i0);
+        let col1 = p.pixel_of(xmax).min(i0 + (self.nbx * BLOCK) as i64 - 1);
+        let row0 = p.pixel_of(ymin).max(j0);
+        let row1 = p.pixel_of(ymax).min(j0 + (self.nby * BLOCK) as i64 - 1);
+        if col0 > col1 || row0 > row1 {
+            return;
+        }
+
+        // the plane: s = a.s + gx (x − a.x) + gy (y − a.y)
+        let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+        let (ds1, ds2) = (b[2] - a[2], c[2] - a[2]);
+        let gx = (ds1 * e2[1] - ds2 * e1[1]) / area2;
+        let gy = (ds2 * e1[0] - ds1 * e2[0]) / area2;
+        let smin = a[2].min(b[2]).min(c[2]);
+        let smax = a[2].max(b[2]).max(c[2]);
+
+        // columns as offsets from the image's first (they fit an i32)
+        let edges = [(a, b), (b, c), (c, a)];
+        let (col0, col1) = ((col0 - i0) as i32, (col1 - i0) as i32);
+        let (bc0, bc1) = (col0 as usize / BLOCK, col1 as usize / BLOCK);
+        let (br0, br1) = ((row0 - j0) as usize / BLOCK, (row1 - j0) as usize / BLOCK);
+        let mut active = std::mem::take(&mut self.active);
+        for br in br0..=br1 {
+            // the blocks of this block row with a point the triangle may
+            // rise above
+            active.clear();
+            for bc in bc0..=bc1 {
+                let k = (br << self.pitch_log) + bc;
+                if self.slot[k] != EMPTY && self.floor[k] < smax {
+                    active.push(((bc * BLOCK) as i32, self.slot[k] as usize * BLOCK_PX));
+                }
+            }
+            if active.is_empty() {
+                continue;
+            }
+            let first_row = j0 + (br * BLOCK) as i64;
+            for row in row0.max(first_row)..=row1.min(first_row + BLOCK as i64 - 1) {
+                let Some((first, last)) = span(p, &edges, row) else {
+                    continue;
+                };
+                let first = (first.max(i0 + i64::from(col0)) - i0) as i32;
+                let last = (last.min(i0 + i64::from(col1)) - i0) as i32;
+                if first > last {
+                    continue;
+                }
+                let plane = Plane {
+                    base: a[2] + gy * (p.pixel_centre(row) - a[1]),
+                    gx,
+                    ax: a[0],
+                    smin,
+                    smax,
+                };
+                let r = (row - first_row) as usize * BLOCK;
+                for &(c0, start) in &active {
+                    if c0 > last || c0 + (BLOCK as i32) <= first {
+                        continue;
+                    }
+                    let line: &mut [f32; BLOCK] = (&mut self.depth[start + r..start + r + BLOCK])
+                        .try_into()
+                        .expect("a block row is BLOCK pixels");
+                    plane.fill(line, self.i0 + c0, first - c0, last - c0, p.pixel_m);
+                }
+            }
+        }
+        self.active = active;
+    }
+}
+
+/// A triangle's plane along one pixel row: `s = base + gx (x − ax)`,
+/// clamped to `smin ..= smax`.
+struct Plane {
+    base: f32,
+    gx: f32,
+    ax: f32,
+    smin: f32,
+    smax: f32,
+}
+
+impl Plane {
+    /// Keeps in `line` (one block row, from global column `col`) the
+    /// larger of its depth and the plane's at the centres of the pixels
+    /// `first ..= last` (offsets in the row, possibly beyond it). The
+    /// whole row is computed and the pixels outside masked, so that the
+    /// loop is branch-free and vectorises. A NaN depth (a degenerate
+    /// plane) is never kept.
+    #[inline]
+    fn fill(&self, line: &mut [f32; BLOCK], col: i32, first: i32, last: i32, pixel_m: f32) {
+        for (k, d) in line.iter_mut().enumerate() {
+            let k = k as i32;
+            // the rule's pixel centre, (i + ½) a
+            let x = ((col + k) as f32 + 0.5) * pixel_m;
+            let s = self.base + self.gx * (x - self.ax);
+            let s = if s < self.smin {
+                self.smin
+            } else if s > self.smax {
+                self.smax
+            } else {
+                s
+            };
+            let inside = k >= first && k <= last;
+            let kept = if s > *d { s } else { *d };
+            *d = if inside { kept } else { *d };
+        }
+    }
+}
+
+/// The columns of the pixel centres of row `row` inside the triangle with
+/// counter-clockwise `edges` (or on an edge), if any.
+///
+/// The span of x where every edge function `(b − a) × (q − a)` is ≥ 0,
+/// `E(x) = (bx − ax)(y − ay) − (by − ay)(x − ax)`; the crossing of each
+/// edge is computed from its corners in a canonical order, so two
+/// triangles sharing an edge get the same x and a centre on it is covered
+/// by both (no cracks).
+#[inline]
+fn span(p: &DepthMapParams, edges: &[([f32; 3], [f32; 3]); 3], row: i64) -> Option<(i64, i64)> {
+    let y = p.pixel_centre(row);
+    let (mut x_lo, mut x_hi) = (f32::NEG_INFINITY, f32::INFINITY);
+    for &(ea, eb) in edges {
+        let dy = eb[1] - ea[1];
+        if dy == 0.0 {
+            if (eb[0] - ea[0]) * (y - ea[1]) < 0.0 {
+                return None;
+            }
+            continue;
+        }
+        let (q0, q1) = if (ea[1], ea[0]) < (eb[1], eb[0]) {
+            (ea, eb)
+        } else {
+            (eb, ea)
+        };
+        let x = q0[0] + (q1[0] - q0[0]) * ((y - q0[1]) / (q1[1] - q0[1]));
+        if dy > 0.0 {
+            x_hi = x_hi.min(x);
+        } else {
+            x_lo = x_lo.max(x);
+        }
+    }
+    if x_lo.is_nan() || x_hi.is_nan() || x_lo > x_hi {
+        return None;
+    }
+    // centres (i + ½) a in [x_lo, x_hi]
+    let first = floor_i64(-(x_lo / p.pixel_m - 0.5)).saturating_neg();
+    let last = floor_i64(x_hi / p.pixel_m - 0.5);
+    (first <= last).then_some((first, last))
+}
+
+/// `⌊q⌋` as an integer without a libm call (saturating for huge `q`).
+#[inline]
+fn floor_i64(q: f32) -> i64 {
+    let i = q as i64;
+    i.saturating_sub(i64::from((i as f32) > q))
+}

@@ -1,0 +1,296 @@
+//! The job's sample points, transposed once per job into one array per
+//! coordinate, and their projection for one direction four at a time
+//! (`wide::f32x4`): the cosine with the normal, the pixel, the depth plus
+//! bias, the cell in the tile's [`BlockImage`] and the blocks' floors. The
+//! arithmetic is the rule's ([`project`](super::project),
+//! [`DepthMapParams::pixel_of`], [`DepthMapParams::bias_m`]) operation for
+//! operation, so the lanes give the scalar functions' bits.
+
+use glam::Vec3;
+use wide::{f32x4, i32x4, CmpGe, CmpGt, CmpLt};
+
+use super::image::{BlockImage, TILE_PX};
+use super::params::DepthMapParams;
+
+/// Pixels this far from the image origin or farther are never drawn: a
+/// point there is lit (the image is two billion pixels wide before that).
+pub(super) const MAX_PIXEL: i32 = 1 << 30;
+
+/// The job's ray origins and normals, one array per coordinate, padded to
+/// a multiple of 4. Padding and points with a non-finite coordinate get
+/// origin and normal zero: never in front of their surface, never lit.
+pub(super) struct Points {
+    /// Origins' x, y, z.
+    o: [Vec<f32>; 3],
+    /// Normals' x, y, z.
+    n: [Vec<f32>; 3],
+    /// Box of the origins (`lo > hi` if there are none).
+    lo: Vec3,
+    /// See `lo`.
+    hi: Vec3,
+}
+
+/// A pixel rectangle, inclusive: columns `i.0 ..= i.1`, rows `j.0 ..= j.1`.
+pub(super) type PixelBox = ((i32, i32), (i32, i32));
+
+impl Points {
+    /// Transposes the job's points.
+    pub fn new(origins: &[Vec3], normals: &[Vec3]) -> Points {
+        let len = origins.len().min(normals.len());
+        let padded = len.div_ceil(4) * 4;
+        let good = |i: usize| i < len && origins[i].is_finite() && normals[i].is_finite();
+        let column = |f: &dyn Fn(usize) -> f32| -> Vec<f32> {
+            (0..padded)
+                .map(|i| if good(i) { f(i) } else { 0.0 })
+                .collect()
+        };
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for (i, o) in origins.iter().enumerate().take(len) {
+            if good(i) {
+                lo = lo.min(*o);
+                hi = hi.max(*o);
+            }
+        }
+        Points {
+            o: [
+                column(&|i| origins[i].x),
+                column(&|i| origins[i].y),
+                column(&|i| origins[i].z),
+            ],
+            n: [
+                column(&|i| normals[i].x),
+                column(&|i| normals[i].y),
+                column(&|i| normals[i].z),
+            ],
+            lo,
+            hi,
+        }
+    }
+
+    /// Points, padding included.
+    pub fn padded_len(&self) -> usize {
+        self.o[0].len()
+    }
+
+    /// A pixel box that holds every point's pixel for the image axes
+    /// `(u, v)`, within `±MAX_PIXEL`: the origins' box projected with
+    /// interval arithmetic and padded well beyond f32 rounding. `None` if
+    /// there are no points or the box lies beyond `MAX_PIXEL`.
+    pub fn pixel_box(&self, p: &DepthMapParams, u: Vec3, v: Vec3) -> Option<PixelBox> {
+        if !(self.lo.cmple(self.hi).all()) {
+            return None;
+        }
+        let range = |axis: Vec3| {
+            let (a, b) = (self.lo * axis, self.hi * axis);
+            let (lo, hi) = (a.min(b), a.max(b));
+            // a dot product's rounding error is below 3.6e-7 of Σ |o_k u_k|
+            let pad = 1e-5 * (a.abs().max(b.abs())).element_sum() + p.pixel_m;
+            let lo = p
+                .pixel_of(lo.element_sum() - pad)
+                .max(-i64::from(MAX_PIXEL) + 1);
+            let hi = p
+                .pixel_of(hi.element_sum() + pad)
+                .min(i64::from(MAX_PIXEL) - 1);
+            (lo <= hi).then_some((lo as i32, hi as i32))
+        };
+        Some((range(u)?, range(v)?))
+    }
+
+    /// The 4096-pixel tiles of `whole` (a [`Points::pixel_box`]) that hold
+    /// a point in front of its surface, as `(column, row)` of the tile
+    /// grid that starts at `whole`'s first pixel, sorted.
+    pub fn tiles(&self, p: &DepthMapParams, w: Vec3, whole: PixelBox, out: &mut Vec<(i32, i32)>) {
+        let (u, v) = super::image_basis(w);
+        out.clear();
+        let frame = Frame::new(p, w, u, v);
+        let (i0, j0) = (i32x4::splat(whole.0 .0), i32x4::splat(whole.1 .0));
+        let shift = TILE_PX.trailing_zeros();
+        for g in 0..self.padded_len() / 4 {
+            let (o, n) = self.group(g);
+            let cos = frame.cos(n);
+            let front = cos.cmp_gt(f32x4::ZERO);
+            if front.none() {
+                continue;
+            }
+            let (fi, fj, _) = frame.pixel(o);
+            let near = frame.near(fi, fj);
+            let keep = (front & near).move_mask();
+            // the box is within ±2^30, so the offsets fit an i32
+            let ti = ((fi.fast_trunc_int() - i0) >> shift).to_array();
+            let tj = ((fj.fast_trunc_int() - j0) >> shift).to_array();
+            for l in (0..4).filter(|l| keep >> l & 1 != 0) {
+                out.push((tj[l], ti[l]));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        for t in out.iter_mut() {
+            *t = (t.1, t.0);
+        }
+    }
+
+    /// Projects the points for direction `w` into `image` (reset for its
+    /// tile): `cells[k]` and `s_biased[k]` for every point (the void cell
+    /// for those behind their surface or outside the tile), the floors
+    /// and occupied blocks of `image`; the bits of the points beyond
+    /// `MAX_PIXEL` are set in `lit`.
+    pub fn project(
+        &self,
+        p: &DepthMapParams,
+        w: Vec3,
+        image: &mut BlockImage,
+        cells: &mut Vec<u32>,
+        s_biased: &mut Vec<f32>,
+        lit: &mut [u64],
+    ) {
+        let (u, v) = super::image_basis(w);
+        let padded = self.padded_len();
+        cells.resize(padded, 0);
+        s_biased.resize(padded, 0.0);
+        let frame = Frame::new(p, w, u, v);
+        let s4 = f32x4::splat;
+        let (one, a) = (s4(1.0), s4(p.pixel_m));
+        let (bias_px, slope_px, max_slope) = (s4(p.bias_px), s4(p.slope_px), s4(p.max_slope));
+        // the tile, and where its void lies
+        let (i0, j0) = (s4(image.i0 as f32), s4(image.j0 as f32));
+        let (w_px, h_px) = (s4((image.nbx * 16) as f32), s4((image.nby * 16) as f32));
+        let pitch_log = image.pitch_log;
+        let void = image.void_cell();
+
+        // the floor of the current block, kept until the block changes
+        let (mut block, mut floor) = ((void >> 8) as usize, f32::INFINITY);
+        let groups = cells.chunks_exact_mut(4).zip(s_biased.chunks_exact_mut(4));
+        for (g, (cells, s_biased)) in groups.enumerate() {
+            let (o, n) = self.group(g);
+            let cos = frame.cos(n);
+            let front = cos.cmp_gt(f32x4::ZERO);
+            if front.none() {
+                cells.copy_from_slice(&[void; 4]);
+                continue;
+            }
+            let (fi, fj, s) = frame.pixel(o);
+
+            // the bias (DepthMapParams::bias_m)
+            let c = cos.fast_max(s4(1e-6)).fast_min(one);
+            let tan = (one - c * c).fast_max(f32x4::ZERO).sqrt() / c;
+            let sb = s + a * (bias_px + slope_px * tan.fast_min(max_slope));
+            s_biased.copy_from_slice(&sb.to_array());
+
+            // points beyond the image are lit
+            let beyond = (front & !frame.near(fi, fj)).move_mask();
+            if beyond != 0 {
+                for l in (0..4).filter(|l| beyond >> l & 1 != 0) {
+                    let index = 4 * g + l;
+                    lit[index / 64] |= 1 << (index % 64);
+                }
+            }
+
+            // the cell in the tile: block row, block column, row, column
+            let (li, lj) = (fi - i0, fj - j0);
+            let inside = front
+                & li.cmp_ge(f32x4::ZERO)
+                & li.cmp_lt(w_px)
+                & lj.cmp_ge(f32x4::ZERO)
+                & lj.cmp_lt(h_px);
+            let li = inside.blend(li, f32x4::ZERO).fast_trunc_int();
+            let lj = inside.blend(lj, h_px).fast_trunc_int();
+            let low = i32x4::splat(15);
+            let cell: i32x4 = (((lj >> 4u32) << pitch_log) | (li >> 4u32)) << 8u32
+                | (lj & low) << 4u32
+                | (li & low);
+            let cell = cell.to_array().map(|c| c as u32);
+            cells.copy_from_slice(&cell);
+            let inside = inside.move_mask();
+            let sb = sb.to_array();
+            // mostly all four in one block (the points come chart by chart)
+            let b = (cell[0] >> 8) as usize;
+            if inside == 0b1111 && cell.iter().all(|c| (c >> 8) as usize == b) {
+                let m = sb[0].min(sb[1]).min(sb[2].min(sb[3]));
+                if b == block {
+                    if m < floor {
+                        floor = m;
+                    }
+                } else {
+                    image.add_floor(block, floor);
+                    (block, floor) = (b, m);
+                }
+                continue;
+            }
+            for l in 0..4 {
+                if inside >> l & 1 != 0 {
+                    let b = (cell[l] >> 8) as usize;
+                    if b == block {
+                        if sb[l] < floor {
+                            floor = sb[l];
+                        }
+                    } else {
+                        image.add_floor(block, floor);
+                        (block, floor) = (b, sb[l]);
+                    }
+                }
+            }
+        }
+        image.add_floor(block, floor);
+    }
+
+    /// Origins and normals of points `4g .. 4g + 4`.
+    #[inline(always)]
+    fn group(&self, g: usize) -> ([f32x4; 3], [f32x4; 3]) {
+        let load = |c: &Vec<f32>| {
+            let c = &c[4 * g..4 * g + 4];
+            f32x4::from([c[0], c[1], c[2], c[3]])
+        };
+        (
+            [load(&self.o[0]), load(&self.o[1]), load(&self.o[2])],
+            [load(&self.n[0]), load(&self.n[1]), load(&self.n[2])],
+        )
+    }
+}
+
+/// The image axes of one direction, four lanes wide.
+struct Frame {
+    w: [f32x4; 3],
+    u: [f32x4; 3],
+    v: [f32x4; 3],
+    pixel_m: f32x4,
+}
+
+impl Frame {
+    fn new(p: &DepthMapParams, w: Vec3, u: Vec3, v: Vec3) -> Frame {
+        let s4 = |v: Vec3| [f32x4::splat(v.x), f32x4::splat(v.y), f32x4::splat(v.z)];
+        Frame {
+            w: s4(w),
+            u: s4(u),
+            v: s4(v),
+            pixel_m: f32x4::splat(p.pixel_m),
+        }
+    }
+
+    /// `w·n` (the order of `Vec3::dot`).
+    #[inline]
+    fn cos(&self, n: [f32x4; 3]) -> f32x4 {
+        self.w[0] * n[0] + self.w[1] * n[1] + self.w[2] * n[2]
+    }
+
+    /// Pixel column and row (exact integers as f32) and depth of origins
+    /// `o` (the order of `project` and `DepthMapParams::pixel_of`).
+    #[inline]
+    fn pixel(&self, o: [f32x4; 3]) -> (f32x4, f32x4, f32x4) {
+        let dot = |a: &[f32x4; 3]| o[0] * a[0] + o[1] * a[1] + o[2] * a[2];
+        let (x, y, s) = (dot(&self.u), dot(&self.v), dot(&self.w));
+        // ⌊q⌋: truncate, one less where that went up (out of range and
+        // NaN give −2^31: beyond the image)
+        let floor = |q: f32x4| {
+            let t = q.fast_trunc_int().round_float();
+            t.cmp_gt(q).blend(t - f32x4::ONE, t)
+        };
+        (floor(x / self.pixel_m), floor(y / self.pixel_m), s)
+    }
+
+    /// Lanes within `MAX_PIXEL` of the origin.
+    #[inline]
+    fn near(&self, fi: f32x4, fj: f32x4) -> f32x4 {
+        let far = f32x4::splat(MAX_PIXEL as f32);
+        fi.cmp_lt(far) & fi.cmp_gt(-far) & fj.cmp_lt(far) & fj.cmp_gt(-far)
+    }
+}
