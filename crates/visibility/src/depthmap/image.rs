@@ -13,11 +13,13 @@
 //! On the bench city (0.56 m pixels) the blocks with points are about 7 %
 //! of the points' box, and the floors halve the pixels drawn in them.
 //!
-//! Points address their pixel by a *cell*, `block << 8 | offset`, with the
-//! blocks numbered row by row with a power-of-two pitch (so a cell is
-//! computed with shifts, four at a time); one extra block after the last
-//! row, the *void*, holds the points that are not tested, with depth NaN
-//! (never lit).
+//! Points address their pixel by a *cell*, `slot << 8 | offset`: the
+//! slot of their block (its place in the depth buffer, given out in the
+//! order the points first reach the block) and the pixel's offset in it,
+//! so that the test is one load. Slot 0, the *void*, holds the points that
+//! are not tested, with depth NaN (never lit). The block table numbers the
+//! blocks row by row with a power-of-two pitch, so that a point's block is
+//! found with shifts, four at a time.
 
 use super::params::DepthMapParams;
 
@@ -25,12 +27,15 @@ use super::params::DepthMapParams;
 /// unit the rasteriser writes.
 pub(super) const BLOCK: usize = 16;
 
-/// Side of a tile in blocks: 4096 pixels, so that a cell (`< 2^24`) is an
-/// exact f32 and the block tables stay small (at most 256² entries).
+/// Side of a tile in blocks: 4096 pixels, so that the block tables stay
+/// small (at most 256² entries) and a cell fits a u32.
 pub(super) const TILE_BLOCKS: usize = 256;
 
 /// Side of a tile in pixels.
 pub(super) const TILE_PX: i32 = (TILE_BLOCKS * BLOCK) as i32;
+
+/// The cell of the points that are not tested: the void's first pixel.
+pub(super) const VOID_CELL: u32 = 0;
 
 /// No slot: a block without points.
 const EMPTY: u32 = u32::MAX;
@@ -52,9 +57,11 @@ pub(super) struct BlockImage {
     pub nby: usize,
     /// `log2` of the block numbering's row pitch (≥ `nbx`).
     pub pitch_log: u32,
-    /// Per block (row by row, then the void): index of its depths in
-    /// `depth`, or `EMPTY`; slot 0 is the void's.
+    /// Per block (row by row): index of its depths in `depth`, or
+    /// `EMPTY`; slot 0 is the void's.
     slot: Vec<u32>,
+    /// Slots given out, the void's included.
+    slots: u32,
     /// Per block: the lowest `s + bias` of its points (`+∞` without).
     floor: Vec<f32>,
     /// `BLOCK²` depths per occupied block, row by row, `−∞` where nothing
@@ -75,7 +82,8 @@ impl BlockImage {
         self.nbx = nbx;
         self.nby = nby;
         self.pitch_log = nbx.next_power_of_two().trailing_zeros();
-        let blocks = (nby << self.pitch_log) + 1;
+        let blocks = nby << self.pitch_log;
+        self.slots = 1;
         self.slot.clear();
         self.slot.resize(blocks, EMPTY);
         self.floor.clear();
@@ -83,36 +91,34 @@ impl BlockImage {
         self.depth.clear();
     }
 
-    /// The cell of the points that are not tested.
-    pub fn void_cell(&self) -> u32 {
-        ((self.nby << self.pitch_log) << 8) as u32
-    }
-
-    /// Lowers the floor of block `b` (a cell `>> 8`) to `s_biased` and
-    /// marks it as holding a point.
+    /// The slot of `block` (a block of the tile), given it if it has none
+    /// (its depths are made by [`BlockImage::allocate`]).
     #[inline]
-    pub fn add_floor(&mut self, b: usize, s_biased: f32) {
-        self.slot[b] = 0;
-        if s_biased < self.floor[b] {
-            self.floor[b] = s_biased;
+    pub fn slot_of(&mut self, block: usize) -> u32 {
+        let slot = &mut self.slot[block];
+        if *slot == EMPTY {
+            *slot = self.slots;
+            self.slots += 1;
+        }
+        *slot
+    }
+
+    /// Lowers the floor of `block` to `s_biased`.
+    #[inline]
+    pub fn lower_floor(&mut self, block: usize, s_biased: f32) {
+        let floor = &mut self.floor[block];
+        if s_biased < *floor {
+            *floor = s_biased;
         }
     }
 
-    /// Gives every block with a point its depths, all `−∞`, and the void
-    /// its NaN.
+    /// Gives every block with a slot its depths, all `−∞`, after the
+    /// void's NaN.
     pub fn allocate(&mut self) {
-        let void = self.slot.len() - 1;
-        let mut n = 1u32;
-        for s in &mut self.slot[..void] {
-            if *s != EMPTY {
-                *s = n;
-                n += 1;
-            }
-        }
-        self.slot[void] = 0;
         self.depth.clear();
         self.depth.resize(BLOCK_PX, f32::NAN);
-        self.depth.resize(n as usize * BLOCK_PX, f32::NEG_INFINITY);
+        self.depth
+            .resize(self.slots as usize * BLOCK_PX, f32::NEG_INFINITY);
     }
 
     /// Sets bit `k` of `lit` for each point `k` whose depth `s_biased[k]`
@@ -122,34 +128,35 @@ impl BlockImage {
         for ((cells, s_biased), word) in cells.chunks(64).zip(s_biased.chunks(64)).zip(lit) {
             let mut bits = 0u64;
             for (k, (&c, &s)) in cells.iter().zip(s_biased).enumerate() {
-                let slot = self.slot[(c >> 8) as usize] as usize;
-                let d = self.depth[slot * BLOCK_PX + (c & 0xff) as usize];
-                bits |= u64::from(d <= s) << k;
+                bits |= u64::from(self.depth[c as usize] <= s) << k;
             }
             *word |= bits;
         }
     }
 
-    /// The cell of pixel `(i, j)` of the image (tests).
+    /// The block and the offset in it of pixel `(i, j)` (tests).
     #[cfg(test)]
-    pub fn cell_of(&self, i: i32, j: i32) -> u32 {
+    fn locate(&self, i: i32, j: i32) -> (usize, usize) {
         let (x, y) = ((i - self.i0) as usize, (j - self.j0) as usize);
-        let b = ((y / BLOCK) << self.pitch_log) + x / BLOCK;
-        ((b << 8) | ((y % BLOCK) * BLOCK + x % BLOCK)) as u32
+        (
+            ((y / BLOCK) << self.pitch_log) + x / BLOCK,
+            (y % BLOCK) * BLOCK + x % BLOCK,
+        )
     }
 
     /// Records a point with `s_biased` in pixel `(i, j)` (tests).
     #[cfg(test)]
     pub fn add_point(&mut self, i: i32, j: i32, s_biased: f32) {
-        let b = (self.cell_of(i, j) >> 8) as usize;
-        self.add_floor(b, s_biased);
+        let (b, _) = self.locate(i, j);
+        self.slot_of(b);
+        self.lower_floor(b, s_biased);
     }
 
     /// The depth of pixel `(i, j)`, which holds a point (tests).
     #[cfg(test)]
     pub fn depth_at(&self, i: i32, j: i32) -> f32 {
-        let c = self.cell_of(i, j);
-        self.depth[self.slot[(c >> 8) as usize] as usize * BLOCK_PX + (c & 0xff) as usize]
+        let (b, k) = self.locate(i, j);
+        self.depth[self.slot[b] as usize * BLOCK_PX + k]
     }
 
     /// Draws one projected triangle, keeping the largest `s` per pixel:

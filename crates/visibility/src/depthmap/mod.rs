@@ -117,7 +117,7 @@ impl DepthMaps {
             let width = (i64::from(i1) - i64::from(ci) + 1).min(i64::from(TILE_PX)) as usize;
             let height = (i64::from(j1) - i64::from(cj) + 1).min(i64::from(TILE_PX)) as usize;
             image.reset(ci, cj, width.div_ceil(BLOCK), height.div_ceil(BLOCK));
-            points.project(p, w, image, cells, s_biased, bits);
+            points.project(p, w, one, image, cells, s_biased, bits);
             image.allocate();
             for t in tris.iter() {
                 image.draw(p, t);

@@ -9,7 +9,7 @@
 use glam::Vec3;
 use wide::{f32x4, i32x4, CmpGe, CmpGt, CmpLt};
 
-use super::image::{BlockImage, TILE_PX};
+use super::image::{BlockImage, TILE_PX, VOID_CELL};
 use super::params::DepthMapParams;
 
 /// Pixels this far from the image origin or farther are never drawn: a
@@ -131,13 +131,17 @@ impl Points {
 
     /// Projects the points for direction `w` into `image` (reset for its
     /// tile): `cells[k]` and `s_biased[k]` for every point (the void cell
-    /// for those behind their surface or outside the tile), the floors
-    /// and occupied blocks of `image`; the bits of the points beyond
-    /// `MAX_PIXEL` are set in `lit`.
+    /// for those behind their surface or outside the tile), the blocks
+    /// with points and their floors; the bits of the points beyond
+    /// `MAX_PIXEL` are set in `lit`. `single`: the tile is the whole
+    /// [`Points::pixel_box`], so that a point in front outside it is
+    /// beyond.
+    #[allow(clippy::too_many_arguments)]
     pub fn project(
         &self,
         p: &DepthMapParams,
         w: Vec3,
+        single: bool,
         image: &mut BlockImage,
         cells: &mut Vec<u32>,
         s_biased: &mut Vec<f32>,
@@ -151,21 +155,26 @@ impl Points {
         let s4 = f32x4::splat;
         let (one, a) = (s4(1.0), s4(p.pixel_m));
         let (bias_px, slope_px, max_slope) = (s4(p.bias_px), s4(p.slope_px), s4(p.max_slope));
-        // the tile, and where its void lies
+        // the tile
         let (i0, j0) = (s4(image.i0 as f32), s4(image.j0 as f32));
         let (w_px, h_px) = (s4((image.nbx * 16) as f32), s4((image.nby * 16) as f32));
         let pitch_log = image.pitch_log;
-        let void = image.void_cell();
+        let low = i32x4::splat(15);
 
-        // the floor of the current block, kept until the block changes
-        let (mut block, mut floor) = ((void >> 8) as usize, f32::INFINITY);
+        // the block of the last point, its slot and the lowest depth seen
+        // in it since it became the last (written back when it changes)
+        let mut run = Run {
+            block: usize::MAX,
+            cell0: 0,
+            floor: f32::INFINITY,
+        };
         let groups = cells.chunks_exact_mut(4).zip(s_biased.chunks_exact_mut(4));
         for (g, (cells, s_biased)) in groups.enumerate() {
             let (o, n) = self.group(g);
             let cos = frame.cos(n);
             let front = cos.cmp_gt(f32x4::ZERO);
             if front.none() {
-                cells.copy_from_slice(&[void; 4]);
+                cells.copy_from_slice(&[VOID_CELL; 4]);
                 continue;
             }
             let (fi, fj, s) = frame.pixel(o);
@@ -176,61 +185,51 @@ impl Points {
             let sb = s + a * (bias_px + slope_px * tan.fast_min(max_slope));
             s_biased.copy_from_slice(&sb.to_array());
 
-            // points beyond the image are lit
-            let beyond = (front & !frame.near(fi, fj)).move_mask();
-            if beyond != 0 {
+            // in the tile; the others in front are lit if beyond the image
+            let (li, lj) = (fi - i0, fj - j0);
+            let inside = (front
+                & li.cmp_ge(f32x4::ZERO)
+                & li.cmp_lt(w_px)
+                & lj.cmp_ge(f32x4::ZERO)
+                & lj.cmp_lt(h_px))
+            .move_mask();
+            let outside = front.move_mask() & !inside;
+            if outside != 0 {
+                let beyond = if single {
+                    outside
+                } else {
+                    outside & !frame.near(fi, fj).move_mask()
+                };
                 for l in (0..4).filter(|l| beyond >> l & 1 != 0) {
                     let index = 4 * g + l;
                     lit[index / 64] |= 1 << (index % 64);
                 }
             }
 
-            // the cell in the tile: block row, block column, row, column
-            let (li, lj) = (fi - i0, fj - j0);
-            let inside = front
-                & li.cmp_ge(f32x4::ZERO)
-                & li.cmp_lt(w_px)
-                & lj.cmp_ge(f32x4::ZERO)
-                & lj.cmp_lt(h_px);
-            let li = inside.blend(li, f32x4::ZERO).fast_trunc_int();
-            let lj = inside.blend(lj, h_px).fast_trunc_int();
-            let low = i32x4::splat(15);
-            let cell: i32x4 = (((lj >> 4u32) << pitch_log) | (li >> 4u32)) << 8u32
-                | (lj & low) << 4u32
-                | (li & low);
-            let cell = cell.to_array().map(|c| c as u32);
-            cells.copy_from_slice(&cell);
-            let inside = inside.move_mask();
+            // block (row, column) and offset in it (row, column)
+            let (li, lj) = (li.fast_trunc_int(), lj.fast_trunc_int());
+            let block = ((lj >> 4u32) << pitch_log) | (li >> 4u32);
+            let offset = ((lj & low) << 4u32) | (li & low);
+            let (block, offset) = (block.to_array(), offset.to_array());
             let sb = sb.to_array();
             // mostly all four in one block (the points come chart by chart)
-            let b = (cell[0] >> 8) as usize;
-            if inside == 0b1111 && cell.iter().all(|c| (c >> 8) as usize == b) {
+            if inside == 0b1111 && block.iter().all(|&b| b == block[0]) {
                 let m = sb[0].min(sb[1]).min(sb[2].min(sb[3]));
-                if b == block {
-                    if m < floor {
-                        floor = m;
-                    }
-                } else {
-                    image.add_floor(block, floor);
-                    (block, floor) = (b, m);
+                let cell0 = run.enter(image, block[0] as usize, m);
+                for l in 0..4 {
+                    cells[l] = cell0 + offset[l] as u32;
                 }
                 continue;
             }
             for l in 0..4 {
-                if inside >> l & 1 != 0 {
-                    let b = (cell[l] >> 8) as usize;
-                    if b == block {
-                        if sb[l] < floor {
-                            floor = sb[l];
-                        }
-                    } else {
-                        image.add_floor(block, floor);
-                        (block, floor) = (b, sb[l]);
-                    }
-                }
+                cells[l] = if inside >> l & 1 != 0 {
+                    run.enter(image, block[l] as usize, sb[l]) + offset[l] as u32
+                } else {
+                    VOID_CELL
+                };
             }
         }
-        image.add_floor(block, floor);
+        run.leave(image);
     }
 
     /// Origins and normals of points `4g .. 4g + 4`.
@@ -292,5 +291,40 @@ impl Frame {
     fn near(&self, fi: f32x4, fj: f32x4) -> f32x4 {
         let far = f32x4::splat(MAX_PIXEL as f32);
         fi.cmp_lt(far) & fi.cmp_gt(-far) & fj.cmp_lt(far) & fj.cmp_gt(-far)
+    }
+}
+
+/// The block the last points fell in (points come in runs per block).
+struct Run {
+    /// Block index, `usize::MAX` before the first.
+    block: usize,
+    /// The cell of its first pixel.
+    cell0: u32,
+    /// The lowest `s + bias` seen in it during this run.
+    floor: f32,
+}
+
+impl Run {
+    /// A point with `s_biased` in `block`: returns the cell of the block's
+    /// first pixel.
+    #[inline]
+    fn enter(&mut self, image: &mut BlockImage, block: usize, s_biased: f32) -> u32 {
+        if block != self.block {
+            self.leave(image);
+            self.block = block;
+            self.cell0 = image.slot_of(block) << 8;
+            self.floor = s_biased;
+        } else if s_biased < self.floor {
+            self.floor = s_biased;
+        }
+        self.cell0
+    }
+
+    /// Writes the run's floor back.
+    #[inline]
+    fn leave(&mut self, image: &mut BlockImage) {
+        if self.block != usize::MAX {
+            image.lower_floor(self.block, self.floor);
+        }
     }
 }
