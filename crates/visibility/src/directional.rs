@@ -17,6 +17,8 @@
 //! `visible` counts as [`BvhDirectional`] (exact backends, up to ties on
 //! triangle edges) or say how far it is off (depth images).
 
+use std::sync::Mutex;
+
 use glam::Vec3;
 
 use crate::{Bvh, TraceStats};
@@ -155,9 +157,11 @@ impl BvhDirectional<'_> {
 }
 
 /// Directions whose visibility bits are computed at once by the
-/// per-direction backends before they are added up: enough tasks for any
-/// thread count, and only `DIRECTION_CHUNK × points / 8` bytes of bits.
-const DIRECTION_CHUNK: usize = 32;
+/// per-direction backends before they are added up: enough tasks for two
+/// threads to balance directions of uneven cost (the last one of a chunk
+/// idles at most one direction's time), and only `DIRECTION_CHUNK ×
+/// points / 8` bytes of bits (16 MB for a batch of 2 M points).
+const DIRECTION_CHUNK: usize = 64;
 
 /// Points per task when the per-direction bits are added up.
 const MERGE_BLOCK: usize = 4096;
@@ -166,12 +170,14 @@ const MERGE_BLOCK: usize = 4096;
 /// `bits` (zeroed, one bit per point, 64 to a word) for the points lit
 /// from direction `j` (only bits of points in front of their surface, `d_j
 /// · n_i > 0`, are read) and returns the work it did, in the backend's own
-/// terms. Directions are computed in parallel, a chunk at a
-/// time, each task with its own scratch from `init`; the bits are then added
-/// to `out` point by point in direction order, with the same operations as
+/// terms. Directions are computed in parallel, a chunk at a time; the
+/// scratch of a finished direction (made by `init` when none is free) and
+/// the bit buffers are reused for the next, so the working set is one
+/// scratch per thread and one chunk of bits. The bits are then added to
+/// `out` point by point in direction order, with the same operations as
 /// [`BvhDirectional`], so equal visibility gives bit-identical sums whatever
 /// the thread count.
-pub(crate) fn accumulate_by_direction<S>(
+pub(crate) fn accumulate_by_direction<S: Send>(
     job: &DirectionalJob<'_>,
     out: &mut [PointSums],
     init: impl Fn() -> S + Sync + Send,
@@ -182,25 +188,32 @@ pub(crate) fn accumulate_by_direction<S>(
     let n = job.origins.len().min(out.len());
     let words = n.div_ceil(64);
     let mut stats = DirectionalStats::default();
+    let chunk = DIRECTION_CHUNK.min(job.dirs.len());
+    let mut bits: Vec<Vec<u64>> = (0..chunk).map(|_| vec![0u64; words]).collect();
+    let mut work = vec![TraceStats::default(); chunk];
+    // scratch of finished directions, taken by the next ones
+    let pool: Mutex<Vec<S>> = Mutex::new(Vec::new());
     for start in (0..job.dirs.len()).step_by(DIRECTION_CHUNK) {
         let end = job.dirs.len().min(start + DIRECTION_CHUNK);
+        let bits = &mut bits[..end - start];
         // the visibility bits of a chunk of directions, in parallel
-        let lit_bits: Vec<(Vec<u64>, TraceStats)> = (start..end)
-            .into_par_iter()
-            .map_init(&init, |scratch, j| {
-                let mut bits = vec![0u64; words];
-                let work = lit(scratch, j, &mut bits);
-                (bits, work)
-            })
-            .collect();
-        let bits: Vec<Vec<u64>> = lit_bits
-            .into_iter()
-            .map(|(b, work)| {
-                stats.trace.merge(work);
-                b
-            })
-            .collect();
+        bits.par_iter_mut()
+            .zip(&mut work[..end - start])
+            .enumerate()
+            .for_each(|(k, (b, w))| {
+                let free = pool.lock().ok().and_then(|mut p| p.pop());
+                let mut scratch = free.unwrap_or_else(&init);
+                b.fill(0);
+                *w = lit(&mut scratch, start + k, b);
+                if let Ok(mut p) = pool.lock() {
+                    p.push(scratch);
+                }
+            });
+        for w in &work[..end - start] {
+            stats.trace.merge(*w);
+        }
         // added up per point, in direction order
+        let bits = &*bits;
         let pairs: u64 = out[..n]
             .par_chunks_mut(MERGE_BLOCK)
             .enumerate()
@@ -210,7 +223,7 @@ pub(crate) fn accumulate_by_direction<S>(
                 for (k, s) in sums.iter_mut().enumerate() {
                     let i = first + k;
                     let normal = job.normals[i];
-                    for (j, b) in (start..end).zip(&bits) {
+                    for (j, b) in (start..end).zip(bits) {
                         let cos = job.dirs[j].dot(normal);
                         if cos > 0.0 {
                             pairs += 1;
