@@ -2,22 +2,34 @@
 //! (section 7.3) without a fixed-resolution image, an "irregular z-buffer"
 //! (Johnson et al. 2005) whose samples are the bake's own points.
 //!
-//! For each direction `ω` of the set:
+//! Once per job the points are laid out as columns (origin and normal, 4
+//! lanes at a time) and the triangles prepared. Then, for each direction
+//! `ω` of the set:
 //!
 //! 1. **Project and bin the points**: every point in front of its surface
-//!    (`ω·n > 0`) is projected onto the plane ⟂ `ω` (the depth images' axes,
-//!    [`crate::depthmap::image_basis`]) and binned into a 2D grid whose cell
-//!    holds about [`POINTS_PER_CELL`] points on average (cell size from the
-//!    points' density), by a counting sort into one array of 16-byte
-//!    records; each cell keeps its lowest depth.
-//! 2. **Rasterise the triangles conservatively over the cells**: per
-//!    triangle, per grid row, the columns its projection (grown by a
-//!    rounding margin) touches; per cell, only the points below the
-//!    triangle's plane over that cell (the plane's largest depth at the
-//!    cell's corners, capped by the highest corner) can be behind it, so a
-//!    cell whose lowest point is above that is skipped whole, and of the
-//!    rest only points inside the grown projected triangle (three edge
-//!    functions) go on.
+//!    (`ω·n > 0`, the driver's own test bit for bit) is projected onto the
+//!    plane ⟂ `ω` (the depth images' axes,
+//!    [`crate::depthmap::image_basis`]), 4 at a time, and binned into a 2D
+//!    grid over the projection of the points' box whose cell holds about
+//!    [`POINTS_PER_CELL`] points on average, by a counting sort into one
+//!    array of 16-byte records (the ray origin and the point's index: the
+//!    projection is recomputed from the origin where it is needed, with
+//!    the same operations). Each cell keeps its lowest depth, and so does
+//!    each block of [`BLOCK`] × [`BLOCK`] cells.
+//! 2. **Rasterise the triangles conservatively over the cells**: a triangle
+//!    whose highest corner is below every point, or below every point of
+//!    the blocks under its box, is dropped at once (most are: a batch's
+//!    points cover a small part of their projected box). Otherwise, per
+//!    grid row, the columns its projection (grown by a rounding margin)
+//!    touches, in the blocks with a point below its top; per cell, only
+//!    the points below the triangle's plane over that cell (the plane's
+//!    largest depth at the cell's corners, capped by the highest corner)
+//!    can be behind it, so a cell whose lowest point is above that is
+//!    skipped whole, and the rest are looked at 4 at a time: below the
+//!    plane at the point, inside the grown projected triangle (three edge
+//!    functions) and on the side of the triangle's plane a ray must start
+//!    from (this drops the points on the triangle's own surface, offset to
+//!    its front, without an exact test).
 //! 3. **Test those points exactly**, with the same Möller–Trumbore as the
 //!    BVH and the oracle (same operations in the same order, the
 //!    direction-dependent part computed once per triangle), so a point is
@@ -35,13 +47,16 @@
 //! grid cells visited by triangles, `rays` live points looked at there, and
 //! `packs_tested` exact triangle tests.
 //!
-//! Working set per thread: the projected and the binned points (20 + 16
-//! bytes each), the cell table (12 bytes per cell, about one per
-//! [`POINTS_PER_CELL`] points); shared: the prepared triangles (36 bytes
-//! each) and the visibility bits of 32 directions. Callers batch the points
-//! of large bakes.
+//! Working set: shared, the points' columns (24 bytes a point), the
+//! prepared triangles (52 bytes each) and the driver's visibility bits (64
+//! directions, 8 bytes a point); per thread, each point's cell (4 bytes),
+//! the binned records (16 bytes a point), the cell table (12 bytes a cell,
+//! about one per [`POINTS_PER_CELL`] points) and the blocks (4 bytes per
+//! [`BLOCK`]² cells): about 72 bytes a point on two threads. Callers batch
+//! the points of large bakes.
 
 use glam::Vec3;
+use wide::{f32x4, CmpGe, CmpGt, CmpLt};
 
 use crate::depthmap::{image_basis, project};
 use crate::directional::{
@@ -55,6 +70,13 @@ use crate::TraceStats;
 /// flat from 8 to 32 and 25 % higher at 2 (the cells' lowest depth spares
 /// most looks, so large cells cost little).
 pub const POINTS_PER_CELL: f32 = 8.0;
+
+/// Grid cells per side of a block: each block keeps the lowest depth of
+/// its points, so that a triangle skips the blocks under it that hold no
+/// point below its highest corner (most of them: the projected box of a
+/// batch is much larger than the area its points cover) without looking
+/// at their cells.
+const BLOCK: u32 = 8;
 
 /// Most grid cells per direction (the cell table is 8 bytes a cell).
 const MAX_CELLS: f32 = (1u32 << 24) as f32;
@@ -78,22 +100,11 @@ struct Prepared {
     radius: f32,
 }
 
-/// A binned point: image-plane coordinates, depth and index in the job.
-/// 16 bytes, so that the counting sort moves little; the few points that
-/// pass the cheap rejects fetch their ray origin from the job (measured:
-/// 1.7× faster than carrying the origin in a 32-byte record).
-#[derive(Debug, Clone, Copy, Default)]
-struct BinnedPoint {
-    x: f32,
-    y: f32,
-    s: f32,
-    index: u32,
-}
-
-/// One grid cell: its points are `points[start .. start + live]` (the
-/// occluded ones are swapped behind them), `min_s` the lowest depth they
-/// had when binned (a triangle entirely below it can occlude none of them;
-/// it only grows as points leave, so the stale value stays a bound).
+/// One grid cell: its points are `start .. start + live` of the binned
+/// records (the occluded ones are swapped behind them), `min_s` the lowest
+/// depth they had when binned (a triangle entirely below it can occlude
+/// none of them; it only grows as points leave, so the stale value stays a
+/// bound).
 #[derive(Debug, Clone, Copy, Default)]
 struct Cell {
     start: u32,
@@ -101,15 +112,49 @@ struct Cell {
     min_s: f32,
 }
 
+/// The job's points as columns (4-lane loads), padded to a multiple of 4
+/// lanes; a point with a non-finite origin gets a zero normal, so that it
+/// faces no direction and is never binned.
+struct Points {
+    o: [Vec<f32>; 3],
+    n: [Vec<f32>; 3],
+}
+
+impl Points {
+    fn new(job: &DirectionalJob<'_>) -> Points {
+        let len = job.origins.len().div_ceil(4) * 4;
+        let mut o = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        let mut n = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        for (i, (p, m)) in job.origins.iter().zip(job.normals).enumerate() {
+            let m = if p.is_finite() { *m } else { Vec3::ZERO };
+            for k in 0..3 {
+                o[k][i] = p[k];
+                n[k][i] = m[k];
+            }
+        }
+        Points { o, n }
+    }
+}
+
 /// Per-task buffers, reused from direction to direction.
 #[derive(Default)]
 struct Scratch {
-    /// Each point in front of its surface, projected, with its cell.
-    projected: Vec<(BinnedPoint, u32)>,
-    /// The points, cell by cell.
-    points: Vec<BinnedPoint>,
+    /// Each point's cell for this direction (`u32::MAX`: not binned).
+    cell_of: Vec<u32>,
+    /// The binned points, cell by cell: ray origin (x, y, z; the
+    /// projection is recomputed from it, with the same operations, where it
+    /// is needed) and the bits of the index in the job, 16 bytes (one
+    /// 4-lane load) a point, so that the counting sort moves little and the
+    /// exact test finds the origin at hand; 3 padding records at the end so
+    /// that 4 records can always be loaded.
+    points: Vec<[f32; 4]>,
     /// The grid's cells, row by row, and one sentinel.
     cells: Vec<Cell>,
+    /// The lowest depth of each block's points ([`BLOCK`]), row by row.
+    blocks: Vec<f32>,
+    /// Positions (in the columns) of one cell's points that one triangle
+    /// hits.
+    hits: Vec<u32>,
 }
 
 /// The grid of one direction.
@@ -122,6 +167,10 @@ struct Grid {
     cell: f32,
     cols: u32,
     rows: u32,
+    /// The lowest depth of the binned points.
+    min_s: f32,
+    /// Blocks per row.
+    block_cols: u32,
 }
 
 impl Grid {
@@ -145,19 +194,9 @@ impl Grid {
             cell,
             cols,
             rows,
+            min_s: f32::INFINITY,
+            block_cols: cols.div_ceil(BLOCK),
         }
-    }
-
-    /// Column of `x`, clamped into the grid (points are inside it).
-    #[inline]
-    fn col(&self, x: f32) -> u32 {
-        (((x - self.x0) * self.inv_cell).max(0.0) as u32).min(self.cols - 1)
-    }
-
-    /// Row of `y`, clamped into the grid.
-    #[inline]
-    fn row(&self, y: f32) -> u32 {
-        (((y - self.y0) * self.inv_cell).max(0.0) as u32).min(self.rows - 1)
     }
 
     /// Columns (or rows) touched by `[lo, hi]` along an axis starting at
@@ -241,15 +280,18 @@ impl DirectionalBackend for ParallelProjection {
             })
             .collect();
         let margin = margin_m(magnitude, size);
+        let points = Points::new(job);
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
-            lit(job, bounds, &tris, margin, j, scratch, bits)
+            lit(job, &points, bounds, &tris, margin, j, scratch, bits)
         })
     }
 }
 
 /// Sets the bits of the points lit from direction `j`.
+#[allow(clippy::too_many_arguments)]
 fn lit(
     job: &DirectionalJob<'_>,
+    points: &Points,
     bounds: (Vec3, Vec3),
     tris: &[Prepared],
     margin: f32,
@@ -259,7 +301,7 @@ fn lit(
 ) -> TraceStats {
     let w = job.dirs[j];
     let (u, v) = image_basis(w);
-    let Some(grid) = bin_points(job, bounds, w, u, v, scratch) else {
+    let Some(grid) = bin_points(points, bounds, job.origins.len(), w, u, v, scratch) else {
         return TraceStats::default();
     };
     let mut work = TraceStats::default();
@@ -268,15 +310,16 @@ fn lit(
         u,
         v,
         w,
+        axes: Axes::new(u, v, w),
     };
     for t in tris {
-        occlude(t, &frame, &grid, margin, job, scratch, &mut work);
+        occlude(t, &frame, &grid, margin, job.t_max, scratch, &mut work);
     }
     // the points still live are lit
     for c in &scratch.cells[..scratch.cells.len() - 1] {
         let first = c.start as usize;
         for p in &scratch.points[first..first + c.live as usize] {
-            let i = p.index as usize;
+            let i = p[3].to_bits() as usize;
             bits[i / 64] |= 1 << (i % 64);
         }
     }
@@ -289,6 +332,52 @@ struct Frame {
     u: Vec3,
     v: Vec3,
     w: Vec3,
+    axes: Axes,
+}
+
+/// The image axes `u`, `v`, `w` as lanes, for 4 points at a time.
+struct Axes {
+    u: [f32x4; 3],
+    v: [f32x4; 3],
+    w: [f32x4; 3],
+}
+
+impl Axes {
+    fn new(u: Vec3, v: Vec3, w: Vec3) -> Axes {
+        let lanes = |a: Vec3| [f32x4::splat(a.x), f32x4::splat(a.y), f32x4::splat(a.z)];
+        Axes {
+            u: lanes(u),
+            v: lanes(v),
+            w: lanes(w),
+        }
+    }
+
+    /// [`project`] of 4 points: the same operations in the same order
+    /// (`p.x a.x + p.y a.y + p.z a.z`), so the same values bit for bit.
+    #[inline(always)]
+    fn project(&self, o: &[f32x4; 3]) -> [f32x4; 3] {
+        let dot = |a: &[f32x4; 3]| o[0] * a[0] + o[1] * a[1] + o[2] * a[2];
+        [dot(&self.u), dot(&self.v), dot(&self.w)]
+    }
+}
+
+/// Four lanes of `col` from `k`.
+#[inline(always)]
+fn lanes(col: &[f32], k: usize) -> f32x4 {
+    let four: &[f32; 4] = col[k..k + 4].try_into().expect("4 lanes");
+    f32x4::from(*four)
+}
+
+/// The origins of the 4 binned points from `k`, as lanes.
+#[inline(always)]
+fn origins(points: &[[f32; 4]], k: usize) -> [f32x4; 3] {
+    let [x, y, z, _] = f32x4::transpose([
+        f32x4::from(points[k]),
+        f32x4::from(points[k + 1]),
+        f32x4::from(points[k + 2]),
+        f32x4::from(points[k + 3]),
+    ]);
+    [x, y, z]
 }
 
 /// Step 1: projects the points in front of their surface and bins them
@@ -296,8 +385,9 @@ struct Frame {
 // out of line (one call per direction), so that profiles show the steps apart
 #[inline(never)]
 fn bin_points(
-    job: &DirectionalJob<'_>,
+    points: &Points,
     bounds: (Vec3, Vec3),
+    n: usize,
     w: Vec3,
     u: Vec3,
     v: Vec3,
@@ -320,7 +410,7 @@ fn bin_points(
         lo = [lo[0].min(x), lo[1].min(y)];
         hi = [hi[0].max(x), hi[1].max(y)];
     }
-    let grid = Grid::new(lo, hi, job.origins.len());
+    let mut grid = Grid::new(lo, hi, n);
     let ncells = grid.cols as usize * grid.rows as usize;
     let cells = &mut scratch.cells;
     cells.clear();
@@ -333,30 +423,86 @@ fn bin_points(
         },
     );
 
-    // project, bin and count
-    let projected = &mut scratch.projected;
-    projected.clear();
-    for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
-        if w.dot(*n) <= 0.0 || !o.is_finite() {
+    // project (4 points at a time), bin and count
+    let axes = Axes::new(u, v, w);
+    let dir = [f32x4::splat(w.x), f32x4::splat(w.y), f32x4::splat(w.z)];
+    let (x0, y0, inv) = (
+        f32x4::splat(grid.x0),
+        f32x4::splat(grid.y0),
+        f32x4::splat(grid.inv_cell),
+    );
+    let (last_col, last_row) = (
+        f32x4::splat((grid.cols - 1) as f32),
+        f32x4::splat((grid.rows - 1) as f32),
+    );
+    // every entry is written below (the length is the job's)
+    let len = points.o[0].len();
+    scratch.cell_of.resize(len, u32::MAX);
+    let mut binned = 0usize;
+    let mut min_s = f32::INFINITY;
+    for k in (0..len).step_by(4) {
+        let o = [
+            lanes(&points.o[0], k),
+            lanes(&points.o[1], k),
+            lanes(&points.o[2], k),
+        ];
+        let nrm = [
+            lanes(&points.n[0], k),
+            lanes(&points.n[1], k),
+            lanes(&points.n[2], k),
+        ];
+        // w · n in the order of `Vec3::dot` (the merge's test, bit for bit)
+        let facing = (dir[0] * nrm[0] + dir[1] * nrm[1] + dir[2] * nrm[2]).cmp_gt(f32x4::ZERO);
+        let mask = facing.move_mask();
+        let ids = &mut scratch.cell_of[k..k + 4];
+        if mask == 0 {
+            ids.fill(u32::MAX);
             continue;
         }
-        let [x, y, s] = project(*o, u, v, w);
-        let c = grid.row(y) * grid.cols + grid.col(x);
-        let cell = &mut cells[c as usize];
-        cell.live += 1;
-        cell.min_s = cell.min_s.min(s);
-        projected.push((
-            BinnedPoint {
-                x,
-                y,
-                s,
-                index: i as u32,
-            },
-            c,
-        ));
+        let [x, y, s] = axes.project(&o);
+        // `Grid::col` and `Grid::row` (clamped into the grid, whose bounds
+        // are whole numbers, then truncated)
+        let col = ((x - x0) * inv).fast_max(f32x4::ZERO).fast_min(last_col);
+        let row = ((y - y0) * inv).fast_max(f32x4::ZERO).fast_min(last_row);
+        let (col, row) = (col.trunc_int().to_array(), row.trunc_int().to_array());
+        let s = s.to_array();
+        for l in 0..4 {
+            if mask & (1 << l) == 0 {
+                ids[l] = u32::MAX;
+                continue;
+            }
+            let c = row[l] as u32 * grid.cols + col[l] as u32;
+            ids[l] = c;
+            let cell = &mut cells[c as usize];
+            cell.live += 1;
+            if s[l] < cell.min_s {
+                cell.min_s = s[l];
+            }
+            if s[l] < min_s {
+                min_s = s[l];
+            }
+            binned += 1;
+        }
     }
-    if projected.is_empty() {
+    if binned == 0 {
         return None;
+    }
+    grid.min_s = min_s;
+
+    // the blocks' lowest depths
+    scratch.blocks.clear();
+    scratch.blocks.resize(
+        (grid.block_cols * grid.rows.div_ceil(BLOCK)) as usize,
+        f32::INFINITY,
+    );
+    for (row, cells) in cells[..ncells].chunks_exact(grid.cols as usize).enumerate() {
+        let blocks = &mut scratch.blocks[row / BLOCK as usize * grid.block_cols as usize..];
+        for (col, cell) in cells.iter().enumerate() {
+            let b = &mut blocks[col / BLOCK as usize];
+            if cell.min_s < *b {
+                *b = cell.min_s;
+            }
+        }
     }
 
     // place (`live` is the fill cursor meanwhile)
@@ -366,20 +512,30 @@ fn bin_points(
         start += c.live;
         c.live = 0;
     }
-    scratch
-        .points
-        .resize(projected.len(), BinnedPoint::default());
-    for &(p, c) in projected.iter() {
+    // every record up to `binned` is written below; the padding's stale
+    // contents are masked out where they are loaded
+    scratch.points.resize(binned + 3, [0.0; 4]);
+    for (i, &c) in scratch.cell_of[..n].iter().enumerate() {
+        if c == u32::MAX {
+            continue;
+        }
         let cell = &mut cells[c as usize];
-        scratch.points[(cell.start + cell.live) as usize] = p;
+        let at = (cell.start + cell.live) as usize;
         cell.live += 1;
+        scratch.points[at] = [
+            points.o[0][i],
+            points.o[1][i],
+            points.o[2][i],
+            f32::from_bits(i as u32),
+        ];
     }
     Some(grid)
 }
 
 /// Steps 2 and 3 for one triangle: the live points its projection may
-/// cover (2D edge functions grown by the margin) and that lie below its
-/// plane are tested exactly; the hit ones leave their cell.
+/// cover (2D edge functions grown by the margin), that lie below its plane
+/// and on the side of it a ray must start from, 4 at a time, are tested
+/// exactly; the hit ones leave their cell.
 // out of line (one call per triangle and direction), as `bin_points`
 #[inline(never)]
 fn occlude(
@@ -387,7 +543,7 @@ fn occlude(
     f: &Frame,
     grid: &Grid,
     margin: f32,
-    job: &DirectionalJob<'_>,
+    t_max: f32,
     scratch: &mut Scratch,
     work: &mut TraceStats,
 ) {
@@ -401,8 +557,21 @@ fn occlude(
     {
         return;
     }
+    // the projected corners; a triangle wholly below every point can
+    // occlude none (each cell's bound below is at most `smax`)
+    let v0 = Vec3::from_array(t.v0);
+    let (e1, e2) = (t.e1, t.e2);
+    let c = [
+        project(v0, f.u, f.v, f.w),
+        project(v0 + Vec3::from_array(e1), f.u, f.v, f.w),
+        project(v0 + Vec3::from_array(e2), f.u, f.v, f.w),
+    ];
+    let smax = c[0][2].max(c[1][2]).max(c[2][2]) + margin;
+    if grid.min_s >= smax {
+        return;
+    }
     // the direction's part of Möller–Trumbore: p = d × e2, det = e1 · p
-    let (d, e1, e2) = (f.d, t.e1, t.e2);
+    let d = f.d;
     let px = d[1] * e2[2] - d[2] * e2[1];
     let py = d[2] * e2[0] - d[0] * e2[2];
     let pz = d[0] * e2[1] - d[1] * e2[0];
@@ -416,22 +585,22 @@ fn occlude(
     let normal = t.normal;
     let facing = normal[0] * d[0] + normal[1] * d[1] + normal[2] * d[2];
 
-    // the projected corners and the box, grown by the margin
-    let v0 = Vec3::from_array(t.v0);
-    let c = [
-        project(v0, f.u, f.v, f.w),
-        project(v0 + Vec3::from_array(e1), f.u, f.v, f.w),
-        project(v0 + Vec3::from_array(e2), f.u, f.v, f.w),
-    ];
+    // the box, grown by the margin
     let xmin = c[0][0].min(c[1][0]).min(c[2][0]) - margin;
     let xmax = c[0][0].max(c[1][0]).max(c[2][0]) + margin;
     let ymin = c[0][1].min(c[1][1]).min(c[2][1]) - margin;
     let ymax = c[0][1].max(c[1][1]).max(c[2][1]) + margin;
-    let smax = c[0][2].max(c[1][2]).max(c[2][2]) + margin;
     let Some((row0, row1)) = grid.span(ymin, ymax, grid.y0, grid.rows) else {
         return;
     };
-    if grid.span(xmin, xmax, grid.x0, grid.cols).is_none() {
+    let Some((col0, col1)) = grid.span(xmin, xmax, grid.x0, grid.cols) else {
+        return;
+    };
+    // a triangle over blocks with no point below its top does nothing
+    let below = |b: u32, row: u32| scratch.blocks[(row * grid.block_cols + b) as usize] < smax;
+    if !(row0 / BLOCK..=row1 / BLOCK)
+        .any(|row| (col0 / BLOCK..=col1 / BLOCK).any(|b| below(b, row)))
+    {
         return;
     }
 
@@ -450,6 +619,13 @@ fn occlude(
     // edge functions as signed distances, ≥ −margin inside (either
     // orientation); a sliver too thin to orient keeps only its box
     let edges = edge_functions(&c, area2, margin);
+    let tests = LaneTests::new(
+        t,
+        &c,
+        plane_ok.then_some((gx, gy, plane_margin)),
+        &edges,
+        facing,
+    );
 
     for row in row0..=row1 {
         // the x extent of the triangle within this row's strip
@@ -466,7 +642,11 @@ fn occlude(
         ) else {
             continue;
         };
-        for col in col0..=col1 {
+        let block_row = row / BLOCK * grid.block_cols;
+        for col in (col0 / BLOCK..=col1 / BLOCK)
+            .filter(|b| scratch.blocks[(block_row + b) as usize] < smax)
+            .flat_map(|b| (b * BLOCK).max(col0)..=(b * BLOCK + BLOCK - 1).min(col1))
+        {
             let cell_index = (row * grid.cols + col) as usize;
             work.nodes_visited += 1;
             let cell = scratch.cells[cell_index];
@@ -486,35 +666,105 @@ fn occlude(
             if cell.min_s >= bound {
                 continue;
             }
-            // the live points below it and inside, tested exactly
+            // the live points below it, inside and in front, 4 at a time;
+            // those tested exactly and hit are noted
             let first = cell.start as usize;
-            let mut live = cell.live as usize;
-            let mut k = first;
-            while k < first + live {
-                work.rays += 1;
-                let q = scratch.points[k];
-                if q.s < bound
-                    && (!plane_ok
-                        || q.s
-                            < c[0][2] + gx * (q.x - c[0][0]) + gy * (q.y - c[0][1]) + plane_margin)
-                    && edges.inside(q.x, q.y)
-                    && {
-                        let o = job.origins[q.index as usize].to_array();
-                        in_front(o, t, normal, facing) && {
-                            work.packs_tested += 1;
-                            hits(o, d, t, [px, py, pz], det, inv, job.t_max)
-                        }
+            let end = first + cell.live as usize;
+            work.rays += u64::from(cell.live);
+            let bound4 = f32x4::splat(bound);
+            scratch.hits.clear();
+            for k in (first..end).step_by(4) {
+                let o = origins(&scratch.points, k);
+                let mut mask = tests.pass(&f.axes, &o, bound4) & ((1u32 << (end - k).min(4)) - 1);
+                while mask != 0 {
+                    let l = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let at = k + l;
+                    let [x, y, z, _] = scratch.points[at];
+                    let o = [x, y, z];
+                    work.packs_tested += 1;
+                    if hits(o, d, t, [px, py, pz], det, inv, t_max) {
+                        scratch.hits.push(at as u32);
                     }
-                {
-                    // swap behind the live ones; look at the new k again
-                    live -= 1;
-                    scratch.points.swap(k, first + live);
-                } else {
-                    k += 1;
                 }
             }
-            scratch.cells[cell_index].live = live as u32;
+            // the hit ones swapped behind the live ones, the highest
+            // first (so that what comes from the end is never a hit)
+            let mut live = end;
+            for &at in scratch.hits.iter().rev() {
+                live -= 1;
+                scratch.points.swap(at as usize, live);
+            }
+            scratch.cells[cell_index].live = (live - first) as u32;
         }
+    }
+}
+
+/// The per-point prefilter of one triangle for 4 points at a time, all
+/// as lanes: below the cell's bound and the plane (when it has usable
+/// gradients), inside the grown projection ([`Edges`]) and [`in_front`],
+/// each with the same operations as the one-point form.
+struct LaneTests {
+    /// `s0`, `x0`, `y0` (the first corner), `gx`, `gy` and the margin of the
+    /// plane's depth (`s0 = ∞` when there is no plane test).
+    plane: [f32x4; 6],
+    /// `a`, `b`, `c` of each edge.
+    edges: [[f32x4; 3]; 3],
+    v0: [f32x4; 3],
+    normal: [f32x4; 3],
+    /// `|normal|₁`.
+    normal_l1: f32x4,
+    /// `normal · d > 0`.
+    facing_up: bool,
+}
+
+impl LaneTests {
+    fn new(
+        t: &Prepared,
+        c: &[[f32; 3]; 3],
+        plane: Option<(f32, f32, f32)>,
+        edges: &Edges,
+        facing: f32,
+    ) -> LaneTests {
+        let sp = f32x4::splat;
+        let n = t.normal;
+        LaneTests {
+            plane: match plane {
+                Some((gx, gy, pm)) => [c[0][2], c[0][0], c[0][1], gx, gy, pm].map(sp),
+                None => [f32::INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0].map(sp),
+            },
+            edges: [0, 1, 2].map(|k| [sp(edges.a[k]), sp(edges.b[k]), sp(edges.c[k])]),
+            v0: t.v0.map(sp),
+            normal: n.map(sp),
+            normal_l1: sp(n[0].abs() + n[1].abs() + n[2].abs()),
+            facing_up: facing > 0.0,
+        }
+    }
+
+    /// The lanes (bit `l` for point `l`) of the origins `o` that pass.
+    #[inline(always)]
+    fn pass(&self, axes: &Axes, o: &[f32x4; 3], bound: f32x4) -> u32 {
+        let [x, y, s] = axes.project(o);
+        let [s0, x0, y0, gx, gy, pm] = self.plane;
+        let mut ok = s.cmp_lt(bound) & s.cmp_lt(s0 + gx * (x - x0) + gy * (y - y0) + pm);
+        for [a, b, c] in self.edges {
+            ok &= (a * x + b * y + c).cmp_ge(f32x4::ZERO);
+        }
+        if ok.move_mask() == 0 {
+            return 0;
+        }
+        // `in_front`
+        let r = [self.v0[0] - o[0], self.v0[1] - o[1], self.v0[2] - o[2]];
+        let dist = r[0] * self.normal[0] + r[1] * self.normal[1] + r[2] * self.normal[2];
+        let slack = f32x4::splat(1e-6)
+            * (r[0].abs() + r[1].abs() + r[2].abs() + f32x4::ONE)
+            * self.normal_l1;
+        ok &= if self.facing_up {
+            dist.cmp_gt(-slack)
+        } else {
+            dist.cmp_lt(slack)
+        };
+        ok.move_mask() as u32
     }
 }
 
@@ -528,8 +778,9 @@ struct Edges {
 }
 
 impl Edges {
-    /// Whether `(x, y)` is inside the triangle grown by the margin.
-    #[inline(always)]
+    /// Whether `(x, y)` is inside the triangle grown by the margin (the
+    /// one-point form of [`LaneTests::pass`]'s edge test).
+    #[cfg(test)]
     fn inside(&self, x: f32, y: f32) -> bool {
         (0..3).all(|k| self.a[k] * x + self.b[k] * y + self.c[k] >= 0.0)
     }
@@ -613,7 +864,8 @@ fn strip_extent(c: &[[f32; 3]; 3], y_lo: f32, y_hi: f32) -> Option<(f32, f32)> {
 /// origins' offset of 1e-4 m, so points on the triangle's own plane, which
 /// are offset to the far side, are rejected here and never reach the
 /// exact test).
-#[inline(always)]
+// the one-point form of the test in `LaneTests::pass`
+#[cfg(test)]
 fn in_front(o: [f32; 3], t: &Prepared, normal: [f32; 3], facing: f32) -> bool {
     let rx = t.v0[0] - o[0];
     let ry = t.v0[1] - o[1];
@@ -696,6 +948,64 @@ mod tests {
             let mine = hits(o, d, &t, [px, py, pz], det, 1.0 / det, 3.0);
             assert_eq!(mine, mt_lane(o, d, v0, e1, e2, 3.0).0);
         }
+    }
+
+    #[test]
+    fn lane_prefilter_is_the_one_point_prefilter() {
+        // random triangles, directions and points near them: the 4-lane
+        // tests pass exactly the lanes the one-point tests pass
+        let mut st = 11u64;
+        let mut r = || rng(&mut st) * 4.0 - 2.0;
+        let mut passed = 0;
+        for _ in 0..2_000 {
+            let tri = [0, 1, 2].map(|_| Vec3::new(r(), r(), r()));
+            let (e1, e2) = (tri[1] - tri[0], tri[2] - tri[0]);
+            let t = Prepared {
+                v0: tri[0].to_array(),
+                e1: e1.to_array(),
+                e2: e2.to_array(),
+                normal: e1.cross(e2).to_array(),
+                centre: Vec3::ZERO,
+                radius: 0.0,
+            };
+            let w = Vec3::new(r(), r(), r().abs() + 0.01).normalize();
+            let (u, v) = image_basis(w);
+            let c = tri.map(|p| project(p, u, v, w));
+            let a1 = [c[1][0] - c[0][0], c[1][1] - c[0][1], c[1][2] - c[0][2]];
+            let a2 = [c[2][0] - c[0][0], c[2][1] - c[0][1], c[2][2] - c[0][2]];
+            let area2 = a1[0] * a2[1] - a1[1] * a2[0];
+            let gx = (a1[2] * a2[1] - a2[2] * a1[1]) / area2;
+            let gy = (a2[2] * a1[0] - a1[2] * a2[0]) / area2;
+            let margin = 0.01 * r().abs();
+            let edges = edge_functions(&c, area2, margin);
+            let normal = t.normal;
+            let facing = normal[0] * w.x + normal[1] * w.y + normal[2] * w.z;
+            let plane = (r() > 0.0).then_some((gx, gy, margin));
+            let tests = LaneTests::new(&t, &c, plane, &edges, facing);
+            let axes = Axes::new(u, v, w);
+            let o = [0, 1, 2, 3]
+                .map(|_| tri[0] + 0.5 * (e1 + e2) * r() + 0.1 * Vec3::new(r(), r(), r()));
+            let bound = c[0][2] + r();
+            let lanes = [0, 1, 2].map(|k| f32x4::from(o.map(|p| p[k])));
+            let mask = tests.pass(&axes, &lanes, f32x4::splat(bound));
+            for (l, p) in o.iter().enumerate() {
+                let [x, y, s] = project(*p, u, v, w);
+                let below = match plane {
+                    Some((gx, gy, pm)) => {
+                        s < c[0][2] + gx * (x - c[0][0]) + gy * (y - c[0][1]) + pm
+                    }
+                    None => true,
+                };
+                let want = s < bound
+                    && below
+                    && edges.inside(x, y)
+                    && in_front(p.to_array(), &t, normal, facing);
+                assert_eq!(mask >> l & 1 == 1, want);
+                passed += usize::from(want);
+            }
+        }
+        // the test means something: some lanes pass, most do not
+        assert!(passed > 100 && passed < 4_000, "{passed}");
     }
 
     #[test]
