@@ -16,14 +16,13 @@ use super::params::DepthMapParams;
 /// point there is lit (the image is two billion pixels wide before that).
 pub(super) const MAX_PIXEL: i32 = 1 << 30;
 
-/// The job's ray origins and normals, one array per coordinate, padded to
-/// a multiple of 4. Padding and points with a non-finite coordinate get
-/// origin and normal zero: never in front of their surface, never lit.
+/// The job's ray origins and normals, four points at a time (x, y, z of
+/// the origins, then of the normals), padded to a multiple of 4. Padding
+/// and points with a non-finite coordinate get origin and normal zero:
+/// never in front of their surface, never lit.
 pub(super) struct Points {
-    /// Origins' x, y, z.
-    o: [Vec<f32>; 3],
-    /// Normals' x, y, z.
-    n: [Vec<f32>; 3],
+    /// Per group of four points: origins' x, y, z, normals' x, y, z.
+    groups: Vec<[f32x4; 6]>,
     /// Box of the origins (`lo > hi` if there are none).
     lo: Vec3,
     /// See `lo`.
@@ -37,13 +36,7 @@ impl Points {
     /// Transposes the job's points.
     pub fn new(origins: &[Vec3], normals: &[Vec3]) -> Points {
         let len = origins.len().min(normals.len());
-        let padded = len.div_ceil(4) * 4;
         let good = |i: usize| i < len && origins[i].is_finite() && normals[i].is_finite();
-        let column = |f: &dyn Fn(usize) -> f32| -> Vec<f32> {
-            (0..padded)
-                .map(|i| if good(i) { f(i) } else { 0.0 })
-                .collect()
-        };
         let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         for (i, o) in origins.iter().enumerate().take(len) {
             if good(i) {
@@ -51,25 +44,34 @@ impl Points {
                 hi = hi.max(*o);
             }
         }
-        Points {
-            o: [
-                column(&|i| origins[i].x),
-                column(&|i| origins[i].y),
-                column(&|i| origins[i].z),
-            ],
-            n: [
-                column(&|i| normals[i].x),
-                column(&|i| normals[i].y),
-                column(&|i| normals[i].z),
-            ],
-            lo,
-            hi,
-        }
+        let groups = (0..len.div_ceil(4))
+            .map(|g| {
+                let lane = |f: &dyn Fn(usize) -> f32| {
+                    f32x4::from([0, 1, 2, 3].map(|l| {
+                        let i = 4 * g + l;
+                        if good(i) {
+                            f(i)
+                        } else {
+                            0.0
+                        }
+                    }))
+                };
+                [
+                    lane(&|i| origins[i].x),
+                    lane(&|i| origins[i].y),
+                    lane(&|i| origins[i].z),
+                    lane(&|i| normals[i].x),
+                    lane(&|i| normals[i].y),
+                    lane(&|i| normals[i].z),
+                ]
+            })
+            .collect();
+        Points { groups, lo, hi }
     }
 
     /// Points, padding included.
     pub fn padded_len(&self) -> usize {
-        self.o[0].len()
+        4 * self.groups.len()
     }
 
     /// A pixel box that holds every point's pixel for the image axes
@@ -105,8 +107,8 @@ impl Points {
         let frame = Frame::new(p, w, u, v);
         let (i0, j0) = (i32x4::splat(whole.0 .0), i32x4::splat(whole.1 .0));
         let shift = TILE_PX.trailing_zeros();
-        for g in 0..self.padded_len() / 4 {
-            let (o, n) = self.group(g);
+        for [ox, oy, oz, nx, ny, nz] in self.groups.iter().copied() {
+            let (o, n) = ([ox, oy, oz], [nx, ny, nz]);
             let cos = frame.cos(n);
             let front = cos.cmp_gt(f32x4::ZERO);
             if front.none() {
@@ -168,9 +170,10 @@ impl Points {
             cell0: 0,
             floor: f32::INFINITY,
         };
-        let groups = cells.chunks_exact_mut(4).zip(s_biased.chunks_exact_mut(4));
-        for (g, (cells, s_biased)) in groups.enumerate() {
-            let (o, n) = self.group(g);
+        let outputs = cells.chunks_exact_mut(4).zip(s_biased.chunks_exact_mut(4));
+        for (g, (group, (cells, s_biased))) in self.groups.iter().zip(outputs).enumerate() {
+            let [ox, oy, oz, nx, ny, nz] = *group;
+            let (o, n) = ([ox, oy, oz], [nx, ny, nz]);
             let cos = frame.cos(n);
             let front = cos.cmp_gt(f32x4::ZERO);
             if front.none() {
@@ -214,7 +217,8 @@ impl Points {
             let sb = sb.to_array();
             // mostly all four in one block (the points come chart by chart)
             if inside == 0b1111 && block.iter().all(|&b| b == block[0]) {
-                let m = sb[0].min(sb[1]).min(sb[2].min(sb[3]));
+                let min = |a: f32, b: f32| if b < a { b } else { a };
+                let m = min(min(sb[0], sb[1]), min(sb[2], sb[3]));
                 let cell0 = run.enter(image, block[0] as usize, m);
                 for l in 0..4 {
                     cells[l] = cell0 + offset[l] as u32;
@@ -230,19 +234,6 @@ impl Points {
             }
         }
         run.leave(image);
-    }
-
-    /// Origins and normals of points `4g .. 4g + 4`.
-    #[inline(always)]
-    fn group(&self, g: usize) -> ([f32x4; 3], [f32x4; 3]) {
-        let load = |c: &Vec<f32>| {
-            let c = &c[4 * g..4 * g + 4];
-            f32x4::from([c[0], c[1], c[2], c[3]])
-        };
-        (
-            [load(&self.o[0]), load(&self.o[1]), load(&self.o[2])],
-            [load(&self.n[0]), load(&self.n[1]), load(&self.n[2])],
-        )
     }
 }
 
