@@ -35,7 +35,8 @@
 //!    direction-dependent part computed once per triangle), so a point is
 //!    occluded here exactly when the ray `o + t ω`, `0 < t < t_max`, hits
 //!    the triangle there. An occluded point leaves its cell at once (swapped
-//!    behind the cell's live points) and is never tested again for `ω`.
+//!    behind the cell's live points), is never tested again for `ω` and
+//!    loses its bit (all start set: the points no triangle hits are lit).
 //!
 //! The prefilter of steps 1–2 only has to keep every pair the exact test
 //! would call a hit; its margin covers the f32 rounding of projection and
@@ -299,6 +300,10 @@ fn lit(
     scratch: &mut Scratch,
     bits: &mut [u64],
 ) -> TraceStats {
+    // every point lit until a triangle hits it (the driver reads only the
+    // bits of points in front of their surface; a point with a non-finite
+    // origin is never binned and stays lit, as it is for the BVH)
+    bits.fill(!0);
     let w = job.dirs[j];
     let (u, v) = image_basis(w);
     let Some(grid) = bin_points(points, bounds, job.origins.len(), w, u, v, scratch) else {
@@ -311,17 +316,10 @@ fn lit(
         v,
         w,
         axes: Axes::new(u, v, w),
+        t_max: job.t_max,
     };
     for t in tris {
-        occlude(t, &frame, &grid, margin, job.t_max, scratch, &mut work);
-    }
-    // the points still live are lit
-    for c in &scratch.cells[..scratch.cells.len() - 1] {
-        let first = c.start as usize;
-        for p in &scratch.points[first..first + c.live as usize] {
-            let i = p[3].to_bits() as usize;
-            bits[i / 64] |= 1 << (i % 64);
-        }
+        occlude(t, &frame, &grid, margin, scratch, bits, &mut work);
     }
     work
 }
@@ -333,6 +331,8 @@ struct Frame {
     v: Vec3,
     w: Vec3,
     axes: Axes,
+    /// The job's `t_max`.
+    t_max: f32,
 }
 
 /// The image axes `u`, `v`, `w` as lanes, for 4 points at a time.
@@ -460,8 +460,8 @@ fn bin_points(
             continue;
         }
         let [x, y, s] = axes.project(&o);
-        // `Grid::col` and `Grid::row` (clamped into the grid, whose bounds
-        // are whole numbers, then truncated)
+        // column and row, clamped into the grid (whose bounds are whole
+        // numbers) and truncated
         let col = ((x - x0) * inv).fast_max(f32x4::ZERO).fast_min(last_col);
         let row = ((y - y0) * inv).fast_max(f32x4::ZERO).fast_min(last_row);
         let (col, row) = (col.trunc_int().to_array(), row.trunc_int().to_array());
@@ -535,7 +535,7 @@ fn bin_points(
 /// Steps 2 and 3 for one triangle: the live points its projection may
 /// cover (2D edge functions grown by the margin), that lie below its plane
 /// and on the side of it a ray must start from, 4 at a time, are tested
-/// exactly; the hit ones leave their cell.
+/// exactly; the hit ones leave their cell and lose their bit.
 // out of line (one call per triangle and direction), as `bin_points`
 #[inline(never)]
 fn occlude(
@@ -543,8 +543,8 @@ fn occlude(
     f: &Frame,
     grid: &Grid,
     margin: f32,
-    t_max: f32,
     scratch: &mut Scratch,
+    bits: &mut [u64],
     work: &mut TraceStats,
 ) {
     // the sphere around the triangle misses the points' box: nothing to do
@@ -683,7 +683,7 @@ fn occlude(
                     let [x, y, z, _] = scratch.points[at];
                     let o = [x, y, z];
                     work.packs_tested += 1;
-                    if hits(o, d, t, [px, py, pz], det, inv, t_max) {
+                    if hits(o, d, t, [px, py, pz], det, inv, f.t_max) {
                         scratch.hits.push(at as u32);
                     }
                 }
@@ -692,6 +692,8 @@ fn occlude(
             // first (so that what comes from the end is never a hit)
             let mut live = end;
             for &at in scratch.hits.iter().rev() {
+                let i = scratch.points[at as usize][3].to_bits() as usize;
+                bits[i / 64] &= !(1 << (i % 64));
                 live -= 1;
                 scratch.points.swap(at as usize, live);
             }
