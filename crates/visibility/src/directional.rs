@@ -220,18 +220,22 @@ pub(crate) fn accumulate_by_direction<S: Send>(
             .map(|(block, sums)| {
                 let first = block * MERGE_BLOCK;
                 let mut pairs = 0u64;
-                for (k, s) in sums.iter_mut().enumerate() {
+                let (dirs, weights) = (&job.dirs[start..end], &job.weights[start..end]);
+                for (k, (s, normal)) in sums.iter_mut().zip(&job.normals[first..]).enumerate() {
                     let i = first + k;
-                    let normal = job.normals[i];
-                    for (j, b) in (start..end).zip(bits) {
-                        let cos = job.dirs[j].dot(normal);
-                        if cos > 0.0 {
-                            pairs += 1;
-                            if b[i / 64] >> (i % 64) & 1 != 0 {
-                                s.num[j % SUBSETS] += job.weights[j] * cos;
-                                s.visible += 1;
-                            }
-                        }
+                    let (word, bit) = (i / 64, i % 64);
+                    // without branches (which way they go is noise): a
+                    // free pair's sum gets exactly the operation above,
+                    // the others keep their value
+                    for (j, ((d, w), b)) in dirs.iter().zip(weights).zip(bits).enumerate() {
+                        let cos = d.dot(*normal);
+                        let facing = cos > 0.0;
+                        let free = facing & (b[word] >> bit & 1 != 0);
+                        pairs += u64::from(facing);
+                        let num = &mut s.num[(start + j) % SUBSETS];
+                        let added = *num + w * cos;
+                        *num = if free { added } else { *num };
+                        s.visible += u32::from(free);
                     }
                 }
                 pairs
