@@ -37,6 +37,9 @@ pub(super) const TILE_PX: i32 = (TILE_BLOCKS * BLOCK) as i32;
 /// The cell of the points that are not tested: the void's first pixel.
 pub(super) const VOID_CELL: u32 = 0;
 
+/// Side of a coarse cell of [`BlockImage::may_rise`], blocks.
+const COARSE: usize = 4;
+
 /// No slot: a block without points.
 const EMPTY: u32 = u32::MAX;
 
@@ -64,6 +67,9 @@ pub(super) struct BlockImage {
     slots: u32,
     /// Per block: the lowest `s + bias` of its points (`+∞` without).
     floor: Vec<f32>,
+    /// Per group of [`COARSE`]² blocks (row by row, `nbx` / `COARSE`
+    /// rounded up a row): the lowest floor.
+    coarse: Vec<f32>,
     /// `BLOCK²` depths per occupied block, row by row, `−∞` where nothing
     /// is drawn.
     depth: Vec<f32>,
@@ -115,6 +121,20 @@ impl BlockImage {
     /// Gives every block with a slot its depths, all `−∞`, after the
     /// void's NaN.
     pub fn allocate(&mut self) {
+        let per_row = self.nbx.div_ceil(COARSE);
+        self.coarse.clear();
+        self.coarse
+            .resize(per_row * self.nby.div_ceil(COARSE), f32::INFINITY);
+        for by in 0..self.nby {
+            let row = &self.floor[by << self.pitch_log..][..self.nbx];
+            let coarse = &mut self.coarse[by / COARSE * per_row..][..per_row];
+            for (bx, &f) in row.iter().enumerate() {
+                let c = &mut coarse[bx / COARSE];
+                if f < *c {
+                    *c = f;
+                }
+            }
+        }
         self.depth.clear();
         self.depth.resize(BLOCK_PX, f32::NAN);
         self.depth
@@ -157,6 +177,31 @@ impl BlockImage {
     pub fn depth_at(&self, i: i32, j: i32) -> f32 {
         let (b, k) = self.locate(i, j);
         self.depth[self.slot[b] as usize * BLOCK_PX + k]
+    }
+
+    /// Whether something no higher than `s_max` over the pixels `cols ×
+    /// rows` (inclusive, global) may rise above a point of the image: a
+    /// coarse cell there has a lower floor (after [`BlockImage::allocate`]).
+    pub fn may_rise(&self, cols: (i64, i64), rows: (i64, i64), s_max: f32) -> bool {
+        let (i0, j0) = (i64::from(self.i0), i64::from(self.j0));
+        let span = |(a, b): (i64, i64), first: i64, blocks: usize| {
+            let last = first + (blocks * BLOCK) as i64 - 1;
+            let (a, b) = (a.max(first), b.min(last));
+            (a <= b).then(|| {
+                let cell = |x: i64| (x - first) as usize / (BLOCK * COARSE);
+                (cell(a), cell(b))
+            })
+        };
+        let (Some((c0, c1)), Some((r0, r1))) = (span(cols, i0, self.nbx), span(rows, j0, self.nby))
+        else {
+            return false;
+        };
+        let per_row = self.nbx.div_ceil(COARSE);
+        (r0..=r1).any(|r| {
+            self.coarse[r * per_row + c0..=r * per_row + c1]
+                .iter()
+                .any(|&f| f < s_max)
+        })
     }
 
     /// Draws one projected triangle, keeping the largest `s` per pixel:

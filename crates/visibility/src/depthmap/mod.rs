@@ -15,6 +15,7 @@
 mod image;
 mod params;
 mod points;
+mod triangles;
 
 pub use params::{image_basis, project, DepthMapParams, Tile, MAX_IMAGE_SIDE_PX, PIXELS_PER_TEXEL};
 
@@ -22,6 +23,7 @@ use glam::Vec3;
 
 use image::{BlockImage, BLOCK, TILE_PX};
 use points::Points;
+use triangles::Triangles;
 
 use crate::TraceStats;
 
@@ -43,8 +45,6 @@ struct Scratch {
     cells: Vec<u32>,
     /// Per point: depth plus bias.
     s_biased: Vec<f32>,
-    /// Projected triangles: `(x, y, s)` per corner.
-    tris: Vec<[[f32; 3]; 3]>,
     /// The tiles with points, where there is more than one.
     tiles: Vec<(i32, i32)>,
     /// The sparse image of one tile.
@@ -58,20 +58,22 @@ impl DirectionalBackend for DepthMaps {
 
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
         let points = Points::new(job.origins, job.normals);
+        let triangles = Triangles::new(job.triangles);
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
-            self.lit(job, &points, j, scratch, bits);
+            self.lit(job, &points, &triangles, j, scratch, bits);
             TraceStats::default()
         })
     }
 }
 
 impl DepthMaps {
-    /// Sets the bits of the points lit from direction `j` (`points` are
-    /// the job's).
+    /// Sets the bits of the points lit from direction `j` (`points` and
+    /// `triangles` are the job's).
     fn lit(
         &self,
         job: &DirectionalJob<'_>,
         points: &Points,
+        triangles: &Triangles,
         j: usize,
         scratch: &mut Scratch,
         bits: &mut [u64],
@@ -82,15 +84,6 @@ impl DepthMaps {
         let Some(whole) = points.pixel_box(p, u, v) else {
             return;
         };
-
-        // project the triangles once for all tiles
-        scratch.tris.clear();
-        scratch.tris.extend(
-            job.triangles
-                .iter()
-                .filter(|t| t.iter().all(|c| c.is_finite()))
-                .map(|t| t.map(|c| project(c, u, v, w))),
-        );
 
         // one tile over the points' box, or the tiles that hold points
         let ((i0, i1), (j0, j1)) = whole;
@@ -108,7 +101,6 @@ impl DepthMaps {
         let Scratch {
             cells,
             s_biased,
-            tris,
             tiles,
             image,
         } = scratch;
@@ -119,9 +111,7 @@ impl DepthMaps {
             image.reset(ci, cj, width.div_ceil(BLOCK), height.div_ceil(BLOCK));
             points.project(p, w, one, image, cells, s_biased, bits);
             image.allocate();
-            for t in tris.iter() {
-                image.draw(p, t);
-            }
+            triangles.draw(p, (u, v, w), image);
             image.test(cells, s_biased, bits);
         }
     }
@@ -482,12 +472,13 @@ mod tests {
             };
             let mut scratch = Scratch::default();
             let points = Points::new(&origins, &normals);
+            let triangles = Triangles::new(&tris);
             let (mut lit, mut unlit) = (0, 0);
             // the dense image at 1 cm is large: a few directions
             let step = if pixel_m < 0.1 { 6 } else { 1 };
             for j in (0..dirs.len()).step_by(step) {
                 let mut bits = vec![0u64; origins.len().div_ceil(64)];
-                backend.lit(&job, &points, j, &mut scratch, &mut bits);
+                backend.lit(&job, &points, &triangles, j, &mut scratch, &mut bits);
                 let expected = dense::lit(&backend.params, &job, j);
                 assert_eq!(
                     bits, expected,
