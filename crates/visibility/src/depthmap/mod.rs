@@ -7,10 +7,36 @@
 //!
 //! [`DepthMapParams`] holds the whole rule (axes, pixel grid, coverage,
 //! depth, bias, tiles), shared with the GPU backend. [`DepthMaps`] is the
-//! CPU backend: directions in parallel, tile by tile, a scanline rasteriser
-//! per triangle. `t_max` is not honoured (an image keeps only the nearest
-//! surface towards the sky, not how far it is): the backend answers for
-//! `t_max = ∞` whatever the job says.
+//! CPU backend. It gives every point exactly the rule's answer, but draws
+//! only what a point can see (a unit test compares it bit for bit with the
+//! plain full image):
+//!
+//! 1. once per job, the points are transposed into groups of four
+//!    (`points`) and the triangles grouped in runs of eight with their
+//!    boxes (`triangles`);
+//! 2. per direction (directions in parallel, `accumulate_by_direction`),
+//!    the points' pixel box from their 3D box; one tile of at most 4096²
+//!    pixels over it, or the tiles that hold points;
+//! 3. per tile, the points projected four at a time: each point's cell in
+//!    a sparse image of 16² pixel blocks that exist only where points are
+//!    (`image`), and each block's *floor*, its points' lowest `s + bias`;
+//! 4. the triangles drawn by scanline into those blocks only, skipping a
+//!    run whose box and a triangle whose highest corner lie at or below
+//!    the floors there (it cannot rise above any of those points, so no
+//!    answer changes);
+//! 5. each point tested against its pixel, 64 bits at a time.
+//!
+//! On the bench city (2 % of the charts, 1 M points, 256 directions,
+//! 0.56 m pixels) this is about 4× less CPU time than drawing the whole
+//! image (19.8 → 4.6 s on one thread) with the same answers. The pixel
+//! stays one per texel ([`PIXELS_PER_TEXEL`]): two texels a pixel saved
+//! only 6–7 % of the time (the points, not the pixels, now cost most) and
+//! raised the mean error by half (0.0022 → 0.0033).
+//!
+//! `t_max` is not honoured (an image keeps only the nearest surface
+//! towards the sky, not how far it is): the backend answers for
+//! `t_max = ∞` whatever the job says. Points more than 2^30 pixels from
+//! the image origin are lit (nothing is drawn there).
 
 mod image;
 mod params;
