@@ -20,6 +20,7 @@
 use std::sync::Mutex;
 
 use glam::Vec3;
+use wide::{f32x4, CmpGt};
 
 use crate::{Bvh, TraceStats};
 
@@ -214,36 +215,143 @@ pub(crate) fn accumulate_by_direction<S: Send>(
         }
         // added up per point, in direction order
         let bits = &*bits;
+        let lanes = MergeLanes::new(job, start, end);
         let pairs: u64 = out[..n]
             .par_chunks_mut(MERGE_BLOCK)
             .enumerate()
-            .map(|(block, sums)| {
-                let first = block * MERGE_BLOCK;
-                let mut pairs = 0u64;
-                let (dirs, weights) = (&job.dirs[start..end], &job.weights[start..end]);
-                for (k, (s, normal)) in sums.iter_mut().zip(&job.normals[first..]).enumerate() {
-                    let i = first + k;
-                    let (word, bit) = (i / 64, i % 64);
-                    // without branches (which way they go is noise): a
-                    // free pair's sum gets exactly the operation above,
-                    // the others keep their value
-                    for (j, ((d, w), b)) in dirs.iter().zip(weights).zip(bits).enumerate() {
-                        let cos = d.dot(*normal);
-                        let facing = cos > 0.0;
-                        let free = facing & (b[word] >> bit & 1 != 0);
-                        pairs += u64::from(facing);
-                        let num = &mut s.num[(start + j) % SUBSETS];
-                        let added = *num + w * cos;
-                        *num = if free { added } else { *num };
-                        s.visible += u32::from(free);
-                    }
-                }
-                pairs
-            })
+            .map(|(block, sums)| lanes.add(job, bits, block * MERGE_BLOCK, sums))
             .sum();
         stats.pairs += pairs;
     }
     stats
+}
+
+// the merge adds 4 directions at a time into half of a point's subsets,
+// takes a chunk's bits of a point as one word and 64 points at a time
+const _: () = assert!(
+    SUBSETS == 8
+        && DIRECTION_CHUNK.is_multiple_of(SUBSETS)
+        && DIRECTION_CHUNK <= 64
+        && MERGE_BLOCK.is_multiple_of(64)
+);
+
+/// Set bits of each 4-bit pattern (`count_ones` is no single instruction
+/// on baseline x86-64).
+const ONES: [u32; 16] = [0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4];
+
+/// Transposes a 64 × 64 bit matrix: afterwards bit `c` of `a[r]` is what
+/// bit `r` of `a[c]` was. Swaps the off-diagonal blocks of halves, then of
+/// quarters, and so on down to single bits.
+fn transpose_bits(a: &mut [u64; 64]) {
+    let mut size = 32;
+    let mut low: u64 = 0x0000_0000_FFFF_FFFF;
+    while size > 0 {
+        for r in (0..64).filter(|r| r & size == 0) {
+            let t = ((a[r] >> size) ^ a[r + size]) & low;
+            a[r] ^= t << size;
+            a[r + size] ^= t;
+        }
+        size >>= 1;
+        low ^= low << size;
+    }
+}
+
+/// One chunk's directions and weights as lanes, 4 directions to a group
+/// (padded with zero directions, which face no point), for the merge.
+struct MergeLanes {
+    start: usize,
+    count: usize,
+    dirs: Vec<[f32x4; 3]>,
+    weights: Vec<f32x4>,
+    /// The lane mask of each 4-bit pattern.
+    masks: [f32x4; 16],
+}
+
+impl MergeLanes {
+    fn new(job: &DirectionalJob<'_>, start: usize, end: usize) -> MergeLanes {
+        let count = end - start;
+        let lane = |g: usize, f: &dyn Fn(usize) -> f32| {
+            f32x4::from([0, 1, 2, 3].map(|l| {
+                let j = 4 * g + l;
+                if j < count {
+                    f(start + j)
+                } else {
+                    0.0
+                }
+            }))
+        };
+        let groups = count.div_ceil(4);
+        MergeLanes {
+            start,
+            count,
+            dirs: (0..groups)
+                .map(|g| {
+                    [
+                        lane(g, &|j| job.dirs[j].x),
+                        lane(g, &|j| job.dirs[j].y),
+                        lane(g, &|j| job.dirs[j].z),
+                    ]
+                })
+                .collect(),
+            weights: (0..groups).map(|g| lane(g, &|j| job.weights[j])).collect(),
+            masks: std::array::from_fn(|m| {
+                f32x4::from([0, 1, 2, 3].map(|l| {
+                    if m >> l & 1 == 1 {
+                        f32::from_bits(u32::MAX)
+                    } else {
+                        0.0
+                    }
+                }))
+            }),
+        }
+    }
+
+    /// Adds the chunk's free pairs of the points `first ..` (whose sums
+    /// are `sums`) in direction order and returns the pairs counted. Per
+    /// pair the operations of [`BvhDirectional`]: `cos = d · n` (the same
+    /// products and sums in the same order, 4 directions in lanes), and a
+    /// free pair's subset sum becomes `num + w cos`; the others keep their
+    /// value (a blend, no branch: which way it goes is noise).
+    fn add(
+        &self,
+        job: &DirectionalJob<'_>,
+        bits: &[Vec<u64>],
+        first: usize,
+        sums: &mut [PointSums],
+    ) -> u64 {
+        let mut pairs = 0u64;
+        // `first` is a multiple of 64: 64 points are one word of each
+        // direction's bits, turned into one word of directions per point
+        let mut lit64 = [0u64; 64];
+        for (k, (s, normal)) in sums.iter_mut().zip(&job.normals[first..]).enumerate() {
+            if k % 64 == 0 {
+                let word = (first + k) / 64;
+                for (to, b) in lit64.iter_mut().zip(bits) {
+                    *to = b[word];
+                }
+                lit64[self.count..].fill(0);
+                transpose_bits(&mut lit64);
+            }
+            let lit_dirs = lit64[k % 64];
+            let n = [normal.x, normal.y, normal.z].map(f32x4::splat);
+            let half = |h: usize| f32x4::from([0, 1, 2, 3].map(|l| s.num[4 * h + l]));
+            let mut num = [half(0), half(1)];
+            for (g, (d, w)) in self.dirs.iter().zip(&self.weights).enumerate() {
+                let cos = d[0] * n[0] + d[1] * n[1] + d[2] * n[2];
+                let facing = cos.cmp_gt(f32x4::ZERO).move_mask() as usize;
+                let free = facing & (lit_dirs >> (4 * g) & 15) as usize;
+                pairs += u64::from(ONES[facing]);
+                s.visible += ONES[free];
+                // `start` is a multiple of 8: groups alternate halves
+                let h = (self.start / 4 + g) % 2;
+                num[h] = self.masks[free].blend(num[h] + *w * cos, num[h]);
+            }
+            for (h, half) in num.iter().enumerate() {
+                s.num[4 * h..4 * h + 4].copy_from_slice(&half.to_array());
+            }
+        }
+        pairs
+    }
 }
 
 #[cfg(test)]
@@ -264,6 +372,25 @@ mod tests {
             dirs,
             weights,
             t_max: f32::INFINITY,
+        }
+    }
+
+    #[test]
+    fn transpose_bits_swaps_rows_and_columns() {
+        let mut a = [0u64; 64];
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for r in &mut a {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            *r = x;
+        }
+        let mut t = a;
+        transpose_bits(&mut t);
+        for (r, row) in t.iter().enumerate() {
+            for (c, column) in a.iter().enumerate() {
+                assert_eq!(row >> c & 1, column >> r & 1, "{r} {c}");
+            }
         }
     }
 

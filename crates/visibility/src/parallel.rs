@@ -140,7 +140,7 @@ impl Points {
 /// Per-task buffers, reused from direction to direction.
 #[derive(Default)]
 struct Scratch {
-    /// Each point's cell for this direction (`u32::MAX`: not binned).
+    /// Each point's cell for this direction (the sentinel: not binned).
     cell_of: Vec<u32>,
     /// The binned points, cell by cell: ray origin (x, y, z; the
     /// projection is recomputed from it, with the same operations, where it
@@ -438,8 +438,11 @@ fn bin_points(
     // every entry is written below (the length is the job's)
     let len = points.o[0].len();
     scratch.cell_of.resize(len, u32::MAX);
+    // points not in front of their surface go to the sentinel cell, so that
+    // counting needs no branch
+    let sentinel = ncells as u32;
     let mut binned = 0usize;
-    let mut min_s = f32::INFINITY;
+    let mut min_s = f32x4::splat(f32::INFINITY);
     for k in (0..len).step_by(4) {
         let o = [
             lanes(&points.o[0], k),
@@ -456,7 +459,7 @@ fn bin_points(
         let mask = facing.move_mask();
         let ids = &mut scratch.cell_of[k..k + 4];
         if mask == 0 {
-            ids.fill(u32::MAX);
+            ids.fill(sentinel);
             continue;
         }
         let [x, y, s] = axes.project(&o);
@@ -465,29 +468,30 @@ fn bin_points(
         let col = ((x - x0) * inv).fast_max(f32x4::ZERO).fast_min(last_col);
         let row = ((y - y0) * inv).fast_max(f32x4::ZERO).fast_min(last_row);
         let (col, row) = (col.trunc_int().to_array(), row.trunc_int().to_array());
+        min_s = min_s.fast_min(facing.blend(s, f32x4::splat(f32::INFINITY)));
+        binned += mask.count_ones() as usize;
         let s = s.to_array();
         for l in 0..4 {
-            if mask & (1 << l) == 0 {
-                ids[l] = u32::MAX;
-                continue;
-            }
-            let c = row[l] as u32 * grid.cols + col[l] as u32;
+            let c = if mask >> l & 1 == 1 {
+                row[l] as u32 * grid.cols + col[l] as u32
+            } else {
+                sentinel
+            };
             ids[l] = c;
             let cell = &mut cells[c as usize];
             cell.live += 1;
-            if s[l] < cell.min_s {
-                cell.min_s = s[l];
-            }
-            if s[l] < min_s {
-                min_s = s[l];
-            }
-            binned += 1;
+            cell.min_s = if s[l] < cell.min_s { s[l] } else { cell.min_s };
         }
     }
     if binned == 0 {
         return None;
     }
-    grid.min_s = min_s;
+    grid.min_s = min_s.to_array().into_iter().fold(f32::INFINITY, f32::min);
+    cells[ncells] = Cell {
+        start: 0,
+        live: 0,
+        min_s: f32::INFINITY,
+    };
 
     // the blocks' lowest depths
     scratch.blocks.clear();
@@ -516,7 +520,7 @@ fn bin_points(
     // contents are masked out where they are loaded
     scratch.points.resize(binned + 3, [0.0; 4]);
     for (i, &c) in scratch.cell_of[..n].iter().enumerate() {
-        if c == u32::MAX {
+        if c == sentinel {
             continue;
         }
         let cell = &mut cells[c as usize];
