@@ -49,7 +49,9 @@
 use glam::Vec3;
 
 /// Depth pixels per bake texel along each axis in [`DepthMapParams::auto`]:
-/// one depth pixel per texel.
+/// one depth pixel per texel (before the rounding to a power of two).
+/// Measured on the bench city: two texels a pixel saved only 6–7 % of the
+/// CPU backend's time and raised the mean error by half.
 pub const PIXELS_PER_TEXEL: f32 = 1.0;
 
 /// Largest depth-image side in pixels per direction over the whole extent
@@ -82,8 +84,13 @@ impl DepthMapParams {
     /// The rule for a bake with texel size `texel_m` over a scene whose
     /// bounding box has diagonal `extent_m`: one pixel per texel, grown
     /// only where an image over the whole extent would have more than
-    /// [`MAX_IMAGE_SIDE_PX`] pixels a side. Non-finite or non-positive
-    /// inputs fall back to 1 m texels and a 1 m extent.
+    /// [`MAX_IMAGE_SIDE_PX`] pixels a side, then rounded to the nearest
+    /// power of two metres (on a log scale, so within a factor √2; up
+    /// where that would break the side limit). With a power of two,
+    /// `x / a` equals `x · (1 / a)` bit for bit, and the CPU backend
+    /// multiplies (its two divisions per point and direction were 13 % of
+    /// its time). Non-finite or non-positive inputs fall back to 1 m
+    /// texels and a 1 m extent.
     pub fn auto(texel_m: f32, extent_m: f32) -> DepthMapParams {
         let texel_m = if texel_m.is_finite() && texel_m > 0.0 {
             texel_m
@@ -95,7 +102,13 @@ impl DepthMapParams {
         } else {
             1.0
         };
-        let pixel_m = (texel_m / PIXELS_PER_TEXEL).max(extent_m / MAX_IMAGE_SIDE_PX);
+        let least_m = extent_m / MAX_IMAGE_SIDE_PX;
+        let pixel_m = nearest_power_of_two((texel_m / PIXELS_PER_TEXEL).max(least_m));
+        let pixel_m = if pixel_m < least_m {
+            2.0 * pixel_m
+        } else {
+            pixel_m
+        };
         DepthMapParams {
             pixel_m,
             max_tile_px: 4096,
@@ -161,6 +174,24 @@ impl DepthMapParams {
         }
         tiles
     }
+}
+
+/// The power of two nearest to `x` (finite, > 0) on a log scale, clamped
+/// to the normal f32 range; from the bits, so the same on every platform.
+fn nearest_power_of_two(x: f32) -> f32 {
+    let exponent = ((x.to_bits() >> 23) & 0xff) as i32;
+    let down = f32::from_bits((exponent.clamp(1, 254) as u32) << 23);
+    if x >= down * std::f32::consts::SQRT_2 && exponent < 254 {
+        2.0 * down
+    } else {
+        down
+    }
+}
+
+/// Whether `x` is a power of two (a normal f32 with no mantissa bits), so
+/// that dividing by it equals multiplying by its reciprocal exactly.
+pub(super) fn is_power_of_two(x: f32) -> bool {
+    x.is_normal() && x > 0.0 && x.to_bits() & 0x007f_ffff == 0 && (1.0 / x).is_normal()
 }
 
 /// A rectangle of pixels of the global grid: columns `i0 .. i0 + width`,
@@ -235,6 +266,25 @@ mod tests {
         assert!((p.bias_m(1.0) - 0.25).abs() < 1e-6);
         assert!(p.bias_m(0.5) > p.bias_m(0.9));
         assert!((p.bias_m(1e-4) - 0.5 * (0.5 + 8.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn pixel_is_the_nearest_power_of_two() {
+        for (texel, pixel) in [
+            (0.56, 0.5),
+            (0.25, 0.25),
+            (0.7, 0.5),
+            (0.71, 1.0),
+            (3.0, 4.0),
+        ] {
+            let p = DepthMapParams::auto(texel, 100.0);
+            assert_eq!(p.pixel_m, pixel, "texel {texel}");
+            assert!(is_power_of_two(p.pixel_m));
+        }
+        // never finer than the side limit allows
+        let p = DepthMapParams::auto(0.01, 65_536.0 * 1.5);
+        assert_eq!(p.pixel_m, 2.0);
+        assert!(!is_power_of_two(0.56) && !is_power_of_two(0.0) && !is_power_of_two(f32::INFINITY));
     }
 
     #[test]

@@ -10,7 +10,7 @@ use glam::Vec3;
 use wide::{f32x4, i32x4, CmpGe, CmpGt, CmpLt};
 
 use super::image::{BlockImage, TILE_PX, VOID_CELL};
-use super::params::DepthMapParams;
+use super::params::{is_power_of_two, DepthMapParams};
 
 /// Pixels this far from the image origin or farther are never drawn: a
 /// point there is lit (the image is two billion pixels wide before that).
@@ -243,6 +243,9 @@ struct Frame {
     u: [f32x4; 3],
     v: [f32x4; 3],
     pixel_m: f32x4,
+    /// `1 / pixel_m` where multiplying by it is dividing by `pixel_m`
+    /// exactly (a power of two, as [`DepthMapParams::auto`] makes).
+    inverse: Option<f32x4>,
 }
 
 impl Frame {
@@ -253,6 +256,7 @@ impl Frame {
             u: s4(u),
             v: s4(v),
             pixel_m: f32x4::splat(p.pixel_m),
+            inverse: is_power_of_two(p.pixel_m).then(|| f32x4::splat(1.0 / p.pixel_m)),
         }
     }
 
@@ -274,7 +278,10 @@ impl Frame {
             let t = q.fast_trunc_int().round_float();
             t.cmp_gt(q).blend(t - f32x4::ONE, t)
         };
-        (floor(x / self.pixel_m), floor(y / self.pixel_m), s)
+        match self.inverse {
+            Some(inv) => (floor(x * inv), floor(y * inv), s),
+            None => (floor(x / self.pixel_m), floor(y / self.pixel_m), s),
+        }
     }
 
     /// Lanes within `MAX_PIXEL` of the origin.
