@@ -50,7 +50,10 @@ fn main() {
          (slots {:.1} %), {} warnings",
         st.charts,
         st.pages,
-        atlas.pages.last().map_or(0, |p| p.size),
+        atlas
+            .pages
+            .last()
+            .map_or(String::new(), |p| format!("{}×{}", p.width, p.height)),
         st.texel_size_m,
         st.covered_texels,
         st.utilisation * 100.0,
@@ -74,10 +77,15 @@ fn main() {
     println!("assert_no_overlap: {:.0} ms", ms(t));
 
     let t = Instant::now();
-    let size = atlas.pages[0].size as usize;
-    let mut values = vec![0.0f32; size * size];
+    let page = atlas.pages[0];
+    let mut values = vec![0.0f32; page.texels()];
     atlas.dilate_page(&scene, 0, &mut values);
-    println!("dilate_page(0), {size}²: {:.0} ms", ms(t));
+    println!(
+        "dilate_page(0), {}×{}: {:.0} ms",
+        page.width,
+        page.height,
+        ms(t)
+    );
 }
 
 fn ms(t: Instant) -> f64 {

@@ -9,13 +9,13 @@ use skylit_scene::Scene;
 
 use crate::Atlas;
 
-/// Fills the uncovered texels of a `size × size` row-major page in place.
-/// `passes` rings are grown from the covered texels (use at least the gutter
-/// width); the rest gets the mean of the covered values (0 if none).
+/// Fills the uncovered texels of a `width × height` row-major page in
+/// place. `passes` rings are grown from the covered texels (use at least the
+/// gutter width); the rest gets the mean of the covered values (0 if none).
 ///
-/// Panics when `values` or `covered` do not hold `size × size` entries.
-pub fn dilate(values: &mut [f32], covered: &[bool], size: u32, passes: u32) {
-    let filled = dilate_rect(values, covered, size as usize, size as usize, passes);
+/// Panics when `values` or `covered` do not hold `width × height` entries.
+pub fn dilate(values: &mut [f32], covered: &[bool], width: u32, height: u32, passes: u32) {
+    let filled = dilate_rect(values, covered, width as usize, height as usize, passes);
     fill_rest(values, covered, &filled);
 }
 
@@ -112,16 +112,17 @@ impl Atlas {
     /// Fills a page's uncovered texels: each chart slot from its own chart
     /// (nearest covered texel), then the texels outside every slot from the
     /// nearest slot, the rest with the page mean. `values` is row-major,
-    /// `size × size` of the page.
+    /// `width × height` of the page.
     pub fn dilate_page(&self, scene: &Scene, page: u32, values: &mut [f32]) {
-        let size = self.pages[page as usize].size as usize;
+        let p = self.pages[page as usize];
+        let (w, h) = (p.width as usize, p.height as usize);
         assert_eq!(
             values.len(),
-            size * size,
-            "dilate_page: values must be size × size"
+            p.texels(),
+            "dilate_page: values must be width × height"
         );
-        let mut covered = vec![false; size * size];
-        let mut in_slot = vec![false; size * size];
+        let mut covered = vec![false; p.texels()];
+        let mut in_slot = vec![false; p.texels()];
         for c in self.charts_on_page(page) {
             let [sx, sy, sw, sh] = self.charts[c as usize].slot.map(|v| v as usize);
             let mut sub = vec![0.0f32; sw * sh];
@@ -129,23 +130,23 @@ impl Atlas {
             self.for_each_covered_texel(scene, c, |t| {
                 let (x, y) = (t.x as usize, t.y as usize);
                 mask[(y - sy) * sw + (x - sx)] = true;
-                covered[y * size + x] = true;
+                covered[y * w + x] = true;
             });
             for y in 0..sh {
                 for x in 0..sw {
-                    sub[y * sw + x] = values[(sy + y) * size + sx + x];
+                    sub[y * sw + x] = values[(sy + y) * w + sx + x];
                 }
             }
             let filled = dilate_rect(&mut sub, &mask, sw, sh, u32::MAX);
             fill_rest(&mut sub, &mask, &filled);
             for y in 0..sh {
                 for x in 0..sw {
-                    values[(sy + y) * size + sx + x] = sub[y * sw + x];
-                    in_slot[(sy + y) * size + sx + x] = true;
+                    values[(sy + y) * w + sx + x] = sub[y * sw + x];
+                    in_slot[(sy + y) * w + sx + x] = true;
                 }
             }
         }
-        let filled = dilate_rect(values, &in_slot, size, size, self.options.gutter_texels);
+        let filled = dilate_rect(values, &in_slot, w, h, self.options.gutter_texels);
         fill_rest(values, &covered, &filled);
     }
 }
@@ -166,7 +167,7 @@ mod tests {
             v[y * s + 7] = 5.0;
             c[y * s + 7] = true;
         }
-        dilate(&mut v, &c, 8, 3);
+        dilate(&mut v, &c, 8, 8, 3);
         for y in 0..s {
             assert_eq!(
                 &v[y * s..y * s + 8],
@@ -183,7 +184,7 @@ mod tests {
         c[0] = true;
         v[1] = 4.0;
         c[1] = true;
-        dilate(&mut v, &c, 8, 1);
+        dilate(&mut v, &c, 8, 8, 1);
         assert_eq!(v[63], 3.0);
         assert_eq!(v[8], 3.0);
     }

@@ -21,7 +21,9 @@
 //! - `validate`: [`Atlas::assert_no_overlap`] and [`Atlas::stats`].
 //!
 //! Page texel `(x, y)` is row `y` of a row-major image (row 0 first, as PNG
-//! and glTF store them); its centre has UV `((x + 0.5) / size, (y + 0.5) / size)`.
+//! and glTF store them); its centre has UV `((x + 0.5) / width, (y + 0.5) /
+//! height)`. Pages are `page_size` squares except the last, the smallest
+//! power-of-two square or half square (2:1, 1:2) that holds its charts ([`Page`]).
 //!
 //! Gutters: each chart sits in a slot with `gutter_texels / 2` texels on every
 //! side, slots aligned to [`BLOCK_TEXELS`]. After [`Atlas::dilate_page`],
@@ -91,11 +93,30 @@ pub const MAX_TEXEL_SIZE_M: f32 = 2.0;
 /// exceed the budget (each step about 2 % fewer texels).
 const PACK_STEP: f32 = 1.01;
 
-/// A square atlas page.
+/// An atlas page: `page_size` square, except the last one, which is the
+/// smallest power-of-two square or half square (2:1 or 1:2) that holds
+/// its charts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Page {
-    /// Side in texels (a power of two for the last page, else `page_size`).
-    pub size: u32,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels (`width`, `width / 2` or `2 width`).
+    pub height: u32,
+}
+
+impl Page {
+    /// A `size × size` page.
+    pub fn square(size: u32) -> Page {
+        Page {
+            width: size,
+            height: size,
+        }
+    }
+
+    /// Texels on the page, `width × height`.
+    pub fn texels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
 }
 
 /// Something the atlas survived but the caller should know.
@@ -245,7 +266,7 @@ impl Atlas {
                 &mut chart_warnings,
             );
             let (packed, pages, old_of_new) = pack::pack(scene, charts.clone(), options);
-            let page_texels: u64 = pages.iter().map(|p| p.size as u64 * p.size as u64).sum();
+            let page_texels: u64 = pages.iter().map(|p| p.texels() as u64).sum();
             let done = options.texel_size_m.is_some()
                 || page_texels <= options.texel_budget
                 || texel_size_m >= MAX_TEXEL_SIZE_M;
@@ -316,14 +337,15 @@ impl Atlas {
 
     fn compute_uvs(&mut self, scene: &Scene) {
         for (ci, chart) in self.charts.iter().enumerate() {
-            let size = self.pages[chart.page as usize].size as f32;
+            let page = self.pages[chart.page as usize];
+            let (w, h) = (page.width as f32, page.height as f32);
             for (k, &t) in chart.triangles.iter().enumerate() {
                 self.triangle_chart[t as usize] = ci as u32;
                 let tri = &scene.triangles[t as usize];
                 let mut uv = [[0.0f32; 2]; 3];
                 for (j, p) in tri.p.iter().enumerate() {
                     let [x, y] = chart.page_texel_coords(k, *p);
-                    uv[j] = [x / size, y / size];
+                    uv[j] = [x / w, y / h];
                 }
                 self.uvs[t as usize] = uv;
             }

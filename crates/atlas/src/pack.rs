@@ -21,28 +21,31 @@ use crate::{AtlasOptions, Page, BLOCK_TEXELS};
 /// A skyline: the top edge of the packed area, as segments left to right.
 #[derive(Debug, Clone)]
 pub(crate) struct Skyline {
-    size: u32,
-    /// (x, y, width) in blocks; contiguous, covering 0..size.
+    width: u32,
+    height: u32,
+    /// (x, y, width) in blocks; contiguous, covering 0..width.
     segs: Vec<(u32, u32, u32)>,
 }
 
 impl Skyline {
-    pub(crate) fn new(size: u32) -> Skyline {
+    /// An empty `width × height` page (in blocks).
+    pub(crate) fn new(width: u32, height: u32) -> Skyline {
         Skyline {
-            size,
-            segs: vec![(0, 0, size)],
+            width,
+            height,
+            segs: vec![(0, 0, width)],
         }
     }
 
     /// Bottom-left position for a w × h rectangle: lowest top, then leftmost.
     pub(crate) fn find(&self, w: u32, h: u32) -> Option<(u32, u32)> {
-        if w > self.size || h > self.size {
+        if w > self.width || h > self.height {
             return None;
         }
         let mut best: Option<(u32, u32, u32)> = None; // (top, x, y)
         for i in 0..self.segs.len() {
             let x = self.segs[i].0;
-            if x + w > self.size {
+            if x + w > self.width {
                 break;
             }
             let mut y = 0;
@@ -51,7 +54,7 @@ impl Skyline {
                 y = y.max(self.segs[j].1);
                 j += 1;
             }
-            if y + h > self.size {
+            if y + h > self.height {
                 continue;
             }
             if best.is_none_or(|b| (y + h, x) < (b.0, b.1)) {
@@ -215,7 +218,7 @@ pub(crate) fn pack(
     // skyline packing, cluster by cluster
     let mut placed: Vec<(u32, u32, u32)> = vec![(0, 0, 0); charts.len()]; // page, bx, by
     let mut page_charts: Vec<Vec<u32>> = vec![Vec::new()];
-    let mut sky = Skyline::new(page_blocks);
+    let mut sky = Skyline::new(page_blocks, page_blocks);
     // a chart that does not fit the current page waits for the end of its
     // cluster and opens the next page, so pages fill up and a building is cut
     // only where a page ends
@@ -243,7 +246,7 @@ pub(crate) fn pack(
                 debug_assert!(false, "chart larger than an empty page");
                 break;
             }
-            sky = Skyline::new(page_blocks);
+            sky = Skyline::new(page_blocks, page_blocks);
             page_charts.push(Vec::new());
             todo = std::mem::take(&mut deferred);
         }
@@ -253,17 +256,27 @@ pub(crate) fn pack(
         page_charts.pop();
     }
 
-    // shrink the last page to the smallest power of two that holds it
+    // shrink the last page to the smallest power-of-two square or half
+    // square (2:1 or 1:2) that holds it: a half square halves the empty
+    // part of a last page that would fill a quarter to a half of the next
+    // square
     let mut pages: Vec<Page> = page_charts
         .iter()
-        .map(|_| Page {
-            size: options.page_size,
-        })
+        .map(|_| Page::square(options.page_size))
         .collect();
     if let Some(last) = page_charts.last() {
-        let mut size = 64u32;
-        while size < options.page_size {
-            let mut s = Skyline::new(size / BLOCK_TEXELS);
+        let mut sizes = Vec::new();
+        let mut side = 64u32;
+        while side <= options.page_size {
+            sizes.push((side, side / 2));
+            sizes.push((side / 2, side));
+            if side < options.page_size {
+                sizes.push((side, side));
+            }
+            side *= 2;
+        }
+        for (width, height) in sizes {
+            let mut s = Skyline::new(width / BLOCK_TEXELS, height / BLOCK_TEXELS);
             let mut pos = Vec::with_capacity(last.len());
             let ok = last.iter().all(|&i| {
                 let (bw, bh) = slot_blocks(&charts[i as usize], g);
@@ -282,11 +295,10 @@ pub(crate) fn pack(
                     placed[i as usize] = (page, x, y);
                 }
                 if let Some(p) = pages.last_mut() {
-                    p.size = size;
+                    *p = Page { width, height };
                 }
                 break;
             }
-            size *= 2;
         }
     }
 
@@ -320,7 +332,7 @@ mod tests {
 
     #[test]
     fn skyline_packs_equal_squares_without_gaps() {
-        let mut s = Skyline::new(8);
+        let mut s = Skyline::new(8, 8);
         let mut n = 0;
         while let Some((x, y)) = s.find(2, 2) {
             s.place(x, y, 2, 2);
@@ -331,7 +343,7 @@ mod tests {
 
     #[test]
     fn skyline_fills_the_low_side_first() {
-        let mut s = Skyline::new(10);
+        let mut s = Skyline::new(10, 10);
         s.place(0, 0, 6, 5);
         assert_eq!(s.find(4, 3), Some((6, 0)));
         s.place(6, 0, 4, 3);

@@ -112,13 +112,13 @@ impl Atlas {
         });
     }
 
-    /// The covered texels of a page, row-major (`size × size`).
+    /// The covered texels of a page, row-major (`width × height`).
     pub fn coverage(&self, scene: &Scene, page: u32) -> Vec<bool> {
-        let size = self.pages[page as usize].size;
-        let mut mask = vec![false; size as usize * size as usize];
+        let p = self.pages[page as usize];
+        let mut mask = vec![false; p.texels()];
         for c in self.charts_on_page(page) {
             self.for_each_covered_texel(scene, c, |t| {
-                mask[t.y as usize * size as usize + t.x as usize] = true;
+                mask[t.y as usize * p.width as usize + t.x as usize] = true;
             });
         }
         mask

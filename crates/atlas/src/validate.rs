@@ -32,11 +32,7 @@ pub struct AtlasStats {
 impl Atlas {
     /// Summary figures: pages, utilisation, charts, texels, texel size.
     pub fn stats(&self) -> AtlasStats {
-        let page_texels: u64 = self
-            .pages
-            .iter()
-            .map(|p| p.size as u64 * p.size as u64)
-            .sum();
+        let page_texels: u64 = self.pages.iter().map(|p| p.texels() as u64).sum();
         let covered: u64 = self.charts.iter().map(|c| c.covered_texels as u64).sum();
         let slots: u64 = self
             .charts
@@ -117,7 +113,7 @@ impl Atlas {
 
         // slots: aligned, inside the page, chart inside slot with margins
         for (ci, c) in self.charts.iter().enumerate() {
-            let size = self.pages[c.page as usize].size;
+            let page = self.pages[c.page as usize];
             let [x, y, w, h] = c.slot;
             assert!(
                 [x, y, w, h].iter().all(|v| v % BLOCK_TEXELS == 0),
@@ -125,7 +121,7 @@ impl Atlas {
                 c.slot
             );
             assert!(
-                x + w <= size && y + h <= size,
+                x + w <= page.width && y + h <= page.height,
                 "chart {ci}: slot outside page"
             );
             assert_eq!(w, slot_side(c.size[0], g), "chart {ci}: slot width");
@@ -169,7 +165,8 @@ impl Atlas {
 
         // UVs inside their chart, and no texel centre inside two triangles
         for (ci, c) in self.charts.iter().enumerate() {
-            let size = self.pages[c.page as usize].size as f32;
+            let page = self.pages[c.page as usize];
+            let (pw, ph) = (page.width as f32, page.height as f32);
             // f32 local coordinates of a few km carry ~0.1 mm of rounding
             let eps = 1e-2;
             let (x0, y0) = (c.offset[0] as f32, c.offset[1] as f32);
@@ -178,7 +175,7 @@ impl Atlas {
                 let (page, uv) = self.triangle_uv(t).expect("baked triangle has UVs");
                 assert_eq!(page, c.page);
                 for [u, v] in uv {
-                    let (px, py) = (u * size, v * size);
+                    let (px, py) = (u * pw, v * ph);
                     assert!(
                         px >= x0 + 0.5 - eps && px <= x1 + eps,
                         "triangle {t}: u {px} outside chart {ci} [{x0}, {x1}]"

@@ -1,6 +1,11 @@
 //! Integration tests of the atlas: hand-built scenes, the bench city and the
 //! shared datasets (when the scene builder can load them).
 
+/// A page's size as `width×height`, for the printed figures.
+fn page_name(p: &skylit_atlas::Page) -> String {
+    format!("{}×{}", p.width, p.height)
+}
+
 mod scenes {
     //! Scenes built by hand: boxes, terrain grids, and the bench city read by
     //! a tiny parser that knows exactly its layout.
@@ -617,9 +622,9 @@ mod mips {
 
     /// A page where chart i holds the constant 10 + 100 i, gutters dilated.
     fn page_of_constants(scene: &Scene, atlas: &Atlas) -> (Vec<f32>, Vec<u32>) {
-        let size = atlas.pages[0].size as usize;
-        let mut values = vec![0.0f32; size * size];
-        let mut owner = vec![u32::MAX; size * size];
+        let size = atlas.pages[0].width as usize;
+        let mut values = vec![0.0f32; atlas.pages[0].texels()];
+        let mut owner = vec![u32::MAX; atlas.pages[0].texels()];
         for c in atlas.charts_on_page(0) {
             atlas.for_each_covered_texel(scene, c, |t| {
                 values[t.y as usize * size + t.x as usize] = 10.0 + 100.0 * c as f32;
@@ -630,13 +635,13 @@ mod mips {
         (values, owner)
     }
 
-    /// 2×2 box-filtered mip chain, levels 0..=n.
-    fn mip_chain(level0: Vec<f32>, size: usize, n: usize) -> Vec<Vec<f32>> {
+    /// 2×2 box-filtered mip chain of a `w × h` level 0, levels 0..=n.
+    fn mip_chain(level0: Vec<f32>, w: usize, h: usize, n: usize) -> Vec<Vec<f32>> {
         let mut levels = vec![level0];
         for k in 1..=n {
-            let (s, prev) = (size >> k, &levels[k - 1]);
-            let mut m = vec![0.0; s * s];
-            for y in 0..s {
+            let (s, t, prev) = (w >> k, h >> k, &levels[k - 1]);
+            let mut m = vec![0.0; s * t];
+            for y in 0..t {
                 for x in 0..s {
                     let at = |dx, dy| prev[(2 * y + dy) * 2 * s + 2 * x + dx];
                     m[y * s + x] = 0.25 * (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1));
@@ -647,14 +652,14 @@ mod mips {
         levels
     }
 
-    /// Bilinear sample (clamp to edge) at UV of a level of side `s`.
-    fn bilinear(level: &[f32], s: usize, u: f32, v: f32) -> f32 {
-        let (x, y) = (u * s as f32 - 0.5, v * s as f32 - 0.5);
+    /// Bilinear sample (clamp to edge) at UV of a `s × t` level.
+    fn bilinear(level: &[f32], s: usize, t: usize, u: f32, v: f32) -> f32 {
+        let (x, y) = (u * s as f32 - 0.5, v * t as f32 - 0.5);
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let at = |xi: f32, yi: f32| {
             let xi = (xi as i64).clamp(0, s as i64 - 1) as usize;
-            let yi = (yi as i64).clamp(0, s as i64 - 1) as usize;
+            let yi = (yi as i64).clamp(0, t as i64 - 1) as usize;
             level[yi * s + xi]
         };
         let a = at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx;
@@ -669,9 +674,12 @@ mod mips {
         let atlas = Atlas::build(&scene, &opts).unwrap();
         atlas.assert_no_overlap(&scene);
         assert!(atlas.charts.len() > 5);
-        let size = atlas.pages[0].size as usize;
+        let (size, height) = (
+            atlas.pages[0].width as usize,
+            atlas.pages[0].height as usize,
+        );
         let (values, owner) = page_of_constants(&scene, &atlas);
-        let levels = mip_chain(values, size, 2);
+        let levels = mip_chain(values, size, height, 2);
         for (i, &c) in owner.iter().enumerate() {
             if c == u32::MAX {
                 continue;
@@ -679,10 +687,10 @@ mod mips {
             let want = 10.0 + 100.0 * c as f32;
             let (u, v) = (
                 ((i % size) as f32 + 0.5) / size as f32,
-                ((i / size) as f32 + 0.5) / size as f32,
+                ((i / size) as f32 + 0.5) / height as f32,
             );
             for (k, level) in levels.iter().enumerate().take(bilinear_up_to + 1) {
-                let got = bilinear(level, size >> k, u, v);
+                let got = bilinear(level, size >> k, height >> k, u, v);
                 assert!(
                     (got - want).abs() < 1e-3,
                     "chart {c} mip {k} at texel {i}: {got}, want {want}"
@@ -748,10 +756,16 @@ mod dilation {
             },
         )
         .unwrap();
-        let size = atlas.pages[0].size as usize;
+        let page = atlas.pages[0];
         let mask = atlas.coverage(&scene, 0);
         let mut values: Vec<f32> = mask.iter().map(|&c| if c { 1.0 } else { 0.0 }).collect();
-        skylit_atlas::dilate(&mut values, &mask, size as u32, atlas.options.gutter_texels);
+        skylit_atlas::dilate(
+            &mut values,
+            &mask,
+            page.width,
+            page.height,
+            atlas.options.gutter_texels,
+        );
         assert!(
             values.iter().all(|&v| v == 1.0),
             "a gutter texel stayed black"
@@ -816,7 +830,7 @@ mod bench_city {
             scene.triangles.len(),
             st.charts,
             st.pages,
-            atlas.pages.last().unwrap().size,
+            crate::page_name(atlas.pages.last().unwrap()),
             st.texel_size_m,
             st.covered_texels,
             st.utilisation * 100.0,
@@ -913,7 +927,7 @@ mod real_data {
                 scene.triangles.len(),
                 st.charts,
                 st.pages,
-                atlas.pages.last().map_or(0, |p| p.size),
+                atlas.pages.last().map_or(String::new(), crate::page_name),
                 st.texel_size_m,
                 st.utilisation * 100.0,
                 atlas.warnings.len(),
@@ -921,6 +935,32 @@ mod real_data {
             checked += 1;
         }
         eprintln!("{checked} of {} shared models checked", files.len());
+    }
+
+    #[test]
+    fn a_last_page_that_fills_half_a_square_becomes_a_half_square() {
+        // Zurich at the smallest texel size: its slots need more than a
+        // 2048² page and less than half of a 4096² one
+        let path = data_dir().join("data/cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json");
+        if !path.exists() {
+            eprintln!("note: {} missing; skipped", path.display());
+            return;
+        }
+        let Some(scene) = load(&path) else { return };
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        atlas.assert_no_overlap(&scene);
+        let st = atlas.stats();
+        assert_eq!(st.pages, 1);
+        let last = atlas.pages[0];
+        assert_eq!((last.width, last.height), (4096, 2048));
+        // a 4096² page would be a third used
+        assert!(st.utilisation > 0.6, "{:.3}", st.utilisation);
+        // UVs address the rectangle: every light-map UV inside 0..1
+        for t in 0..scene.triangles.len() as u32 {
+            if let Some((_, uv)) = atlas.triangle_uv(t) {
+                assert!(uv.iter().flatten().all(|c| (0.0..=1.0).contains(c)));
+            }
+        }
     }
 
     #[test]

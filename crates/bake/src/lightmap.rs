@@ -29,11 +29,13 @@ use skylit_visibility::TraceStats;
 
 use crate::ao::{AoEngine, AoSettings, Estimate};
 
-/// One baked page: values row-major, `size × size`.
+/// One baked page: values row-major, `width × height`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightMapPage {
-    /// Side in texels.
-    pub size: u32,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
     /// A per texel (dilated into gutters and empty space).
     pub values: Vec<f32>,
     /// Standard error per covered texel (0 elsewhere).
@@ -79,17 +81,17 @@ pub struct LightMaps {
 
 impl LightMaps {
     /// Bilinear lookup of page `page` at light-map UV `uv` (0..1, texel
-    /// centres at (i + 0.5) / size), clamped to the edge as the GLB's
+    /// centres at (i + 0.5) / width), clamped to the edge as the GLB's
     /// sampler is: what a viewer shows at that point.
     pub fn sample_bilinear(&self, page: u32, uv: [f32; 2]) -> f32 {
         let p = &self.pages[page as usize];
-        let s = p.size as f32;
-        let x = (uv[0] * s - 0.5).clamp(0.0, s - 1.0);
-        let y = (uv[1] * s - 0.5).clamp(0.0, s - 1.0);
+        let (w, h) = (p.width as f32, p.height as f32);
+        let x = (uv[0] * w - 0.5).clamp(0.0, w - 1.0);
+        let y = (uv[1] * h - 0.5).clamp(0.0, h - 1.0);
         let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-        let (x1, y1) = ((x0 + 1).min(p.size - 1), (y0 + 1).min(p.size - 1));
+        let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let at = |x: u32, y: u32| p.values[(y * p.size + x) as usize];
+        let at = |x: u32, y: u32| p.values[(y * p.width + x) as usize];
         let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
         let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
         top * (1.0 - fy) + bottom * fy
@@ -224,9 +226,10 @@ pub(crate) fn empty_pages(atlas: &Atlas) -> Vec<LightMapPage> {
         .pages
         .iter()
         .map(|p| {
-            let n = p.size as usize * p.size as usize;
+            let n = p.texels();
             LightMapPage {
-                size: p.size,
+                width: p.width,
+                height: p.height,
                 values: vec![0.0; n],
                 std_error: vec![0.0; n],
                 covered: vec![false; n],
@@ -238,7 +241,7 @@ pub(crate) fn empty_pages(atlas: &Atlas) -> Vec<LightMapPage> {
 /// Writes one baked texel into its page.
 pub(crate) fn put_texel(pages: &mut [LightMapPage], (t, value, se): BakedTexel) {
     let page = &mut pages[t.page as usize];
-    let i = t.y as usize * page.size as usize + t.x as usize;
+    let i = t.y as usize * page.width as usize + t.x as usize;
     page.values[i] = value;
     page.std_error[i] = se;
     page.covered[i] = true;

@@ -102,8 +102,8 @@ pub struct BakeSummary {
     pub charts: usize,
     /// Atlas pages.
     pub pages: usize,
-    /// Page sizes in texels.
-    pub page_sizes: Vec<u32>,
+    /// Page sizes in texels, `[width, height]`.
+    pub page_sizes: Vec<[u32; 2]>,
     /// Fraction of page area covered by chart texels.
     pub utilisation: f64,
     /// Texel size in metres.
@@ -180,7 +180,7 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
             let stats = atlas.stats();
             summary.charts = atlas.charts.len();
             summary.pages = atlas.pages.len();
-            summary.page_sizes = atlas.pages.iter().map(|p| p.size).collect();
+            summary.page_sizes = atlas.pages.iter().map(|p| [p.width, p.height]).collect();
             summary.utilisation = stats.utilisation;
             summary.texel_size_m = atlas.texel_size_m;
             summary.texels = maps.stats.texels;
@@ -322,8 +322,8 @@ fn texel_model(
     };
     for (i, page) in maps.pages.iter().enumerate() {
         let image = GreyImage {
-            width: page.size,
-            height: page.size,
+            width: page.width,
+            height: page.height,
             values: &page.values,
         };
         images.push(ImageDef {
@@ -402,7 +402,7 @@ fn colour_atlas(
                 }
             };
             atlas.for_each_covered_texel(scene, chart, |t| {
-                let i = (t.y * page.size + t.x) as usize;
+                let i = (t.y * page.width + t.x) as usize;
                 for (ch, col) in channels.iter_mut().zip(colour) {
                     ch[i] = col * page.values[i];
                 }
@@ -418,7 +418,7 @@ fn colour_atlas(
         images.push(ImageDef {
             name: format!("basecolor_{pi}"),
             mime: ImageMime::Png,
-            bytes: skylit_export::encode_srgb_png(page.size, page.size, &rgb)?,
+            bytes: skylit_export::encode_srgb_png(page.width, page.height, &rgb)?,
             uri_beside: Some(format!("{stem}_basecolor_{pi}.png")),
         });
     }
@@ -700,7 +700,17 @@ pub fn render_summary(s: &BakeSummary) -> String {
         s.objects, s.triangles, s.baked_triangles
     );
     if s.pages > 0 {
-        let sizes: Vec<String> = s.page_sizes.iter().map(|p| format!("{p}²")).collect();
+        let sizes: Vec<String> = s
+            .page_sizes
+            .iter()
+            .map(|&[w, h]| {
+                if w == h {
+                    format!("{w}²")
+                } else {
+                    format!("{w}×{h}")
+                }
+            })
+            .collect();
         let _ = writeln!(
             out,
             "  atlas        {} charts on {} pages ({}), {:.1}% used, texel {:.3} m",

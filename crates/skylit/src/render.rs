@@ -270,7 +270,7 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
     let light_maps = maps
         .pages
         .into_iter()
-        .filter_map(|p| LightMap::new(p.size, p.size, p.values))
+        .filter_map(|p| LightMap::new(p.width, p.height, p.values))
         .collect();
     Prepared {
         scene,
