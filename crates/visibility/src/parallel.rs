@@ -53,7 +53,7 @@
 //! directions, 8 bytes a point); per thread, each point's cell (4 bytes),
 //! the binned records (16 bytes a point), the cell table (12 bytes a cell,
 //! about one per [`POINTS_PER_CELL`] points) and the blocks (4 bytes per
-//! [`BLOCK`]² cells): about 72 bytes a point on two threads. Callers batch
+//! [`BLOCK`]² cells): about 75 bytes a point on two threads. Callers batch
 //! the points of large bakes.
 
 use glam::Vec3;
