@@ -15,7 +15,7 @@
 //!    array of 16-byte records (the ray origin and the point's index: the
 //!    projection is recomputed from the origin where it is needed, with
 //!    the same operations). Each cell keeps its lowest depth, and so does
-//!    each block of [`BLOCK`] × [`BLOCK`] cells.
+//!    each block of 8 × 8 cells (`BLOCK`).
 //! 2. **Rasterise the triangles conservatively over the cells**: a triangle
 //!    whose highest corner is below every point, or below every point of
 //!    the blocks under its box, is dropped at once (most are: a batch's
@@ -53,7 +53,7 @@
 //! directions, 8 bytes a point); per thread, each point's cell (4 bytes),
 //! the binned records (16 bytes a point), the cell table (12 bytes a cell,
 //! about one per [`POINTS_PER_CELL`] points) and the blocks (4 bytes per
-//! [`BLOCK`]² cells): about 75 bytes a point on two threads. Callers batch
+//! `BLOCK`² cells): about 75 bytes a point on two threads. Callers batch
 //! the points of large bakes.
 
 use glam::Vec3;
@@ -708,7 +708,7 @@ fn occlude(
 
 /// The per-point prefilter of one triangle for 4 points at a time, all
 /// as lanes: below the cell's bound and the plane (when it has usable
-/// gradients), inside the grown projection ([`Edges`]) and [`in_front`],
+/// gradients), inside the grown projection ([`Edges`]) and `in_front`,
 /// each with the same operations as the one-point form.
 struct LaneTests {
     /// `s0`, `x0`, `y0` (the first corner), `gx`, `gy` and the margin of the
