@@ -937,18 +937,30 @@ mod real_data {
         eprintln!("{checked} of {} shared models checked", files.len());
     }
 
+    /// The shared model at `relative` (below the shared folder) with its
+    /// atlas at the default options, checked for overlaps; `None` (with a
+    /// note) when the model is missing or unreadable.
+    fn default_atlas(relative: &str) -> Option<(skylit_scene::Scene, Atlas)> {
+        let path = data_dir().join(relative);
+        if !path.exists() {
+            eprintln!("note: {} missing; skipped", path.display());
+            return None;
+        }
+        let scene = load(&path)?;
+        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
+        atlas.assert_no_overlap(&scene);
+        Some((scene, atlas))
+    }
+
     #[test]
     fn a_last_page_that_fills_half_a_square_becomes_a_half_square() {
         // Zurich at the smallest texel size: its slots need more than a
         // 2048² page and less than half of a 4096² one
-        let path = data_dir().join("data/cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json");
-        if !path.exists() {
-            eprintln!("note: {} missing; skipped", path.display());
+        let Some((scene, atlas)) =
+            default_atlas("data/cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json")
+        else {
             return;
-        }
-        let Some(scene) = load(&path) else { return };
-        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
-        atlas.assert_no_overlap(&scene);
+        };
         let st = atlas.stats();
         assert_eq!(st.pages, 1);
         let last = atlas.pages[0];
@@ -991,14 +1003,9 @@ mod real_data {
 
     #[test]
     fn london_at_the_automatic_texel_size_fills_its_page_to_70_percent() {
-        let path = data_dir().join("data/london_lod2_citygml20/London_LOD2.gml");
-        if !path.exists() {
-            eprintln!("note: {} missing; skipped", path.display());
+        let Some((_, atlas)) = default_atlas("data/london_lod2_citygml20/London_LOD2.gml") else {
             return;
-        }
-        let Some(scene) = load(&path) else { return };
-        let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
-        atlas.assert_no_overlap(&scene);
+        };
         let st = atlas.stats();
         eprintln!(
             "London: {} charts, {} pages, texel {:.3} m, utilisation {:.1} % (slots {:.1} %)",
