@@ -6,6 +6,11 @@
 //! order holding that fraction of the texels, so as compact as one of the
 //! bake's batches: the rate is measured on those and the whole bake's time extrapolated from it).
 //!
+//! The jobs are the bake's: the set split among each texel's samples
+//! ("shares", [`skylit_bake::shares`]), one backend job per share and
+//! batch; `--whole-set` gives every sample the whole set instead (4× the
+//! pairs, as bakes before the split did).
+//!
 //! For each backend (`bvh`, `parallel`, `depth-maps`; `--backends a,b`):
 //! wall time, sample points per second and point-direction pairs per
 //! second, and its error against the exact result (per texel: mean and
@@ -21,6 +26,7 @@ use std::time::Instant;
 use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{estimate_from_sums, global_denominators, morton_order};
+use skylit_bake::shares::TexelShares;
 use skylit_sky::{Directions, Sky};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::{
@@ -45,6 +51,7 @@ fn main() {
     let n_dirs: u32 = arg("--directions").unwrap_or(256);
     let texel: Option<f32> = arg("--texel");
     let backends: String = arg("--backends").unwrap_or_else(|| "bvh,parallel,depth-maps".into());
+    let whole_set = std::env::args().any(|a| a == "--whole-set");
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/bench/city.gml"
@@ -103,28 +110,38 @@ fn main() {
     let order = morton_order(&centres);
     let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
     let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
-    let (mut origins, mut normals, mut texel_of) = (Vec::new(), Vec::new(), Vec::new());
+    // every texel's samples, in sample order (a texel whose sample cannot
+    // be estimated is left out)
+    let spt = atlas.options.samples_per_texel as usize;
+    let (mut origins, mut normals) = (Vec::new(), Vec::new());
     let mut texels = 0u32;
     for &chart in order.iter().cycle().skip(first).take(order.len()) {
         if u64::from(texels) >= wanted {
             break;
         }
         atlas.for_each_texel(&scene, chart, |_, samples| {
-            for s in samples {
-                let n = s.n.normalize_or_zero();
-                if s.p.is_finite() && n != Vec3::ZERO {
+            let ok =
+                |s: &skylit_atlas::Sample| s.p.is_finite() && s.n.normalize_or_zero() != Vec3::ZERO;
+            if samples.len() == spt && samples.iter().all(ok) {
+                for s in samples {
+                    let n = s.n.normalize_or_zero();
                     origins.push(offset_ray_origin(s.p, n));
                     normals.push(n);
-                    texel_of.push(texels);
                 }
+                texels += 1;
             }
-            texels += 1;
         });
     }
+    let shares = TexelShares::new(&set, if whole_set { 1 } else { spt as u32 });
     println!(
-        "measured: a Morton-order run of charts: {texels} texels ({:.2} % of all), {} sample points",
+        "measured: a Morton-order run of charts: {texels} texels ({:.2} % of all), {} sample points; {}",
         100.0 * f64::from(texels) / covered as f64,
-        origins.len()
+        origins.len(),
+        if whole_set {
+            "every sample the whole set".to_string()
+        } else {
+            format!("shares: the set split among {spt} samples a texel")
+        }
     );
 
     // run the backends
@@ -148,19 +165,30 @@ fn main() {
         let mut sums = vec![PointSums::default(); origins.len()];
         let mut pairs = 0u64;
         let mut work = skylit_visibility::TraceStats::default();
+        // batches of whole texels, one job per share (its samples in a row)
         for start in (0..origins.len()).step_by(BATCH) {
             let end = origins.len().min(start + BATCH);
-            let job = DirectionalJob {
-                triangles: &occluders,
-                origins: &origins[start..end],
-                normals: &normals[start..end],
-                dirs: set.dirs(),
-                weights: set.weights(),
-                t_max: f32::INFINITY,
-            };
-            let s = backend.accumulate(&job, &mut sums[start..end]);
-            pairs += s.pairs;
-            work.merge(s.trace);
+            for k in 0..shares.len() {
+                let share = shares.of_sample(k);
+                let members: Vec<usize> = (start + k..end).step_by(shares.len()).collect();
+                let o: Vec<Vec3> = members.iter().map(|&i| origins[i]).collect();
+                let n: Vec<Vec3> = members.iter().map(|&i| normals[i]).collect();
+                let job = DirectionalJob {
+                    triangles: &occluders,
+                    origins: &o,
+                    normals: &n,
+                    dirs: share.dirs(),
+                    weights: share.weights(),
+                    t_max: f32::INFINITY,
+                };
+                let mut got = vec![PointSums::default(); members.len()];
+                let s = backend.accumulate(&job, &mut got);
+                for (&i, g) in members.iter().zip(got) {
+                    sums[i] = g;
+                }
+                pairs += s.pairs;
+                work.merge(s.trace);
+            }
         }
         let secs = t.elapsed().as_secs_f64();
         let cpu = cpu_seconds() - cpu0;
@@ -185,7 +213,7 @@ fn main() {
             None if name != "depth-maps" => exact = Some(sums),
             None => println!("            (no exact result to compare with)"),
             Some(reference) => {
-                report_error(reference, &sums, &normals, &texel_of, &set, &den);
+                report_error(reference, &sums, &normals, spt, &shares, &set, &den);
                 if name == "parallel" && std::env::var_os("SKYLIT_BENCH_TIES").is_some() {
                     show_ties(reference, &sums, &origins, &normals, &set, &occluders, &bvh);
                 }
@@ -195,37 +223,52 @@ fn main() {
 }
 
 /// Per-texel |A − A_exact| (mean, p99, max) and the fraction of pairs whose
-/// visibility differs.
+/// visibility differs. Texels are `spt` samples in a row; with one share
+/// (the whole set) a texel is the mean of its samples' estimates, else the
+/// estimate over its shares, as the bake computes them.
 fn report_error(
     exact: &[PointSums],
     got: &[PointSums],
     normals: &[Vec3],
-    texel_of: &[u32],
+    spt: usize,
+    shares: &TexelShares,
     set: &Directions,
     den: &[f32; 8],
 ) {
-    let texels = texel_of.last().map_or(0, |t| *t as usize + 1);
-    let mut sum = vec![(0.0f64, 0.0f64, 0u32); texels];
-    let (mut diff_pairs, mut pairs) = (0u64, 0u64);
-    for i in 0..exact.len() {
-        let traced = set
-            .dirs()
-            .iter()
-            .filter(|d| d.dot(normals[i]) > 0.0)
-            .count() as u32;
-        pairs += u64::from(traced);
-        diff_pairs += u64::from(exact[i].visible.abs_diff(got[i].visible));
-        let a = estimate_from_sums(&exact[i], den, set.len(), traced).value;
-        let b = estimate_from_sums(&got[i], den, set.len(), traced).value;
-        let s = &mut sum[texel_of[i] as usize];
-        s.0 += f64::from(a);
-        s.1 += f64::from(b);
-        s.2 += 1;
+    let mut diff_pairs = 0u64;
+    for (a, b) in exact.iter().zip(got) {
+        diff_pairs += u64::from(a.visible.abs_diff(b.visible));
     }
-    let mut errors: Vec<f64> = sum
+    let pairs: u64 = exact
         .iter()
-        .filter(|s| s.2 > 0)
-        .map(|s| ((s.0 - s.1) / f64::from(s.2)).abs())
+        .zip(normals)
+        .enumerate()
+        .map(|(i, (_, n))| {
+            let share = shares.of_sample(i % spt);
+            share.dirs().iter().filter(|d| d.dot(*n) > 0.0).count() as u64
+        })
+        .sum();
+    let value = |sums: &[PointSums], t: usize| -> f64 {
+        let range = t * spt..(t + 1) * spt;
+        if shares.len() == 1 {
+            let v: f64 = range
+                .map(|i| {
+                    let traced = set
+                        .dirs()
+                        .iter()
+                        .filter(|d| d.dot(normals[i]) > 0.0)
+                        .count();
+                    f64::from(estimate_from_sums(&sums[i], den, set.len(), traced as u32).value)
+                })
+                .sum();
+            v / spt as f64
+        } else {
+            let samples = range.map(|i| (i % spt, sums[i].num, normals[i]));
+            f64::from(shares.texel_value(samples, None).0)
+        }
+    };
+    let mut errors: Vec<f64> = (0..exact.len() / spt)
+        .map(|t| (value(exact, t) - value(got, t)).abs())
         .collect();
     errors.sort_by(f64::total_cmp);
     let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;

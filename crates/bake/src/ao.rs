@@ -26,6 +26,8 @@ use skylit_sky::{CosineLattice, DirectionSet, Directions, PointFrame, Sky, SkyEr
 use skylit_visibility::directional::PointSums;
 use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 
+use crate::shares::Share;
+
 /// Interleaved subsets for the standard error (the per-direction backends'
 /// [`skylit_visibility::directional::SUBSETS`]).
 const SUBSETS: usize = skylit_visibility::directional::SUBSETS;
@@ -105,12 +107,13 @@ pub struct AoEngine {
     sampler: Sampler,
 }
 
-/// Per-subset sums of one point: numerator and denominator of each subset's A.
+/// Per-subset sums of one point (or texel): numerator and denominator of
+/// each subset's A, and the rays traced.
 #[derive(Debug, Clone, Copy)]
-struct SubsetSums {
-    num: [f32; SUBSETS],
-    den: [f32; SUBSETS],
-    traced: u32,
+pub(crate) struct SubsetSums {
+    pub(crate) num: [f32; SUBSETS],
+    pub(crate) den: [f32; SUBSETS],
+    pub(crate) traced: u32,
 }
 
 impl AoEngine {
@@ -198,7 +201,7 @@ impl AoEngine {
                 ),
             },
             Sampler::Global(set) => (
-                self.trace_global(set, n, origin, t_max, stats),
+                self.trace_global(set.dirs(), set.weights(), n, origin, t_max, stats),
                 set.len(),
                 1.0,
             ),
@@ -264,12 +267,44 @@ impl AoEngine {
         sums
     }
 
-    /// Global set: subset k sums `w V max(0, d·n)` in `num` and
-    /// `w max(0, d.z)` in `den`; directions behind the surface are not traced.
+    /// The global set this engine traces, if it was made for one.
+    pub fn global_set(&self) -> Option<&Directions> {
+        match &self.sampler {
+            Sampler::Global(set) => Some(set),
+            Sampler::PerPoint { .. } => None,
+        }
+    }
+
+    /// The per-subset sums `Σ w V max(0, d·n)` of the surface point `p`
+    /// (normal `n`, normalised here) over one texel sample's `share` of the
+    /// global set, and the rays traced; `None` for a point that cannot be
+    /// estimated. The texel's value comes from
+    /// [`crate::shares::TexelShares::texel_value`].
+    pub fn share_sums(
+        &self,
+        share: &Share,
+        p: Vec3,
+        n: Vec3,
+        stats: &mut TraceStats,
+    ) -> Option<([f32; SUBSETS], u32)> {
+        let n = n.normalize_or_zero();
+        if !p.is_finite() || n == Vec3::ZERO {
+            return None;
+        }
+        let origin = offset_ray_origin(p, n);
+        let t_max = self.settings.max_distance.unwrap_or(f32::INFINITY);
+        let sums = self.trace_global(share.dirs(), share.weights(), n, origin, t_max, stats);
+        Some((sums.num, sums.traced))
+    }
+
+    /// Global directions `dirs` with weights `weights`: subset k sums
+    /// `w V max(0, d·n)` in `num` and `w max(0, d.z)` in `den` (direction
+    /// i in subset `i % K`); directions behind the surface are not traced.
     #[inline]
     fn trace_global(
         &self,
-        set: &Directions,
+        set_dirs: &[Vec3],
+        set_weights: &[f32],
         n: Vec3,
         origin: Vec3,
         t_max: f32,
@@ -280,16 +315,15 @@ impl AoEngine {
             den: [0.0; SUBSETS],
             traced: 0,
         };
-        let k = SUBSETS.min(set.len());
+        let k = SUBSETS.min(set_dirs.len());
         let mut dirs = [Vec3::ZERO; BUNDLE];
         let mut contribution = [(0usize, 0.0f32); BUNDLE];
         let mut occluded = [false; BUNDLE];
-        let all: Vec<usize> = (0..set.len()).collect();
-        for chunk in all.chunks(BUNDLE) {
+        for start in (0..set_dirs.len()).step_by(BUNDLE) {
             // directions in front of the surface
             let mut m = 0;
-            for &i in chunk {
-                let (d, w) = (set.dirs()[i], set.weights()[i]);
+            for i in start..set_dirs.len().min(start + BUNDLE) {
+                let (d, w) = (set_dirs[i], set_weights[i]);
                 sums.den[i % k] += w * d.z;
                 let cos = d.dot(n);
                 if cos > 0.0 {
@@ -405,7 +439,7 @@ pub const NO_ESTIMATE: Estimate = Estimate {
 /// Per-point lattice: `A = scale · Σ num / N`, subset `A_k = scale · num_k / den_k`
 /// (`den_k` counts the subset's directions). Global set: `A = Σ num / Σ den`,
 /// `A_k = num_k / den_k`.
-fn combine(sums: &SubsetSums, count: usize, scale: f32, global: bool) -> Estimate {
+pub(crate) fn combine(sums: &SubsetSums, count: usize, scale: f32, global: bool) -> Estimate {
     let k = SUBSETS.min(count);
     let num: f32 = sums.num[..k].iter().sum();
     let den: f32 = sums.den[..k].iter().sum();

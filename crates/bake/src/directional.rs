@@ -3,23 +3,27 @@
 //! parallel projection, exact or as depth images, or the BVH answering the
 //! same question ray by ray).
 //!
-//! Such a backend answers one global direction set for many points at
-//! once, so the bake gathers the sample points first, in batches of at most
+//! Such a backend answers a direction set for many points at once, so the
+//! bake gathers the sample points first, in batches of at most
 //! `batch_points`, and hands each batch to the backend. Charts go in the
 //! Morton order of their centres, so a batch covers a compact part of the
 //! scene (small depth images, few triangles over the points); a chart with
-//! more samples than a batch is split between texels. The sums become
-//! estimates with the same formula as [`crate::ao::AoEngine`] with that set
-//! ([`crate::ao::estimate_from_sums`]), texels with the same mean as the ray
-//! path, and the pages are written and dilated by the same code. With
+//! more samples than a batch is split between texels.
+//!
+//! The set is split among a texel's samples ([`crate::shares`]): sample k
+//! of every texel of a batch goes into one backend job with the directions
+//! `j ≡ k (mod samples)`, so a texel costs the set's size in pairs, not
+//! that times its samples. Each texel's value is then the global-set
+//! estimator over its shares ([`TexelShares::texel_value`]), and the pages
+//! are written and dilated by the same code as the ray path's. With
 //! [`skylit_visibility::directional::BvhDirectional`] the pages are
 //! bit-identical to [`crate::lightmap::bake_lightmaps`] with an engine for
 //! `DirectionSet::Global` of the same set.
 //!
-//! Memory: a batch holds 76 bytes per sample point (position and normal,
-//! job origin and normal, sums) plus its texel list, and the backend's own
-//! working set for that many points; nothing grows with the bake's size
-//! except the pages themselves.
+//! Memory: a batch holds about 100 bytes per sample point (position and
+//! normal, the job's origin and normal while it runs, sums and slot) plus
+//! its texel list, and the backend's own working set for one share of it;
+//! nothing grows with the bake's size except the pages themselves.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -35,9 +39,8 @@ use skylit_visibility::directional::{
 use skylit_visibility::offset_ray_origin;
 
 use crate::ao::{estimate_from_sums, global_denominators, morton_order, Estimate, NO_ESTIMATE};
-use crate::lightmap::{
-    dilate_pages, empty_pages, put_texel, texel_value, LightMapStats, LightMaps, OpenSky,
-};
+use crate::lightmap::{dilate_pages, empty_pages, put_texel, LightMapStats, LightMaps, OpenSky};
+use crate::shares::TexelShares;
 
 /// Default sample points per batch: about 150 MB for the batch and a
 /// comparable working set per backend thread.
@@ -79,9 +82,10 @@ impl Batch {
 }
 
 /// Bakes every covered texel of `atlas` with `bake`'s backend and
-/// direction set. Every sample point of a texel sees the whole set (as the
-/// ray path with a global set does). With `relative`, each sample's A is
-/// divided by its open-sky value. `progress` gets the texels done so far.
+/// direction set, split among each texel's samples as the ray path with a
+/// global set does ([`crate::shares`]). With `relative`, each texel's A is
+/// divided by the mean open-sky value of its samples. `progress` gets the
+/// texels done so far.
 pub fn bake_lightmaps_directional(
     scene: &Scene,
     atlas: &Atlas,
@@ -90,7 +94,7 @@ pub fn bake_lightmaps_directional(
     progress: &(dyn Fn(u64) + Sync),
 ) -> LightMaps {
     let start = Instant::now();
-    let den = global_denominators(bake.directions);
+    let shares = TexelShares::new(bake.directions, atlas.options.samples_per_texel);
     let spt = atlas.options.samples_per_texel.max(1) as usize;
     let batch_points = bake.batch_points.max(spt);
     let mut pages = empty_pages(atlas);
@@ -105,7 +109,7 @@ pub fn bake_lightmaps_directional(
     let mut window: Vec<u32> = Vec::new();
     let mut window_points = 0usize;
     let flush = |batch: &mut Batch, pages: &mut Vec<_>, stats: &mut LightMapStats| {
-        for t in bake_batch(batch, bake, &den, relative, stats) {
+        for t in bake_batch(batch, bake, &shares, relative, stats) {
             put_texel(pages, t);
         }
         let n = batch.texels.len() as u64;
@@ -185,29 +189,61 @@ fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
     morton_order(&centres)
 }
 
-/// Runs the backend on one batch; returns its texels' values.
+/// Runs the backend on one batch, one job per share; returns its texels'
+/// values.
 fn bake_batch(
     batch: &Batch,
     bake: &DirectionalBake<'_>,
-    den: &[f32; SUBSETS],
+    shares: &TexelShares,
     relative: Option<&OpenSky>,
     stats: &mut LightMapStats,
 ) -> Vec<(TexelRef, f32, f32)> {
-    let (estimates, s) = estimate_with(bake, den, &batch.points);
-    stats.rays += s.pairs;
-    stats.trace.merge(s.trace);
+    let end = batch.points.len() as u32;
+    let span = |t: usize| {
+        let first = batch.texels[t].1;
+        (first, batch.texels.get(t + 1).map_or(end, |x| x.1))
+    };
+    // one job per share: sample k of every texel, with share k's directions
+    let mut slot = vec![u32::MAX; batch.points.len()];
+    let mut sums = Vec::with_capacity(shares.len());
+    for k in 0..shares.len() {
+        let share = shares.of_sample(k);
+        let members: Vec<u32> = (0..batch.texels.len())
+            .flat_map(|t| {
+                let (first, last) = span(t);
+                (first + k as u32..last).step_by(shares.len())
+            })
+            .collect();
+        if share.dirs().is_empty() {
+            sums.push(Vec::new());
+            continue;
+        }
+        let points = members.iter().map(|&i| batch.points[i as usize]);
+        let job = run_job(bake, share.dirs(), share.weights(), points);
+        for (&i, &s) in members.iter().zip(&job.slot) {
+            slot[i as usize] = s;
+        }
+        stats.rays += job.stats.pairs;
+        stats.trace.merge(job.stats.trace);
+        sums.push(job.sums);
+    }
     stats.samples += batch.points.len() as u64;
     stats.texels += batch.texels.len() as u64;
-    let end = batch.points.len() as u32;
+
+    // each texel over its shares
     (0..batch.texels.len())
         .into_par_iter()
         .map(|t| {
-            let (texel, first) = batch.texels[t];
-            let last = batch.texels.get(t + 1).map_or(end, |x| x.1);
-            let samples =
-                (first..last).map(|i| (estimates[i as usize], batch.points[i as usize].1));
-            let (value, se) = texel_value(samples, relative);
-            (texel, value, se)
+            let (first, last) = span(t);
+            let samples = (first..last).enumerate().filter_map(|(k, i)| {
+                let s = slot[i as usize];
+                (s != u32::MAX).then(|| {
+                    let num = sums[k % shares.len()][s as usize].num;
+                    (k, num, batch.points[i as usize].1)
+                })
+            });
+            let (value, se) = shares.texel_value(samples, relative);
+            (batch.texels[t].0, value, se)
         })
         .collect()
 }
@@ -215,8 +251,8 @@ fn bake_batch(
 /// AO of surface points `(p, n)` (normals need not be unit) with `bake`'s
 /// backend and direction set, in batches of `bake.batch_points`: the
 /// per-direction counterpart of [`crate::ao::AoEngine::estimate_many`]
-/// (same values as it with that global set, for exact backends). Points
-/// that cannot be estimated get NaN.
+/// (same values as it with that global set, for exact backends; every
+/// point sees the whole set). Points that cannot be estimated get NaN.
 pub fn estimate_points(
     bake: &DirectionalBake<'_>,
     points: &[(Vec3, Vec3)],
@@ -233,15 +269,30 @@ pub fn estimate_points(
     (out, stats)
 }
 
-/// One batch of points through the backend, then the estimator.
-fn estimate_with(
+/// A backend's answer for a list of points.
+struct JobSums {
+    /// Each point's index in `sums` and `normals`; `u32::MAX` for a point
+    /// that cannot be estimated (non-finite, or a normal that cannot be
+    /// normalised).
+    slot: Vec<u32>,
+    /// The unit normals of the estimated points.
+    normals: Vec<Vec3>,
+    /// Their sums over the job's directions.
+    sums: Vec<PointSums>,
+    /// What the backend did.
+    stats: DirectionalStats,
+}
+
+/// Points `(p, n)` through `bake`'s backend with the directions `dirs`.
+fn run_job(
     bake: &DirectionalBake<'_>,
-    den: &[f32; SUBSETS],
-    points: &[(Vec3, Vec3)],
-) -> (Vec<Estimate>, DirectionalStats) {
+    dirs: &[Vec3],
+    weights: &[f32],
+    points: impl Iterator<Item = (Vec3, Vec3)>,
+) -> JobSums {
     // the job: offset origins and unit normals of the points that are points
     let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
-    for &(p, n) in points {
+    for (p, n) in points {
         let n = n.normalize_or_zero();
         if !p.is_finite() || n == Vec3::ZERO {
             slot.push(u32::MAX);
@@ -251,23 +302,38 @@ fn estimate_with(
         origins.push(offset_ray_origin(p, n));
         normals.push(n);
     }
-    let set = bake.directions;
     let job = DirectionalJob {
         triangles: bake.occluders,
         origins: &origins,
         normals: &normals,
-        dirs: set.dirs(),
-        weights: set.weights(),
+        dirs,
+        weights,
         t_max: bake.max_distance.unwrap_or(f32::INFINITY),
     };
     let mut sums = vec![PointSums::default(); origins.len()];
     let stats = bake.backend.accumulate(&job, &mut sums);
+    JobSums {
+        slot,
+        normals,
+        sums,
+        stats,
+    }
+}
 
-    let (normals, sums) = (&normals, &sums);
+/// One batch of points through the backend with the whole set, then the
+/// estimator.
+fn estimate_with(
+    bake: &DirectionalBake<'_>,
+    den: &[f32; SUBSETS],
+    points: &[(Vec3, Vec3)],
+) -> (Vec<Estimate>, DirectionalStats) {
+    let set = bake.directions;
+    let job = run_job(bake, set.dirs(), set.weights(), points.iter().copied());
+    let (normals, sums) = (&job.normals, &job.sums);
     // the estimator's formula, point by point; the directions in front of
-    // a normal are counted once per run of points with that normal (a
-    // texel's samples, most of a polygon's texels)
-    let estimates = slot
+    // a normal are counted once per run of points with that normal
+    let estimates = job
+        .slot
         .par_chunks(ESTIMATE_BLOCK)
         .flat_map_iter(|block| {
             let mut last: Option<(Vec3, u32)> = None;
@@ -288,5 +354,5 @@ fn estimate_with(
             })
         })
         .collect();
-    (estimates, stats)
+    (estimates, job.stats)
 }

@@ -6,6 +6,8 @@
 //!
 //! - [`ao`]: the per-point AO estimator ([`ao::AoEngine`]).
 //! - [`lightmap`]: the per-texel bake of atlas pages ([`lightmap::bake_lightmaps`]).
+//! - [`shares`]: a global direction set split among a texel's samples
+//!   ([`shares::TexelShares`]), and the texel's estimate over its shares.
 //! - [`directional`]: the same bake with a per-direction visibility backend
 //!   and a global direction set ([`directional::bake_lightmaps_directional`]).
 //! - [`vertices`]: the per-vertex bake with adaptive subdivision ([`vertices::bake_vertices`]).
@@ -13,4 +15,5 @@
 pub mod ao;
 pub mod directional;
 pub mod lightmap;
+pub mod shares;
 pub mod vertices;

@@ -1,10 +1,18 @@
 //! The per-texel bake: every covered texel of every atlas page gets the AO
 //! of the surface points it stands for.
 //!
-//! A texel's value is the mean of the estimates of its sample points (the
-//! atlas jitters `samples_per_texel` points inside the texel footprint,
-//! clipped to the polygon). The engine's `rays` are split among them, so a
-//! texel costs `rays` rays whatever the supersampling. After the bake the
+//! A texel stands for `samples_per_texel` sample points (the atlas jitters
+//! them inside the texel footprint, clipped to the polygon), and its
+//! directions are split among them, so a texel costs `rays` rays whatever
+//! the supersampling:
+//! - per-point directions: each sample traces `rays / samples` directions
+//!   of its own lattice, and the texel's value is the mean of its samples'
+//!   estimates;
+//! - a global set: sample k traces the directions `j ≡ k (mod samples)` of
+//!   the set ([`crate::shares`]), and the texel's value is the global-set
+//!   estimator over all of them at once.
+//!
+//! After the bake the
 //! values are dilated into the gutters so that bilinear filtering and mip
 //! levels never pull in unbaked texels.
 //!
@@ -28,6 +36,7 @@ use skylit_sky::{Directions, Sky, SkyError};
 use skylit_visibility::TraceStats;
 
 use crate::ao::{AoEngine, AoSettings, Estimate};
+use crate::shares::TexelShares;
 
 /// One baked page: values row-major, `width × height`.
 #[derive(Debug, Clone, PartialEq)]
@@ -132,7 +141,8 @@ impl OpenSky {
 
 /// The AO settings for one sample point of a texel: the texel's `rays` are
 /// split among its `samples_per_texel` points (at least one ray each), so a
-/// texel costs `rays` rays whatever the supersampling. Every texel bake
+/// texel costs `rays` rays whatever the supersampling (a global set keeps
+/// its size: the texel bake splits it, [`crate::shares`]). Every texel bake
 /// (`skylit bake`, `skylit render`) makes its engine with these settings.
 pub fn per_sample_settings(texel: AoSettings, samples_per_texel: u32) -> AoSettings {
     let samples = samples_per_texel.max(1);
@@ -144,9 +154,10 @@ pub fn per_sample_settings(texel: AoSettings, samples_per_texel: u32) -> AoSetti
 
 /// Bakes every covered texel of `atlas`. `engine` must have been made with
 /// the rays meant for one sample point (the caller divides `--rays` by the
-/// samples per texel). With `relative`, each sample's A is divided by its
-/// open-sky value. `progress` is called with the number of texels done so
-/// far, from any thread.
+/// samples per texel); a global set is split among a texel's samples
+/// here. With `relative`, each sample's A is divided by its open-sky value
+/// (with a global set: the texel's, by the mean of its samples'). `progress`
+/// is called with the number of texels done so far, from any thread.
 pub fn bake_lightmaps(
     scene: &Scene,
     atlas: &Atlas,
@@ -156,6 +167,9 @@ pub fn bake_lightmaps(
 ) -> LightMaps {
     let start = Instant::now();
     let done = AtomicU64::new(0);
+    let shares = engine
+        .global_set()
+        .map(|set| TexelShares::new(set, atlas.options.samples_per_texel));
 
     // bake chart by chart, in parallel; each chart's texels go into their
     // pages as soon as it is done (each texel belongs to one chart, so the
@@ -167,12 +181,28 @@ pub fn bake_lightmaps(
             let mut stats = LightMapStats::default();
             let mut out = Vec::new();
             atlas.for_each_texel(scene, chart, |texel, samples| {
-                let estimates = samples.iter().map(|s| {
-                    let e = engine.estimate_counted(s.p, s.n, &mut stats.trace);
-                    stats.rays += u64::from(e.rays_traced);
-                    (e, s.n)
-                });
-                let (value, se) = texel_value(estimates, relative);
+                let (value, se) = match &shares {
+                    // each sample its own directions
+                    None => {
+                        let estimates = samples.iter().map(|s| {
+                            let e = engine.estimate_counted(s.p, s.n, &mut stats.trace);
+                            stats.rays += u64::from(e.rays_traced);
+                            (e, s.n)
+                        });
+                        texel_value(estimates, relative)
+                    }
+                    // each sample its share of the global set
+                    Some(shares) => {
+                        let sums = samples.iter().enumerate().filter_map(|(k, s)| {
+                            let share = shares.of_sample(k);
+                            let (num, traced) =
+                                engine.share_sums(share, s.p, s.n, &mut stats.trace)?;
+                            stats.rays += u64::from(traced);
+                            Some((k, num, s.n))
+                        });
+                        shares.texel_value(sums, relative)
+                    }
+                };
                 stats.samples += samples.len() as u64;
                 stats.texels += 1;
                 out.push((texel, value, se));

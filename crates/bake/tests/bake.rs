@@ -692,6 +692,57 @@ mod directional_backends {
     }
 
     #[test]
+    fn a_texels_shares_give_the_whole_sets_value_at_a_quarter_of_the_rays() {
+        // a canyon at 1 m texels, 4 samples a texel, 256 global directions
+        let scene = Site::utm().street_canyon(10.0, 12.0, 60.0);
+        let atlas = Atlas::build(
+            &scene,
+            &AtlasOptions {
+                texel_size_m: Some(1.0),
+                page_size: 256,
+                ..AtlasOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(atlas.options.samples_per_texel, 4);
+        let settings = AoSettings {
+            sampling: DirectionSet::Global(256),
+            ..AoSettings::default()
+        };
+        let engine = AoEngine::new(Bvh::build(&scene.triangle_corners()), settings).unwrap();
+        let split = bake_lightmaps(&scene, &atlas, &engine, None, &|_| {});
+        // every sample with the whole set, the texel the mean of its samples
+        let (mut errors, mut whole_rays) = (Vec::new(), 0u64);
+        for chart in 0..atlas.charts.len() as u32 {
+            atlas.for_each_texel(&scene, chart, |t, samples| {
+                let e: Vec<_> = samples.iter().map(|s| engine.estimate(s.p, s.n)).collect();
+                whole_rays += e.iter().map(|e| u64::from(e.rays_traced)).sum::<u64>();
+                let whole = e.iter().map(|e| e.value).sum::<f32>() / e.len() as f32;
+                let page = &split.pages[t.page as usize];
+                let got = page.values[(t.y * page.width + t.x) as usize];
+                errors.push(f64::from((got - whole).abs()));
+            });
+        }
+        // a texel's samples trace 256 directions between them, not each
+        assert_eq!(split.stats.texels as usize, errors.len());
+        assert!(split.stats.rays <= split.stats.texels * 256);
+        assert!(
+            split.stats.rays * 4 == whole_rays,
+            "{} {whole_rays}",
+            split.stats.rays
+        );
+        // and give the texel nearly the same value
+        errors.sort_by(f64::total_cmp);
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let p99 = errors[errors.len() * 99 / 100];
+        println!(
+            "shares vs whole set per texel: mean {mean:.5}, p99 {p99:.5}, max {:.5}",
+            errors[errors.len() - 1]
+        );
+        assert!(mean < 0.01 && p99 < 0.03, "mean {mean}, p99 {p99}");
+    }
+
+    #[test]
     fn depth_maps_stay_within_0_02_of_exact_on_the_bench_city() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),

@@ -16,7 +16,10 @@
 //!
 //! Asking for a per-direction backend switches per-point sampling to the
 //! global set of the same size (`--rays` directions), as
-//! `--global-directions` does; every sample point then sees the whole set.
+//! `--global-directions` does. In a texel bake the set is split among a
+//! texel's samples (sample k gets the directions `j ≡ k (mod samples)`,
+//! [`skylit_bake::shares`]), so a texel costs `--rays` pairs on every
+//! backend; a probe point sees the whole set.
 
 use glam::Vec3;
 use skylit_atlas::Atlas;

@@ -1,0 +1,227 @@
+//! A global direction set shared among the sample points of a texel.
+//!
+//! With a global set of N directions and S samples per texel, sample k of
+//! a texel is asked only the directions `j ≡ k (mod S)`: its *share*. A
+//! texel then costs N point-direction pairs whatever its supersampling, as
+//! the per-point ray path splits `--rays` among a texel's samples, and
+//! every direction of the set is still asked once per texel, from one of
+//! its sample points.
+//!
+//! The texel's value is the global-set estimator over all its shares at
+//! once (`DESIGN.md`, `docs/adr/0002`):
+//!
+//! `A = Σ_k Σ_{j ∈ share k} w_j V_kj max(0, d_j·n_k) / Σ_k Σ_{j ∈ share k} w_j d_j.z`,
+//!
+//! the sums over the texel's samples k that could be estimated (a sample
+//! that could not leaves its share's directions out of both sums). Where
+//! the samples coincide this is the one-point estimate with the whole set;
+//! with one sample per texel it is exactly that estimate.
+//!
+//! Standard error: direction m of a share (`j = k + m S`) goes to subset
+//! `m mod K` of its sample, K = min(8, share size), so each subset of the
+//! texel (summed over its samples) holds every S·K-th block of S
+//! directions, from every sample point; the error is that of the
+//! [`crate::ao`] estimator over these K subsets.
+
+use glam::Vec3;
+use skylit_sky::Directions;
+use skylit_visibility::directional::SUBSETS;
+
+use crate::ao::{combine, SubsetSums};
+use crate::lightmap::OpenSky;
+
+/// The directions one sample of a texel is asked, with their weights and
+/// per-subset denominators.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Share {
+    dirs: Vec<Vec3>,
+    weights: Vec<f32>,
+    /// `Σ w max(0, d.z)` per subset (direction m in subset `m % K`).
+    den: [f32; SUBSETS],
+}
+
+impl Share {
+    /// Its unit directions, in set order.
+    pub fn dirs(&self) -> &[Vec3] {
+        &self.dirs
+    }
+
+    /// Their weights (the set's normalised weights).
+    pub fn weights(&self) -> &[f32] {
+        &self.weights
+    }
+}
+
+/// A global set split into one [`Share`] per sample of a texel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TexelShares {
+    shares: Vec<Share>,
+    /// Subsets of the standard error, K = min(8, largest share).
+    subsets: usize,
+}
+
+impl TexelShares {
+    /// `set` split among `samples_per_texel` samples (at least one; a
+    /// share may be empty where there are more samples than directions).
+    pub fn new(set: &Directions, samples_per_texel: u32) -> TexelShares {
+        let count = samples_per_texel.max(1) as usize;
+        let subsets = SUBSETS.min(set.len().div_ceil(count)).max(1);
+        let shares = (0..count)
+            .map(|k| {
+                let (mut dirs, mut weights) = (Vec::new(), Vec::new());
+                let mut den = [0.0f32; SUBSETS];
+                for (m, j) in (k..set.len()).step_by(count).enumerate() {
+                    let (d, w) = (set.dirs()[j], set.weights()[j]);
+                    den[m % subsets] += w * d.z;
+                    dirs.push(d);
+                    weights.push(w);
+                }
+                Share { dirs, weights, den }
+            })
+            .collect();
+        TexelShares { shares, subsets }
+    }
+
+    /// Number of shares: the samples per texel.
+    pub fn len(&self) -> usize {
+        self.shares.len()
+    }
+
+    /// Never true (kept for the `len` convention).
+    pub fn is_empty(&self) -> bool {
+        self.shares.is_empty()
+    }
+
+    /// The share of sample `k` of a texel.
+    pub fn of_sample(&self, k: usize) -> &Share {
+        &self.shares[k % self.shares.len()]
+    }
+
+    /// A texel's value and standard error from its estimated samples:
+    /// `(k, num, n)` per sample, with `k` its index in the texel, `num` its
+    /// per-subset sums `Σ w V max(0, d·n)` over its share and `n` its
+    /// normal. With `relative`, both are divided by the mean open-sky value
+    /// of the normals (the value at most 1). `(0, 0)` when no sample could
+    /// be estimated.
+    pub fn texel_value(
+        &self,
+        samples: impl IntoIterator<Item = (usize, [f32; SUBSETS], Vec3)>,
+        relative: Option<&OpenSky>,
+    ) -> (f32, f32) {
+        // the texel's subset sums
+        let mut sums = SubsetSums {
+            num: [0.0; SUBSETS],
+            den: [0.0; SUBSETS],
+            traced: 0,
+        };
+        let (mut open, mut n) = (0.0f32, 0u32);
+        for (k, num, normal) in samples {
+            let share = self.of_sample(k);
+            for (s, (total, den)) in sums.num.iter_mut().zip(&mut sums.den).enumerate() {
+                *total += num[s];
+                *den += share.den[s];
+            }
+            open += relative.map_or(1.0, |o| o.value(normal).max(1e-3));
+            n += 1;
+        }
+        // the estimator over them
+        let e = combine(&sums, self.subsets, 1.0, true);
+        if n == 0 || !e.value.is_finite() {
+            return (0.0, 0.0);
+        }
+        match relative {
+            None => (e.value, e.std_error),
+            Some(_) => {
+                let open = open / n as f32;
+                ((e.value / open).min(1.0), e.std_error / open)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ao::{estimate_from_sums, global_denominators};
+    use skylit_sky::Sky;
+    use skylit_visibility::directional::PointSums;
+
+    /// Per-subset sums of an unobstructed point with normal `n` over `share`.
+    fn open_sums(share: &Share, subsets: usize, n: Vec3) -> [f32; SUBSETS] {
+        let mut num = [0.0; SUBSETS];
+        for (m, (d, w)) in share.dirs().iter().zip(share.weights()).enumerate() {
+            let cos = d.dot(n);
+            if cos > 0.0 {
+                num[m % subsets] += w * cos;
+            }
+        }
+        num
+    }
+
+    #[test]
+    fn shares_partition_the_set_in_interleaved_order() {
+        let set = Directions::fibonacci(10, Sky::Uniform).unwrap();
+        let shares = TexelShares::new(&set, 4);
+        assert_eq!(shares.len(), 4);
+        let sizes: Vec<usize> = (0..4).map(|k| shares.of_sample(k).dirs().len()).collect();
+        assert_eq!(sizes, [3, 3, 2, 2]);
+        assert_eq!(shares.of_sample(1).dirs()[2], set.dirs()[9]);
+        assert_eq!(shares.of_sample(5), shares.of_sample(1));
+        // more samples than directions: the extra shares are empty
+        let few = TexelShares::new(&set, 12);
+        assert_eq!(few.of_sample(10).dirs().len(), 0);
+        assert_eq!(few.of_sample(9).dirs(), &set.dirs()[9..10]);
+    }
+
+    #[test]
+    fn one_sample_per_texel_is_the_one_point_estimate() {
+        let set = Directions::fibonacci(256, Sky::CieOvercast).unwrap();
+        let shares = TexelShares::new(&set, 1);
+        let n = Vec3::new(0.6, 0.0, 0.8);
+        let mut sums = PointSums {
+            num: open_sums(shares.of_sample(0), 8, n),
+            visible: 0,
+        };
+        sums.num[3] *= 0.5;
+        let one = estimate_from_sums(&sums, &global_denominators(&set), set.len(), 0);
+        let (value, se) = shares.texel_value([(0, sums.num, n)], None);
+        assert_eq!((value, se), (one.value, one.std_error));
+    }
+
+    #[test]
+    fn open_texels_get_the_whole_sets_value() {
+        // flat open ground is exactly 1 and a wall about 1/2 (the set's
+        // own value), whatever the split and with a missing sample
+        let set = Directions::fibonacci(256, Sky::Uniform).unwrap();
+        for spt in [2, 4, 9] {
+            let shares = TexelShares::new(&set, spt);
+            for (n, expected) in [(Vec3::Z, 1.0), (Vec3::X, 0.5)] {
+                let texel: Vec<_> = (0..spt as usize)
+                    .map(|k| (k, open_sums(shares.of_sample(k), shares.subsets, n), n))
+                    .collect();
+                let (value, _) = shares.texel_value(texel.iter().copied(), None);
+                assert!((value - expected).abs() < 0.01, "{spt} {n}: {value}");
+                let (partial, _) = shares.texel_value(texel[1..].iter().copied(), None);
+                assert!((partial - expected).abs() < 0.02, "{spt} {n}: {partial}");
+            }
+            let ground: Vec<_> = (0..spt as usize)
+                .map(|k| {
+                    (
+                        k,
+                        open_sums(shares.of_sample(k), shares.subsets, Vec3::Z),
+                        Vec3::Z,
+                    )
+                })
+                .collect();
+            let (value, se) = shares.texel_value(ground, None);
+            assert!((value - 1.0).abs() < 1e-5 && se < 1e-5, "{value} {se}");
+        }
+    }
+
+    #[test]
+    fn texels_without_samples_are_zero_not_nan() {
+        let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
+        let shares = TexelShares::new(&set, 4);
+        assert_eq!(shares.texel_value([], None), (0.0, 0.0));
+    }
+}
