@@ -11,15 +11,18 @@
 //! only what a point can see (a unit test compares it bit for bit with the
 //! plain full image):
 //!
-//! 1. once per job, the points are transposed into groups of four
-//!    (`points`) and the triangles grouped in runs of eight with their
-//!    boxes (`triangles`);
+//! 1. once per job, the points are transposed into groups of four, their
+//!    distinct normals numbered and the groups cut into runs that share
+//!    one normal (`points`), and the triangles grouped in runs of eight
+//!    with their boxes (`triangles`);
 //! 2. per direction (directions in parallel, `accumulate_by_direction`),
-//!    the points' pixel box from their 3D box; one tile of at most 4096²
+//!    the bias of each distinct normal (NaN where it faces away); the
+//!    points' pixel box from their 3D box; one tile of at most 4096²
 //!    pixels over it, or the tiles that hold points;
-//! 3. per tile, the points projected four at a time: each point's cell in
-//!    a sparse image of 16² pixel blocks that exist only where points are
-//!    (`image`), and each block's *floor*, its points' lowest `s + bias`;
+//! 3. per tile, the points projected four at a time, a run facing away
+//!    skipped whole: each point's cell in a sparse image of 16² pixel
+//!    blocks that exist only where points are (`image`), and each block's
+//!    *floor*, its points' lowest `s + bias`;
 //! 4. the triangles drawn by scanline into those blocks only, skipping a
 //!    run whose box and a triangle whose highest corner lie at or below
 //!    the floors there (it cannot rise above any of those points, so no
@@ -71,6 +74,8 @@ struct Scratch {
     cells: Vec<u32>,
     /// Per point: depth plus bias.
     s_biased: Vec<f32>,
+    /// Per distinct normal: the bias, NaN where it faces away.
+    biases: Vec<f32>,
     /// The tiles with points, where there is more than one.
     tiles: Vec<(i32, i32)>,
     /// The sparse image of one tile.
@@ -115,11 +120,12 @@ impl DepthMaps {
         let ((i0, i1), (j0, j1)) = whole;
         let one = i64::from(i1) - i64::from(i0) < i64::from(TILE_PX)
             && i64::from(j1) - i64::from(j0) < i64::from(TILE_PX);
+        points.biases(p, w, &mut scratch.biases);
         scratch.tiles.clear();
         if one {
             scratch.tiles.push((0, 0));
         } else {
-            points.tiles(p, w, whole, &mut scratch.tiles);
+            points.tiles(p, w, &scratch.biases, whole, &mut scratch.tiles);
         }
 
         // per tile: the points' cells and the blocks' floors, the
@@ -127,6 +133,7 @@ impl DepthMaps {
         let Scratch {
             cells,
             s_biased,
+            biases,
             tiles,
             image,
         } = scratch;
@@ -135,7 +142,7 @@ impl DepthMaps {
             let width = (i64::from(i1) - i64::from(ci) + 1).min(i64::from(TILE_PX)) as usize;
             let height = (i64::from(j1) - i64::from(cj) + 1).min(i64::from(TILE_PX)) as usize;
             image.reset(ci, cj, width.div_ceil(BLOCK), height.div_ceil(BLOCK));
-            points.project(p, w, one, image, cells, s_biased, bits);
+            points.project(p, w, biases, one, image, cells, s_biased, bits);
             image.allocate();
             triangles.draw(p, (u, v, w), image);
             image.test(cells, s_biased, bits);
@@ -449,9 +456,10 @@ mod tests {
             );
         }
         let (mut origins, mut normals) = (Vec::new(), Vec::new());
-        for t in &tris {
+        // 39 to 41 points a triangle: groups of four with mixed normals
+        for (k, t) in tris.iter().enumerate() {
             let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
-            for _ in 0..40 {
+            for _ in 0..39 + k % 3 {
                 let (mut a, mut b) = (rnd(), rnd());
                 if a + b > 1.0 {
                     (a, b) = (1.0 - a, 1.0 - b);

@@ -1,13 +1,19 @@
 //! The job's sample points, transposed once per job into one array per
-//! coordinate, and their projection for one direction four at a time
-//! (`wide::f32x4`): the cosine with the normal, the pixel, the depth plus
-//! bias, the cell in the tile's [`BlockImage`] and the blocks' floors. The
+//! coordinate with their normals numbered, and their projection for one
+//! direction four at a time (`wide::f32x4`): the cosine and bias once per
+//! distinct normal, then per point the pixel, the depth plus bias, the
+//! cell in the tile's [`BlockImage`] and the blocks' floors. The
 //! arithmetic is the rule's ([`project`](super::project),
 //! [`DepthMapParams::pixel_of`], [`DepthMapParams::bias_m`]) operation for
-//! operation, so the lanes give the scalar functions' bits.
+//! operation, so the lanes give the scalar functions' bits (a normal's
+//! bias depends on its bits only, so computing it once per normal changes
+//! nothing). On the bench city the bias per point was about a third of
+//! the projection's time.
+
+use std::collections::HashMap;
 
 use glam::Vec3;
-use wide::{f32x4, i32x4, CmpGe, CmpGt, CmpLt};
+use wide::{f32x4, i32x4, CmpEq, CmpGe, CmpGt, CmpLt};
 
 use super::image::{BlockImage, TILE_PX, VOID_CELL};
 use super::params::{is_power_of_two, DepthMapParams};
@@ -16,24 +22,40 @@ use super::params::{is_power_of_two, DepthMapParams};
 /// point there is lit (the image is two billion pixels wide before that).
 pub(super) const MAX_PIXEL: i32 = 1 << 30;
 
-/// The job's ray origins and normals, four points at a time (x, y, z of
-/// the origins, then of the normals), padded to a multiple of 4. Padding
-/// and points with a non-finite coordinate get origin and normal zero:
+/// The job's ray origins, four points at a time (x, y, z), padded to a
+/// multiple of 4, and their normals as indices into the job's distinct
+/// normals (a chart's points share a handful), so that a direction's
+/// cosine and bias are computed once per distinct normal
+/// ([`Points::biases`]) and not per point. Padding and points with a
+/// non-finite coordinate get origin zero and the zero normal (index 0):
 /// never in front of their surface, never lit.
 pub(super) struct Points {
-    /// Per group of four points: origins' x, y, z, normals' x, y, z.
-    groups: Vec<[f32x4; 6]>,
+    /// Per group of four points: origins' x, y, z.
+    groups: Vec<[f32x4; 3]>,
+    /// Per group: each lane's normal index.
+    normal_of: Vec<[u32; 4]>,
+    /// Consecutive groups in runs: a run's end (exclusive) and the normal
+    /// all its points share, or [`MIXED`] for a single group whose lanes
+    /// differ. Points come surface by surface, so runs are long.
+    runs: Vec<(u32, u32)>,
+    /// The distinct normals, four at a time (x, y, z), padded with zero
+    /// normals; normal 0 is the zero normal.
+    normals: Vec<[f32x4; 3]>,
     /// Box of the origins (`lo > hi` if there are none).
     lo: Vec3,
     /// See `lo`.
     hi: Vec3,
 }
 
+/// The normal index of a run of groups whose lanes have different normals.
+const MIXED: u32 = u32::MAX;
+
 /// A pixel rectangle, inclusive: columns `i.0 ..= i.1`, rows `j.0 ..= j.1`.
 pub(super) type PixelBox = ((i32, i32), (i32, i32));
 
 impl Points {
-    /// Transposes the job's points.
+    /// Transposes the job's points and numbers their distinct normals (by
+    /// their bits, in the order they first occur).
     pub fn new(origins: &[Vec3], normals: &[Vec3]) -> Points {
         let len = origins.len().min(normals.len());
         let good = |i: usize| i < len && origins[i].is_finite() && normals[i].is_finite();
@@ -44,29 +66,111 @@ impl Points {
                 hi = hi.max(*o);
             }
         }
-        let groups = (0..len.div_ceil(4))
-            .map(|g| {
-                let lane = |f: &dyn Fn(usize) -> f32| {
-                    f32x4::from([0, 1, 2, 3].map(|l| {
-                        let i = 4 * g + l;
-                        if good(i) {
-                            f(i)
-                        } else {
-                            0.0
-                        }
-                    }))
+
+        // the distinct normals (most points repeat the one before)
+        let key = |n: Vec3| [n.x.to_bits(), n.y.to_bits(), n.z.to_bits()];
+        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut distinct = vec![Vec3::ZERO];
+        index.insert(key(Vec3::ZERO), 0);
+        let mut last = (key(Vec3::ZERO), 0u32);
+        let mut normal_index = |i: usize| {
+            if !good(i) {
+                return 0;
+            }
+            let k = key(normals[i]);
+            if k != last.0 {
+                let next = distinct.len() as u32;
+                let id = *index.entry(k).or_insert(next);
+                if id == next {
+                    distinct.push(normals[i]);
+                }
+                last = (k, id);
+            }
+            last.1
+        };
+
+        let n_groups = len.div_ceil(4);
+        let mut groups = Vec::with_capacity(n_groups);
+        let mut normal_of = Vec::with_capacity(n_groups);
+        let mut runs: Vec<(u32, u32)> = Vec::new();
+        for g in 0..n_groups {
+            let lane = |f: &dyn Fn(usize) -> f32| {
+                f32x4::from([0, 1, 2, 3].map(|l| {
+                    let i = 4 * g + l;
+                    if good(i) {
+                        f(i)
+                    } else {
+                        0.0
+                    }
+                }))
+            };
+            groups.push([
+                lane(&|i| origins[i].x),
+                lane(&|i| origins[i].y),
+                lane(&|i| origins[i].z),
+            ]);
+            let ids = [0, 1, 2, 3].map(|l| normal_index(4 * g + l));
+            normal_of.push(ids);
+            let id = if ids.iter().all(|&n| n == ids[0]) {
+                ids[0]
+            } else {
+                MIXED
+            };
+            match runs.last_mut() {
+                Some((end, run)) if *run == id && id != MIXED => *end += 1,
+                _ => runs.push((g as u32 + 1, id)),
+            }
+        }
+        let normals = distinct
+            .chunks(4)
+            .map(|c| {
+                let lane = |f: &dyn Fn(Vec3) -> f32| {
+                    f32x4::from([0, 1, 2, 3].map(|l| c.get(l).map_or(0.0, |n| f(*n))))
                 };
-                [
-                    lane(&|i| origins[i].x),
-                    lane(&|i| origins[i].y),
-                    lane(&|i| origins[i].z),
-                    lane(&|i| normals[i].x),
-                    lane(&|i| normals[i].y),
-                    lane(&|i| normals[i].z),
-                ]
+                [lane(&|n| n.x), lane(&|n| n.y), lane(&|n| n.z)]
             })
             .collect();
-        Points { groups, lo, hi }
+        Points {
+            groups,
+            normal_of,
+            runs,
+            normals,
+            lo,
+            hi,
+        }
+    }
+
+    /// Per distinct normal, for direction `w`: the bias in metres
+    /// ([`DepthMapParams::bias_m`] of `w·n`, four lanes at a time with the
+    /// same operations), or NaN where the normal does not face `w` (`w·n
+    /// <= 0`, and the zero normal).
+    pub fn biases(&self, p: &DepthMapParams, w: Vec3, out: &mut Vec<f32>) {
+        let s4 = f32x4::splat;
+        let (one, a) = (s4(1.0), s4(p.pixel_m));
+        let (bias_px, slope_px, max_slope) = (s4(p.bias_px), s4(p.slope_px), s4(p.max_slope));
+        let wl = [s4(w.x), s4(w.y), s4(w.z)];
+        out.clear();
+        for n in &self.normals {
+            // w·n (the order of `Vec3::dot`)
+            let cos = wl[0] * n[0] + wl[1] * n[1] + wl[2] * n[2];
+            let front = cos.cmp_gt(f32x4::ZERO);
+            let c = cos.fast_max(s4(1e-6)).fast_min(one);
+            let tan = (one - c * c).fast_max(f32x4::ZERO).sqrt() / c;
+            let bias = a * (bias_px + slope_px * tan.fast_min(max_slope));
+            out.extend_from_slice(&front.blend(bias, s4(f32::NAN)).to_array());
+        }
+    }
+
+    /// The biases ([`Points::biases`]) of group `g` of run `normal`, and
+    /// the lanes in front of their surface (bias not NaN).
+    #[inline]
+    fn group_bias(&self, biases: &[f32], normal: u32, g: usize) -> (f32x4, f32x4) {
+        let b = if normal == MIXED {
+            f32x4::from(self.normal_of[g].map(|n| biases[n as usize]))
+        } else {
+            f32x4::splat(biases[normal as usize])
+        };
+        (b, b.cmp_eq(b))
     }
 
     /// Points, padding included.
@@ -100,28 +204,40 @@ impl Points {
 
     /// The 4096-pixel tiles of `whole` (a [`Points::pixel_box`]) that hold
     /// a point in front of its surface, as `(column, row)` of the tile
-    /// grid that starts at `whole`'s first pixel, sorted.
-    pub fn tiles(&self, p: &DepthMapParams, w: Vec3, whole: PixelBox, out: &mut Vec<(i32, i32)>) {
+    /// grid that starts at `whole`'s first pixel, sorted. `biases`: the
+    /// direction's [`Points::biases`].
+    pub fn tiles(
+        &self,
+        p: &DepthMapParams,
+        w: Vec3,
+        biases: &[f32],
+        whole: PixelBox,
+        out: &mut Vec<(i32, i32)>,
+    ) {
         let (u, v) = super::image_basis(w);
         out.clear();
         let frame = Frame::new(p, w, u, v);
         let (i0, j0) = (i32x4::splat(whole.0 .0), i32x4::splat(whole.1 .0));
         let shift = TILE_PX.trailing_zeros();
-        for [ox, oy, oz, nx, ny, nz] in self.groups.iter().copied() {
-            let (o, n) = ([ox, oy, oz], [nx, ny, nz]);
-            let cos = frame.cos(n);
-            let front = cos.cmp_gt(f32x4::ZERO);
-            if front.none() {
-                continue;
-            }
-            let (fi, fj, _) = frame.pixel(o);
-            let near = frame.near(fi, fj);
-            let keep = (front & near).move_mask();
-            // the box is within ±2^30, so the offsets fit an i32
-            let ti = ((fi.fast_trunc_int() - i0) >> shift).to_array();
-            let tj = ((fj.fast_trunc_int() - j0) >> shift).to_array();
-            for l in (0..4).filter(|l| keep >> l & 1 != 0) {
-                out.push((tj[l], ti[l]));
+        let mut start = 0;
+        for &(end, normal) in &self.runs {
+            let groups = start as usize..end as usize;
+            start = end;
+            for g in groups {
+                let (_, front) = self.group_bias(biases, normal, g);
+                if front.none() {
+                    // the run's normal faces away (or the mixed group's)
+                    break;
+                }
+                let (fi, fj, _) = frame.pixel(self.groups[g]);
+                let near = frame.near(fi, fj);
+                let keep = (front & near).move_mask();
+                // the box is within ±2^30, so the offsets fit an i32
+                let ti = ((fi.fast_trunc_int() - i0) >> shift).to_array();
+                let tj = ((fj.fast_trunc_int() - j0) >> shift).to_array();
+                for l in (0..4).filter(|l| keep >> l & 1 != 0) {
+                    out.push((tj[l], ti[l]));
+                }
             }
         }
         out.sort_unstable();
@@ -135,14 +251,16 @@ impl Points {
     /// tile): `cells[k]` and `s_biased[k]` for every point (the void cell
     /// for those behind their surface or outside the tile), the blocks
     /// with points and their floors; the bits of the points beyond
-    /// `MAX_PIXEL` are set in `lit`. `single`: the tile is the whole
+    /// `MAX_PIXEL` are set in `lit`. `biases`: the direction's
+    /// [`Points::biases`]. `single`: the tile is the whole
     /// [`Points::pixel_box`], so that a point in front outside it is
-    /// beyond.
+    /// beyond. A run of points whose normal faces away is skipped whole.
     #[allow(clippy::too_many_arguments)]
     pub fn project(
         &self,
         p: &DepthMapParams,
         w: Vec3,
+        biases: &[f32],
         single: bool,
         image: &mut BlockImage,
         cells: &mut Vec<u32>,
@@ -155,8 +273,6 @@ impl Points {
         s_biased.resize(padded, 0.0);
         let frame = Frame::new(p, w, u, v);
         let s4 = f32x4::splat;
-        let (one, a) = (s4(1.0), s4(p.pixel_m));
-        let (bias_px, slope_px, max_slope) = (s4(p.bias_px), s4(p.slope_px), s4(p.max_slope));
         // the tile
         let (i0, j0) = (s4(image.i0 as f32), s4(image.j0 as f32));
         let (w_px, h_px) = (s4((image.nbx * 16) as f32), s4((image.nby * 16) as f32));
@@ -170,67 +286,71 @@ impl Points {
             cell0: 0,
             floor: f32::INFINITY,
         };
-        let outputs = cells.chunks_exact_mut(4).zip(s_biased.chunks_exact_mut(4));
-        for (g, (group, (cells, s_biased))) in self.groups.iter().zip(outputs).enumerate() {
-            let [ox, oy, oz, nx, ny, nz] = *group;
-            let (o, n) = ([ox, oy, oz], [nx, ny, nz]);
-            let cos = frame.cos(n);
-            let front = cos.cmp_gt(f32x4::ZERO);
-            if front.none() {
-                cells.copy_from_slice(&[VOID_CELL; 4]);
+        let mut start = 0;
+        for &(end, normal) in &self.runs {
+            let groups = start as usize..end as usize;
+            start = end;
+            if normal != MIXED && biases[normal as usize].is_nan() {
+                cells[4 * groups.start..4 * groups.end].fill(VOID_CELL);
                 continue;
             }
-            let (fi, fj, s) = frame.pixel(o);
-
-            // the bias (DepthMapParams::bias_m)
-            let c = cos.fast_max(s4(1e-6)).fast_min(one);
-            let tan = (one - c * c).fast_max(f32x4::ZERO).sqrt() / c;
-            let sb = s + a * (bias_px + slope_px * tan.fast_min(max_slope));
-            s_biased.copy_from_slice(&sb.to_array());
-
-            // in the tile; the others in front are lit if beyond the image
-            let (li, lj) = (fi - i0, fj - j0);
-            let inside = (front
-                & li.cmp_ge(f32x4::ZERO)
-                & li.cmp_lt(w_px)
-                & lj.cmp_ge(f32x4::ZERO)
-                & lj.cmp_lt(h_px))
-            .move_mask();
-            let outside = front.move_mask() & !inside;
-            if outside != 0 {
-                let beyond = if single {
-                    outside
-                } else {
-                    outside & !frame.near(fi, fj).move_mask()
-                };
-                for l in (0..4).filter(|l| beyond >> l & 1 != 0) {
-                    let index = 4 * g + l;
-                    lit[index / 64] |= 1 << (index % 64);
+            for g in groups {
+                let cells: &mut [u32; 4] = (&mut cells[4 * g..4 * g + 4])
+                    .try_into()
+                    .expect("4 cells a group");
+                let (bias, front) = self.group_bias(biases, normal, g);
+                if front.none() {
+                    *cells = [VOID_CELL; 4];
+                    continue;
                 }
-            }
+                let (fi, fj, s) = frame.pixel(self.groups[g]);
+                let sb = s + bias;
+                s_biased[4 * g..4 * g + 4].copy_from_slice(&sb.to_array());
 
-            // block (row, column) and offset in it (row, column)
-            let (li, lj) = (li.fast_trunc_int(), lj.fast_trunc_int());
-            let block = ((lj >> 4u32) << pitch_log) | (li >> 4u32);
-            let offset = ((lj & low) << 4u32) | (li & low);
-            let (block, offset) = (block.to_array(), offset.to_array());
-            let sb = sb.to_array();
-            // mostly all four in one block (the points come chart by chart)
-            if inside == 0b1111 && block.iter().all(|&b| b == block[0]) {
-                let min = |a: f32, b: f32| if b < a { b } else { a };
-                let m = min(min(sb[0], sb[1]), min(sb[2], sb[3]));
-                let cell0 = run.enter(image, block[0] as usize, m);
+                // in the tile; the others in front are lit if beyond the image
+                let (li, lj) = (fi - i0, fj - j0);
+                let inside = (front
+                    & li.cmp_ge(f32x4::ZERO)
+                    & li.cmp_lt(w_px)
+                    & lj.cmp_ge(f32x4::ZERO)
+                    & lj.cmp_lt(h_px))
+                .move_mask();
+                let outside = front.move_mask() & !inside;
+                if outside != 0 {
+                    let beyond = if single {
+                        outside
+                    } else {
+                        outside & !frame.near(fi, fj).move_mask()
+                    };
+                    for l in (0..4).filter(|l| beyond >> l & 1 != 0) {
+                        let index = 4 * g + l;
+                        lit[index / 64] |= 1 << (index % 64);
+                    }
+                }
+
+                // block (row, column) and offset in it (row, column)
+                let (li, lj) = (li.fast_trunc_int(), lj.fast_trunc_int());
+                let block = ((lj >> 4u32) << pitch_log) | (li >> 4u32);
+                let offset = ((lj & low) << 4u32) | (li & low);
+                let (block, offset) = (block.to_array(), offset.to_array());
+                let sb = sb.to_array();
+                // mostly all four in one block (the points come chart by chart)
+                if inside == 0b1111 && block.iter().all(|&b| b == block[0]) {
+                    let min = |a: f32, b: f32| if b < a { b } else { a };
+                    let m = min(min(sb[0], sb[1]), min(sb[2], sb[3]));
+                    let cell0 = run.enter(image, block[0] as usize, m);
+                    for l in 0..4 {
+                        cells[l] = cell0 + offset[l] as u32;
+                    }
+                    continue;
+                }
                 for l in 0..4 {
-                    cells[l] = cell0 + offset[l] as u32;
+                    cells[l] = if inside >> l & 1 != 0 {
+                        run.enter(image, block[l] as usize, sb[l]) + offset[l] as u32
+                    } else {
+                        VOID_CELL
+                    };
                 }
-                continue;
-            }
-            for l in 0..4 {
-                cells[l] = if inside >> l & 1 != 0 {
-                    run.enter(image, block[l] as usize, sb[l]) + offset[l] as u32
-                } else {
-                    VOID_CELL
-                };
             }
         }
         run.leave(image);
@@ -258,12 +378,6 @@ impl Frame {
             pixel_m: f32x4::splat(p.pixel_m),
             inverse: is_power_of_two(p.pixel_m).then(|| f32x4::splat(1.0 / p.pixel_m)),
         }
-    }
-
-    /// `w·n` (the order of `Vec3::dot`).
-    #[inline]
-    fn cos(&self, n: [f32x4; 3]) -> f32x4 {
-        self.w[0] * n[0] + self.w[1] * n[1] + self.w[2] * n[2]
     }
 
     /// Pixel column and row (exact integers as f32) and depth of origins
