@@ -21,7 +21,9 @@
 //! blocks row by row with a power-of-two pitch, so that a point's block is
 //! found with shifts, four at a time.
 
-use super::params::DepthMapParams;
+use wide::{f32x4, i32x4, CmpGt, CmpLe, CmpLt};
+
+use super::params::{is_power_of_two, DepthMapParams};
 
 /// Side of a block, pixels: 16 floats are one 64-byte row of a block, the
 /// unit the rasteriser writes.
@@ -206,9 +208,10 @@ impl BlockImage {
 
     /// Draws one projected triangle, keeping the largest `s` per pixel:
     /// the coverage rule of [`DepthMapParams`] (pixel centre inside or on
-    /// an edge), evaluated a row at a time as the span of centres where
-    /// all three edge functions are ≥ 0, and the plane's depth at each
-    /// centre, clamped to the corners' range (rounding never lifts a
+    /// an edge), evaluated as the span of centres of each row where all
+    /// three edge functions are ≥ 0 (four rows at a time in lanes, the
+    /// rule's arithmetic per lane: [`Edges::spans`]), and the plane's
+    /// depth at each centre, clamped to the corners' range (rounding never lifts a
     /// surface above its highest corner). Only blocks with points whose
     /// floor is below the triangle's highest corner are drawn.
     pub fn draw(&mut self, p: &DepthMapParams, t: &[[f32; 3]; 3]) {
@@ -246,8 +249,9 @@ impl BlockImage {
         let smax = a[2].max(b[2]).max(c[2]);
 
         // columns as offsets from the image's first (they fit an i32)
-        let edges = [(a, b), (b, c), (c, a)];
+        let edges = Edges::new(p, [a, b, c]);
         let (col0, col1) = ((col0 - i0) as i32, (col1 - i0) as i32);
+        let cols = (self.i0 + col0, self.i0 + col1);
         let (bc0, bc1) = (col0 as usize / BLOCK, col1 as usize / BLOCK);
         let (br0, br1) = ((row0 - j0) as usize / BLOCK, (row1 - j0) as usize / BLOCK);
         let mut active = std::mem::take(&mut self.active);
@@ -264,32 +268,35 @@ impl BlockImage {
             if active.is_empty() {
                 continue;
             }
-            let first_row = j0 + (br * BLOCK) as i64;
-            for row in row0.max(first_row)..=row1.min(first_row + BLOCK as i64 - 1) {
-                let Some((first, last)) = span(p, &edges, row) else {
-                    continue;
-                };
-                let first = (first.max(i0 + i64::from(col0)) - i0) as i32;
-                let last = (last.min(i0 + i64::from(col1)) - i0) as i32;
-                if first > last {
-                    continue;
-                }
-                let plane = Plane {
-                    base: a[2] + gy * (p.pixel_centre(row) - a[1]),
-                    gx,
-                    ax: a[0],
-                    smin,
-                    smax,
-                };
-                let r = (row - first_row) as usize * BLOCK;
-                for &(c0, start) in &active {
-                    if c0 > last || c0 + (BLOCK as i32) <= first {
+            // the rows, four at a time (global rows fit an i32)
+            let first_row = self.j0 + (br * BLOCK) as i32;
+            let rows = row0.max(i64::from(first_row)) as i32
+                ..=row1.min(i64::from(first_row) + BLOCK as i64 - 1) as i32;
+            for row4 in rows.clone().step_by(4) {
+                let spans = edges.spans(row4, cols, (a, gy));
+                for (l, row) in (row4..=*rows.end()).take(4).enumerate() {
+                    if spans.rows >> l & 1 == 0 {
                         continue;
                     }
-                    let line: &mut [f32; BLOCK] = (&mut self.depth[start + r..start + r + BLOCK])
-                        .try_into()
-                        .expect("a block row is BLOCK pixels");
-                    plane.fill(line, self.i0 + c0, first - c0, last - c0, p.pixel_m);
+                    let (first, last) = (spans.first[l] - self.i0, spans.last[l] - self.i0);
+                    let plane = Plane {
+                        base: spans.base[l],
+                        gx,
+                        ax: a[0],
+                        smin,
+                        smax,
+                    };
+                    let r = (row - first_row) as usize * BLOCK;
+                    for &(c0, start) in &active {
+                        if c0 > last || c0 + (BLOCK as i32) <= first {
+                            continue;
+                        }
+                        let line: &mut [f32; BLOCK] = (&mut self.depth
+                            [start + r..start + r + BLOCK])
+                            .try_into()
+                            .expect("a block row is BLOCK pixels");
+                        plane.fill(line, self.i0 + c0, first - c0, last - c0, p.pixel_m);
+                    }
                 }
             }
         }
@@ -335,50 +342,137 @@ impl Plane {
     }
 }
 
-/// The columns of the pixel centres of row `row` inside the triangle with
-/// counter-clockwise `edges` (or on an edge), if any.
+/// A triangle's edges, ready to give the pixel centres inside it (or on
+/// an edge) four rows at a time ([`Edges::spans`]).
 ///
-/// The span of x where every edge function `(b − a) × (q − a)` is ≥ 0,
-/// `E(x) = (bx − ax)(y − ay) − (by − ay)(x − ax)`; the crossing of each
-/// edge is computed from its corners in a canonical order, so two
+/// A row's span is the x where every edge function `(b − a) × (q − a)` of
+/// the counter-clockwise triangle is ≥ 0, `E(x) = (bx − ax)(y − ay) − (by
+/// − ay)(x − ax)`: each edge that goes up (`dy > 0`) bounds it from above
+/// at its crossing with the row, each that goes down from below, and a
+/// horizontal edge keeps the row only on its inner side. The crossing is
+/// computed from the edge's corners in a canonical order, so two
 /// triangles sharing an edge get the same x and a centre on it is covered
 /// by both (no cracks).
-#[inline]
-fn span(p: &DepthMapParams, edges: &[([f32; 3], [f32; 3]); 3], row: i64) -> Option<(i64, i64)> {
-    let y = p.pixel_centre(row);
-    let (mut x_lo, mut x_hi) = (f32::NEG_INFINITY, f32::INFINITY);
-    for &(ea, eb) in edges {
-        let dy = eb[1] - ea[1];
-        if dy == 0.0 {
-            if (eb[0] - ea[0]) * (y - ea[1]) < 0.0 {
-                return None;
-            }
-            continue;
-        }
-        let (q0, q1) = if (ea[1], ea[0]) < (eb[1], eb[0]) {
-            (ea, eb)
-        } else {
-            (eb, ea)
-        };
-        let x = q0[0] + (q1[0] - q0[0]) * ((y - q0[1]) / (q1[1] - q0[1]));
-        if dy > 0.0 {
-            x_hi = x_hi.min(x);
-        } else {
-            x_lo = x_lo.max(x);
-        }
-    }
-    if x_lo.is_nan() || x_hi.is_nan() || x_lo > x_hi {
-        return None;
-    }
-    // centres (i + ½) a in [x_lo, x_hi]
-    let first = floor_i64(-(x_lo / p.pixel_m - 0.5)).saturating_neg();
-    let last = floor_i64(x_hi / p.pixel_m - 0.5);
-    (first <= last).then_some((first, last))
+struct Edges {
+    /// Edges bounding the span from above, then from below: `q0.x`,
+    /// `q0.y`, `q1.x − q0.x`, `q1.y − q0.y` (canonical corners).
+    upper: [[f32; 4]; 3],
+    /// How many of `upper` are used.
+    n_upper: usize,
+    /// See `upper`.
+    lower: [[f32; 4]; 3],
+    /// How many of `lower` are used.
+    n_lower: usize,
+    /// Horizontal edges: `b.x − a.x`, `a.y` (a row is kept where their
+    /// product with `y − a.y` is not negative).
+    flat: [[f32; 2]; 3],
+    /// How many of `flat` are used.
+    n_flat: usize,
+    /// The pixel side, and its reciprocal where multiplying by that is
+    /// dividing by it exactly (a power of two).
+    pixel_m: f32,
+    /// See `pixel_m`.
+    inverse: Option<f32>,
 }
 
-/// `⌊q⌋` as an integer without a libm call (saturating for huge `q`).
-#[inline]
-fn floor_i64(q: f32) -> i64 {
-    let i = q as i64;
-    i.saturating_sub(i64::from((i as f32) > q))
+/// The spans of four rows ([`Edges::spans`]), global columns.
+struct Spans {
+    /// Bit `l`: row `l` has a pixel centre in the triangle and the columns.
+    rows: i32,
+    /// First column inside, per row.
+    first: [i32; 4],
+    /// Last column inside, per row.
+    last: [i32; 4],
+    /// The plane's depth at `x = a.x` on the row's centre line.
+    base: [f32; 4],
+}
+
+/// Clamp of the pixel quotients before they become integers: beyond every
+/// column of the image (within ±2^30 + 4096) and of an i32.
+const QUOTIENT_LIMIT: f32 = 1.5 * (1u32 << 30) as f32;
+
+impl Edges {
+    /// The edges of the counter-clockwise triangle `t`.
+    fn new(p: &DepthMapParams, t: [[f32; 3]; 3]) -> Edges {
+        let mut e = Edges {
+            upper: [[0.0; 4]; 3],
+            n_upper: 0,
+            lower: [[0.0; 4]; 3],
+            n_lower: 0,
+            flat: [[0.0; 2]; 3],
+            n_flat: 0,
+            pixel_m: p.pixel_m,
+            inverse: is_power_of_two(p.pixel_m).then(|| 1.0 / p.pixel_m),
+        };
+        for (ea, eb) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let dy = eb[1] - ea[1];
+            if dy == 0.0 {
+                e.flat[e.n_flat] = [eb[0] - ea[0], ea[1]];
+                e.n_flat += 1;
+                continue;
+            }
+            let (q0, q1) = if (ea[1], ea[0]) < (eb[1], eb[0]) {
+                (ea, eb)
+            } else {
+                (eb, ea)
+            };
+            let edge = [q0[0], q0[1], q1[0] - q0[0], q1[1] - q0[1]];
+            if dy > 0.0 {
+                e.upper[e.n_upper] = edge;
+                e.n_upper += 1;
+            } else {
+                e.lower[e.n_lower] = edge;
+                e.n_lower += 1;
+            }
+        }
+        e
+    }
+
+    /// The spans of rows `row ..= row + 3` within columns `cols` (global,
+    /// inclusive), and the depth bases of the plane through corner `a`
+    /// with row slope `gy`. Per row the rule's arithmetic, four rows in
+    /// lanes: the centre `y = (row + ½) a`, each edge's crossing `x = q0.x
+    /// + (q1.x − q0.x) ((y − q0.y) / (q1.y − q0.y))`, the least upper and
+    /// the largest lower crossing (a NaN crossing is ignored, as
+    /// `f32::min` and `max` do), the centres `(i + ½) a` in between.
+    #[inline]
+    fn spans(&self, row: i32, cols: (i32, i32), (a, gy): ([f32; 3], f32)) -> Spans {
+        let s4 = f32x4::splat;
+        let rows = i32x4::splat(row) + i32x4::from([0, 1, 2, 3]);
+        let y = (rows.round_float() + s4(0.5)) * s4(self.pixel_m);
+        let crossing = |e: &[f32; 4]| s4(e[0]) + s4(e[2]) * ((y - s4(e[1])) / s4(e[3]));
+        let mut x_hi = s4(f32::INFINITY);
+        for e in &self.upper[..self.n_upper] {
+            x_hi = crossing(e).fast_min(x_hi);
+        }
+        let mut x_lo = s4(f32::NEG_INFINITY);
+        for e in &self.lower[..self.n_lower] {
+            x_lo = crossing(e).fast_max(x_lo);
+        }
+        let mut kept = x_lo.cmp_le(x_hi).move_mask();
+        for f in &self.flat[..self.n_flat] {
+            kept &= !(s4(f[0]) * (y - s4(f[1]))).cmp_lt(f32x4::ZERO).move_mask();
+        }
+        // centres (i + ½) a in [x_lo, x_hi]: the first is −⌊−(x_lo / a −
+        // ½)⌋, the last ⌊x_hi / a − ½⌋
+        let quotient = |x: f32x4| match self.inverse {
+            Some(inv) => x * s4(inv) - s4(0.5),
+            None => x / s4(self.pixel_m) - s4(0.5),
+        };
+        let floor = |q: f32x4| {
+            let q = q.fast_max(s4(-QUOTIENT_LIMIT)).fast_min(s4(QUOTIENT_LIMIT));
+            let t = q.fast_trunc_int().round_float();
+            t.cmp_gt(q).blend(t - f32x4::ONE, t).fast_trunc_int()
+        };
+        let first = (i32x4::ZERO - floor(-quotient(x_lo))).max(i32x4::splat(cols.0));
+        let last = floor(quotient(x_hi)).min(i32x4::splat(cols.1));
+        kept &= !first.cmp_gt(last).move_mask();
+        let base = s4(a[2]) + s4(gy) * (y - s4(a[1]));
+        Spans {
+            rows: kept,
+            first: first.to_array(),
+            last: last.to_array(),
+            base: base.to_array(),
+        }
+    }
 }
