@@ -219,6 +219,28 @@ mod tests {
     }
 
     #[test]
+    fn relative_divides_by_the_open_value_of_the_normals() {
+        // an open wall is 1 relative to itself; half its sky blocked, 1/2
+        let set = Directions::fibonacci(256, Sky::Uniform).unwrap();
+        let shares = TexelShares::new(&set, 4);
+        let open = OpenSky::new(Sky::Uniform).unwrap();
+        let wall: Vec<_> = (0..4)
+            .map(|k| {
+                (
+                    k,
+                    open_sums(shares.of_sample(k), shares.subsets, Vec3::X),
+                    Vec3::X,
+                )
+            })
+            .collect();
+        let (value, _) = shares.texel_value(wall.iter().copied(), Some(&open));
+        assert!((value - 1.0).abs() < 0.01, "{value}");
+        let half = wall.iter().map(|&(k, num, n)| (k, num.map(|x| x / 2.0), n));
+        let (value, _) = shares.texel_value(half, Some(&open));
+        assert!((value - 0.5).abs() < 0.01, "{value}");
+    }
+
+    #[test]
     fn texels_without_samples_are_zero_not_nan() {
         let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
         let shares = TexelShares::new(&set, 4);
