@@ -69,6 +69,14 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// `--max-distance` with a depth-image backend, which keeps only the
+    /// nearest surface towards the sky per pixel and so cannot tell how far
+    /// an occluder is.
+    #[error("--max-distance cannot be honoured by --visibility {backend}: a depth image keeps only the surface nearest the sky, not how far it is; use --visibility parallel or bvh")]
+    MaxDistanceUnsupported {
+        /// The backend asked for (`depth-maps`, `gpu`).
+        backend: &'static str,
+    },
     /// The inputs hold no surface that gets light.
     #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
     NothingToBake {

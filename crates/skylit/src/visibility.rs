@@ -175,6 +175,11 @@ fn with_directional<R>(
     f: impl FnOnce(&DirectionalBake<'_>) -> R,
 ) -> Result<R, Error> {
     let settings = engine.settings();
+    if settings.max_distance.is_some() && matches!(backend, Backend::DepthMaps | Backend::Gpu) {
+        return Err(Error::MaxDistanceUnsupported {
+            backend: backend.name(),
+        });
+    }
     let n = match settings.sampling {
         DirectionSet::Global(n) => n,
         DirectionSet::PerPoint => settings.rays,
@@ -247,6 +252,28 @@ mod tests {
             VisibilityChoice::DepthMaps.resolve(DirectionSet::PerPoint, 1),
             Backend::DepthMaps
         );
+    }
+
+    #[test]
+    fn depth_images_refuse_a_max_distance_they_cannot_honour() {
+        let ground = [[Vec3::ZERO, Vec3::X, Vec3::Y]];
+        let settings = AoSettings {
+            sampling: DirectionSet::Global(64),
+            max_distance: Some(50.0),
+            ..AoSettings::default()
+        };
+        let engine = AoEngine::new(skylit_visibility::Bvh::build(&ground), settings).unwrap();
+        let points = [(Vec3::new(0.2, 0.2, 0.0), Vec3::Z)];
+        for backend in [Backend::DepthMaps, Backend::Gpu] {
+            let e = estimate_many_with(backend, &engine, &points).unwrap_err();
+            assert!(
+                matches!(e, Error::MaxDistanceUnsupported { backend: b } if b == backend.name()),
+                "{e}"
+            );
+        }
+        // the exact ones honour it
+        let e = estimate_many_with(Backend::Parallel, &engine, &points).unwrap();
+        assert!((e[0].value - 1.0).abs() < 1e-4, "{}", e[0].value);
     }
 
     #[test]
