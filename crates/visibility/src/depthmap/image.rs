@@ -21,7 +21,7 @@
 //! blocks row by row with a power-of-two pitch, so that a point's block is
 //! found with shifts, four at a time.
 
-use wide::{f32x4, i32x4, CmpGt, CmpLe, CmpLt};
+use wide::{f32x4, i32x4, CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
 
 use super::params::{is_power_of_two, DepthMapParams};
 
@@ -78,6 +78,9 @@ pub(super) struct BlockImage {
     /// [`BlockImage::draw`]'s blocks of one block row: first column, first
     /// depth.
     active: Vec<(i32, usize)>,
+    /// [`BlockImage::draw`]'s plane terms `gx (x − a.x)` at the pixel
+    /// centres of the triangle's block columns, [`BLOCK`] per column.
+    terms: Vec<[f32; BLOCK]>,
 }
 
 impl BlockImage {
@@ -255,6 +258,8 @@ impl BlockImage {
         let (bc0, bc1) = (col0 as usize / BLOCK, col1 as usize / BLOCK);
         let (br0, br1) = ((row0 - j0) as usize / BLOCK, (row1 - j0) as usize / BLOCK);
         let mut active = std::mem::take(&mut self.active);
+        let mut terms = std::mem::take(&mut self.terms);
+        terms.clear();
         for br in br0..=br1 {
             // the blocks of this block row with a point the triangle may
             // rise above
@@ -267,6 +272,18 @@ impl BlockImage {
             }
             if active.is_empty() {
                 continue;
+            }
+            // the plane's x terms of every column, once per triangle
+            if terms.is_empty() {
+                let a_m = p.pixel_m;
+                terms.extend((bc0..=bc1).map(|bc| {
+                    let col = self.i0 + (bc * BLOCK) as i32;
+                    std::array::from_fn(|k| {
+                        // the rule's pixel centre, (i + ½) a
+                        let x = ((col + k as i32) as f32 + 0.5) * a_m;
+                        gx * (x - a[0])
+                    })
+                }));
             }
             // the rows, four at a time (global rows fit an i32)
             let first_row = self.j0 + (br * BLOCK) as i32;
@@ -281,8 +298,6 @@ impl BlockImage {
                     let (first, last) = (spans.first[l] - self.i0, spans.last[l] - self.i0);
                     let plane = Plane {
                         base: spans.base[l],
-                        gx,
-                        ax: a[0],
                         smin,
                         smax,
                     };
@@ -295,49 +310,53 @@ impl BlockImage {
                             [start + r..start + r + BLOCK])
                             .try_into()
                             .expect("a block row is BLOCK pixels");
-                        plane.fill(line, self.i0 + c0, first - c0, last - c0, p.pixel_m);
+                        let terms = &terms[c0 as usize / BLOCK - bc0];
+                        plane.fill(line, terms, first - c0, last - c0);
                     }
                 }
             }
         }
         self.active = active;
+        self.terms = terms;
     }
 }
 
-/// A triangle's plane along one pixel row: `s = base + gx (x − ax)`,
-/// clamped to `smin ..= smax`.
+/// A triangle's plane along one pixel row: `s = base + gx (x − a.x)`,
+/// clamped to `smin ..= smax` (the terms `gx (x − a.x)` of the centres
+/// come per block column).
 struct Plane {
     base: f32,
-    gx: f32,
-    ax: f32,
     smin: f32,
     smax: f32,
 }
 
 impl Plane {
-    /// Keeps in `line` (one block row, from global column `col`) the
-    /// larger of its depth and the plane's at the centres of the pixels
-    /// `first ..= last` (offsets in the row, possibly beyond it). The
-    /// whole row is computed and the pixels outside masked, so that the
-    /// loop is branch-free and vectorises. A NaN depth (a degenerate
+    /// Keeps in `line` (one block row) the larger of its depth and the
+    /// plane's at the centres of the pixels `first ..= last` (offsets in
+    /// the row, possibly beyond it), whose x terms are `terms`; four
+    /// pixels at a time, every pixel computed and those outside masked.
+    /// The clamp is `max` then `min` (where they differ from comparing
+    /// both ends, at a bound equal to `s`, the value is the same up to the
+    /// sign of zero, which no comparison sees); a NaN depth (a degenerate
     /// plane) is never kept.
     #[inline]
-    fn fill(&self, line: &mut [f32; BLOCK], col: i32, first: i32, last: i32, pixel_m: f32) {
-        for (k, d) in line.iter_mut().enumerate() {
-            let k = k as i32;
-            // the rule's pixel centre, (i + ½) a
-            let x = ((col + k) as f32 + 0.5) * pixel_m;
-            let s = self.base + self.gx * (x - self.ax);
-            let s = if s < self.smin {
-                self.smin
-            } else if s > self.smax {
-                self.smax
-            } else {
-                s
-            };
-            let inside = k >= first && k <= last;
-            let kept = if s > *d { s } else { *d };
-            *d = if inside { kept } else { *d };
+    fn fill(&self, line: &mut [f32; BLOCK], terms: &[f32; BLOCK], first: i32, last: i32) {
+        let s4 = f32x4::splat;
+        let (base, smin, smax) = (s4(self.base), s4(self.smin), s4(self.smax));
+        // offsets within ±4096: exact as f32
+        let (first, last) = (s4(first as f32), s4(last as f32));
+        for (q, (d, t)) in line
+            .chunks_exact_mut(4)
+            .zip(terms.chunks_exact(4))
+            .enumerate()
+        {
+            let k = s4((4 * q) as f32) + f32x4::from([0.0, 1.0, 2.0, 3.0]);
+            let s = base + f32x4::from(<[f32; 4]>::try_from(t).expect("4 lanes"));
+            let kept = k.cmp_ge(first) & k.cmp_le(last) & s.cmp_eq(s);
+            let s = kept.blend(s.fast_max(smin).fast_min(smax), s4(f32::NEG_INFINITY));
+            let old = f32x4::from(<[f32; 4]>::try_from(&*d).expect("4 lanes"));
+            // `s > d ? s : d`: −∞ keeps `d`
+            d.copy_from_slice(&s.fast_max(old).to_array());
         }
     }
 }
