@@ -620,8 +620,9 @@ mod directional_backends {
         }
     }
 
-    #[test]
-    fn exact_backends_bake_the_same_pages_as_the_ray_path() {
+    /// A street canyon in UTM coordinates and its atlas at 1 m texels (4
+    /// samples a texel, the default).
+    fn canyon_at_1_m_texels() -> (Scene, Atlas) {
         let scene = Site::utm().street_canyon(10.0, 12.0, 60.0);
         let atlas = Atlas::build(
             &scene,
@@ -632,6 +633,12 @@ mod directional_backends {
             },
         )
         .unwrap();
+        (scene, atlas)
+    }
+
+    #[test]
+    fn exact_backends_bake_the_same_pages_as_the_ray_path() {
+        let (scene, atlas) = canyon_at_1_m_texels();
         let occluders = scene.triangle_corners();
         let settings = AoSettings {
             sampling: DirectionSet::Global(64),
@@ -694,16 +701,7 @@ mod directional_backends {
     #[test]
     fn a_texels_shares_give_the_whole_sets_value_at_a_quarter_of_the_rays() {
         // a canyon at 1 m texels, 4 samples a texel, 256 global directions
-        let scene = Site::utm().street_canyon(10.0, 12.0, 60.0);
-        let atlas = Atlas::build(
-            &scene,
-            &AtlasOptions {
-                texel_size_m: Some(1.0),
-                page_size: 256,
-                ..AtlasOptions::default()
-            },
-        )
-        .unwrap();
+        let (scene, atlas) = canyon_at_1_m_texels();
         assert_eq!(atlas.options.samples_per_texel, 4);
         let settings = AoSettings {
             sampling: DirectionSet::Global(256),
