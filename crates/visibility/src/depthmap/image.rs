@@ -146,16 +146,33 @@ impl BlockImage {
             .resize(self.slots as usize * BLOCK_PX, f32::NEG_INFINITY);
     }
 
-    /// Sets bit `k` of `lit` for each point `k` whose depth `s_biased[k]`
-    /// is at or above the image's depth at its cell `cells[k]` (the rule's
-    /// test; the void's NaN never passes).
-    pub fn test(&self, cells: &[u32], s_biased: &[f32], lit: &mut [u64]) {
-        for ((cells, s_biased), word) in cells.chunks(64).zip(s_biased.chunks(64)).zip(lit) {
-            let mut bits = 0u64;
-            for (k, (&c, &s)) in cells.iter().zip(s_biased).enumerate() {
-                bits |= u64::from(self.depth[c as usize] <= s) << k;
-            }
-            *word |= bits;
+    /// Sets bit `k` of `lit` for each point `k` of the groups of four
+    /// `groups` whose depth `s_biased[k]` is at or above the image's depth
+    /// at its cell `cells[k]` (the rule's test; the void's NaN never
+    /// passes).
+    pub fn test(
+        &self,
+        groups: std::ops::Range<usize>,
+        cells: &[u32],
+        s_biased: &[f32],
+        lit: &mut [u64],
+    ) {
+        let points = 4 * groups.start..4 * groups.end;
+        let quads = cells[points.clone()]
+            .chunks_exact(4)
+            .zip(s_biased[points].chunks_exact(4));
+        let d = &self.depth;
+        for (g, (c, s)) in groups.zip(quads) {
+            let c: [u32; 4] = c.try_into().expect("4 lanes");
+            let depth = f32x4::from([
+                d[c[0] as usize],
+                d[c[1] as usize],
+                d[c[2] as usize],
+                d[c[3] as usize],
+            ]);
+            let s = f32x4::from(<[f32; 4]>::try_from(s).expect("4 lanes"));
+            let bits = depth.cmp_le(s).move_mask() as u64;
+            lit[g / 16] |= bits << (4 * (g % 16));
         }
     }
 

@@ -27,7 +27,7 @@
 //!    run whose box and a triangle whose highest corner lie at or below
 //!    the floors there (it cannot rise above any of those points, so no
 //!    answer changes);
-//! 5. each point tested against its pixel, 64 bits at a time.
+//! 5. each point in front tested against its pixel, four at a time.
 //!
 //! On the bench city (2 % of the charts, 1 M points, 256 directions,
 //! 0.56 m pixels) this is about 4× less CPU time than drawing the whole
@@ -145,7 +145,9 @@ impl DepthMaps {
             points.project(p, w, biases, one, image, cells, s_biased, bits);
             image.allocate();
             triangles.draw(p, (u, v, w), image);
-            image.test(cells, s_biased, bits);
+            for groups in points.front_groups(biases) {
+                image.test(groups, cells, s_biased, bits);
+            }
         }
     }
 }

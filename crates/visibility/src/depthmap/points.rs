@@ -58,58 +58,44 @@ impl Points {
     /// their bits, in the order they first occur).
     pub fn new(origins: &[Vec3], normals: &[Vec3]) -> Points {
         let len = origins.len().min(normals.len());
-        let good = |i: usize| i < len && origins[i].is_finite() && normals[i].is_finite();
         let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        for (i, o) in origins.iter().enumerate().take(len) {
-            if good(i) {
-                lo = lo.min(*o);
-                hi = hi.max(*o);
-            }
-        }
-
         // the distinct normals (most points repeat the one before)
         let key = |n: Vec3| [n.x.to_bits(), n.y.to_bits(), n.z.to_bits()];
         let mut index: HashMap<[u32; 3], u32> = HashMap::new();
         let mut distinct = vec![Vec3::ZERO];
         index.insert(key(Vec3::ZERO), 0);
         let mut last = (key(Vec3::ZERO), 0u32);
-        let mut normal_index = |i: usize| {
-            if !good(i) {
-                return 0;
-            }
-            let k = key(normals[i]);
-            if k != last.0 {
-                let next = distinct.len() as u32;
-                let id = *index.entry(k).or_insert(next);
-                if id == next {
-                    distinct.push(normals[i]);
-                }
-                last = (k, id);
-            }
-            last.1
-        };
 
         let n_groups = len.div_ceil(4);
         let mut groups = Vec::with_capacity(n_groups);
         let mut normal_of = Vec::with_capacity(n_groups);
         let mut runs: Vec<(u32, u32)> = Vec::new();
-        for g in 0..n_groups {
-            let lane = |f: &dyn Fn(usize) -> f32| {
-                f32x4::from([0, 1, 2, 3].map(|l| {
-                    let i = 4 * g + l;
-                    if good(i) {
-                        f(i)
-                    } else {
-                        0.0
+        for (g, (origins, normals)) in origins[..len]
+            .chunks(4)
+            .zip(normals[..len].chunks(4))
+            .enumerate()
+        {
+            let mut lanes = [[0.0f32; 4]; 3];
+            let mut ids = [0u32; 4];
+            for (l, (o, n)) in origins.iter().zip(normals).enumerate() {
+                if !(o.is_finite() && n.is_finite()) {
+                    continue;
+                }
+                lo = lo.min(*o);
+                hi = hi.max(*o);
+                [lanes[0][l], lanes[1][l], lanes[2][l]] = [o.x, o.y, o.z];
+                let k = key(*n);
+                if k != last.0 {
+                    let next = distinct.len() as u32;
+                    let id = *index.entry(k).or_insert(next);
+                    if id == next {
+                        distinct.push(*n);
                     }
-                }))
-            };
-            groups.push([
-                lane(&|i| origins[i].x),
-                lane(&|i| origins[i].y),
-                lane(&|i| origins[i].z),
-            ]);
-            let ids = [0, 1, 2, 3].map(|l| normal_index(4 * g + l));
+                    last = (k, id);
+                }
+                ids[l] = last.1;
+            }
+            groups.push(lanes.map(f32x4::from));
             normal_of.push(ids);
             let id = if ids.iter().all(|&n| n == ids[0]) {
                 ids[0]
@@ -138,6 +124,20 @@ impl Points {
             lo,
             hi,
         }
+    }
+
+    /// The groups with a point that may face direction `w` (whose
+    /// [`Points::biases`] are `biases`), in order, as ranges of group
+    /// indices: each run whose normal faces `w`, and each mixed group.
+    pub fn front_groups<'a>(
+        &'a self,
+        biases: &'a [f32],
+    ) -> impl Iterator<Item = std::ops::Range<usize>> + 'a {
+        let starts = std::iter::once(0).chain(self.runs.iter().map(|r| r.0));
+        starts
+            .zip(&self.runs)
+            .filter(|(_, &(_, normal))| normal == MIXED || !biases[normal as usize].is_nan())
+            .map(|(start, &(end, _))| start as usize..end as usize)
     }
 
     /// Per distinct normal, for direction `w`: the bias in metres
@@ -248,8 +248,10 @@ impl Points {
     }
 
     /// Projects the points for direction `w` into `image` (reset for its
-    /// tile): `cells[k]` and `s_biased[k]` for every point (the void cell
-    /// for those behind their surface or outside the tile), the blocks
+    /// tile): `cells[k]` and `s_biased[k]` for every point of the
+    /// [`Points::front_groups`] (the void cell for those behind their
+    /// surface or outside the tile; the other groups are left as they
+    /// are), the blocks
     /// with points and their floors; the bits of the points beyond
     /// `MAX_PIXEL` are set in `lit`. `biases`: the direction's
     /// [`Points::biases`]. `single`: the tile is the whole
@@ -291,7 +293,7 @@ impl Points {
             let groups = start as usize..end as usize;
             start = end;
             if normal != MIXED && biases[normal as usize].is_nan() {
-                cells[4 * groups.start..4 * groups.end].fill(VOID_CELL);
+                // not tested (Points::front_groups)
                 continue;
             }
             for g in groups {
