@@ -304,21 +304,21 @@ impl BlockImage {
             }
             // the rows, four at a time (global rows fit an i32)
             let first_row = self.j0 + (br * BLOCK) as i32;
-            let rows = row0.max(i64::from(first_row)) as i32
-                ..=row1.min(i64::from(first_row) + BLOCK as i64 - 1) as i32;
-            for row4 in rows.clone().step_by(4) {
+            let last_row = row1.min(i64::from(first_row) + BLOCK as i64 - 1) as i32;
+            let mut row4 = row0.max(i64::from(first_row)) as i32;
+            while row4 <= last_row {
                 let spans = edges.spans(row4, cols, (a, gy));
-                for (l, row) in (row4..=*rows.end()).take(4).enumerate() {
-                    if spans.rows >> l & 1 == 0 {
-                        continue;
-                    }
+                let mut rows = spans.rows & !(-1 << (last_row - row4 + 1).min(4));
+                while rows != 0 {
+                    let l = rows.trailing_zeros() as usize;
+                    rows &= rows - 1;
                     let (first, last) = (spans.first[l] - self.i0, spans.last[l] - self.i0);
                     let plane = Plane {
                         base: spans.base[l],
                         smin,
                         smax,
                     };
-                    let r = (row - first_row) as usize * BLOCK;
+                    let r = (row4 + l as i32 - first_row) as usize * BLOCK;
                     for &(c0, start) in &active {
                         if c0 > last || c0 + (BLOCK as i32) <= first {
                             continue;
@@ -331,6 +331,7 @@ impl BlockImage {
                         plane.fill(line, terms, first - c0, last - c0);
                     }
                 }
+                row4 += 4;
             }
         }
         self.active = active;
@@ -362,18 +363,17 @@ impl Plane {
         let (base, smin, smax) = (s4(self.base), s4(self.smin), s4(self.smax));
         // offsets within ±4096: exact as f32
         let (first, last) = (s4(first as f32), s4(last as f32));
-        for (q, (d, t)) in line
-            .chunks_exact_mut(4)
-            .zip(terms.chunks_exact(4))
-            .enumerate()
-        {
+        let lanes = |x: &[f32; BLOCK], q: usize| {
+            f32x4::from([x[4 * q], x[4 * q + 1], x[4 * q + 2], x[4 * q + 3]])
+        };
+        for q in 0..BLOCK / 4 {
             let k = s4((4 * q) as f32) + f32x4::from([0.0, 1.0, 2.0, 3.0]);
-            let s = base + f32x4::from(<[f32; 4]>::try_from(t).expect("4 lanes"));
+            let s = base + lanes(terms, q);
             let kept = k.cmp_ge(first) & k.cmp_le(last) & s.cmp_eq(s);
             let s = kept.blend(s.fast_max(smin).fast_min(smax), s4(f32::NEG_INFINITY));
-            let old = f32x4::from(<[f32; 4]>::try_from(&*d).expect("4 lanes"));
             // `s > d ? s : d`: −∞ keeps `d`
-            d.copy_from_slice(&s.fast_max(old).to_array());
+            let d = s.fast_max(lanes(line, q)).to_array();
+            line[4 * q..4 * q + 4].copy_from_slice(&d);
         }
     }
 }

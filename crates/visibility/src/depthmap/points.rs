@@ -296,18 +296,19 @@ impl Points {
                 // not tested (Points::front_groups)
                 continue;
             }
-            for g in groups {
-                let cells: &mut [u32; 4] = (&mut cells[4 * g..4 * g + 4])
-                    .try_into()
-                    .expect("4 cells a group");
+            let outputs = cells[4 * groups.start..4 * groups.end]
+                .chunks_exact_mut(4)
+                .zip(s_biased[4 * groups.start..4 * groups.end].chunks_exact_mut(4));
+            let origins = &self.groups[groups.clone()];
+            for ((g, o), (cells, s_biased)) in groups.zip(origins).zip(outputs) {
                 let (bias, front) = self.group_bias(biases, normal, g);
                 if front.none() {
-                    *cells = [VOID_CELL; 4];
+                    cells.copy_from_slice(&[VOID_CELL; 4]);
                     continue;
                 }
-                let (fi, fj, s) = frame.pixel(self.groups[g]);
+                let (fi, fj, s) = frame.pixel(*o);
                 let sb = s + bias;
-                s_biased[4 * g..4 * g + 4].copy_from_slice(&sb.to_array());
+                s_biased.copy_from_slice(&sb.to_array());
 
                 // in the tile; the others in front are lit if beyond the image
                 let (li, lj) = (fi - i0, fj - j0);
@@ -334,18 +335,19 @@ impl Points {
                 let (li, lj) = (li.fast_trunc_int(), lj.fast_trunc_int());
                 let block = ((lj >> 4u32) << pitch_log) | (li >> 4u32);
                 let offset = ((lj & low) << 4u32) | (li & low);
-                let (block, offset) = (block.to_array(), offset.to_array());
+                let b0 = block.as_array_ref()[0];
                 let sb = sb.to_array();
                 // mostly all four in one block (the points come chart by chart)
-                if inside == 0b1111 && block.iter().all(|&b| b == block[0]) {
+                if inside == 0b1111 && block.cmp_eq(i32x4::splat(b0)).move_mask() == 0b1111 {
                     let min = |a: f32, b: f32| if b < a { b } else { a };
                     let m = min(min(sb[0], sb[1]), min(sb[2], sb[3]));
-                    let cell0 = run.enter(image, block[0] as usize, m);
-                    for l in 0..4 {
-                        cells[l] = cell0 + offset[l] as u32;
-                    }
+                    let cell0 = run.enter(image, b0 as usize, m);
+                    // cells < 2^24: the i32 sum is the u32 one
+                    let c = (offset + i32x4::splat(cell0 as i32)).to_array();
+                    cells.copy_from_slice(&[c[0] as u32, c[1] as u32, c[2] as u32, c[3] as u32]);
                     continue;
                 }
+                let (block, offset) = (block.to_array(), offset.to_array());
                 for l in 0..4 {
                     cells[l] = if inside >> l & 1 != 0 {
                         run.enter(image, block[l] as usize, sb[l]) + offset[l] as u32
