@@ -78,6 +78,9 @@ pub(super) struct BlockImage {
     /// [`BlockImage::draw`]'s blocks of one block row: first column, first
     /// depth.
     active: Vec<(i32, usize)>,
+    /// The pixel side [`BlockImage::draw`] last saw, and its reciprocal
+    /// where multiplying by that is dividing by it exactly.
+    grid: (f32, Option<f32>),
     /// [`BlockImage::draw`]'s plane terms `gx (x − a.x)` at the pixel
     /// centres of the triangle's block columns, [`BLOCK`] per column.
     terms: Vec<[f32; BLOCK]>,
@@ -247,29 +250,50 @@ impl BlockImage {
         let area2 = area2.abs();
 
         // the pixel rows and columns the triangle's box touches in the image
+        // (`DepthMapParams::pixel_of`, multiplying where that is exact)
+        if self.grid.0 != p.pixel_m {
+            self.grid = (
+                p.pixel_m,
+                is_power_of_two(p.pixel_m).then(|| 1.0 / p.pixel_m),
+            );
+        }
+        let grid = self.grid;
+        let pixel_of = |x: f32| {
+            let q = match grid.1 {
+                Some(inv) => x * inv,
+                None => x / grid.0,
+            };
+            let i = q as i64;
+            i - i64::from((i as f32) > q)
+        };
         let xmin = a[0].min(b[0]).min(c[0]);
         let xmax = a[0].max(b[0]).max(c[0]);
         let ymin = a[1].min(b[1]).min(c[1]);
         let ymax = a[1].max(b[1]).max(c[1]);
         let (i0, j0) = (i64::from(self.i0), i64::from(self.j0));
-        let col0 = p.pixel_of(xmin).max(i0);
-        let col1 = p.pixel_of(xmax).min(i0 + (self.nbx * BLOCK) as i64 - 1);
-        let row0 = p.pixel_of(ymin).max(j0);
-        let row1 = p.pixel_of(ymax).min(j0 + (self.nby * BLOCK) as i64 - 1);
+        let col0 = pixel_of(xmin).max(i0);
+        let col1 = pixel_of(xmax).min(i0 + (self.nbx * BLOCK) as i64 - 1);
+        let row0 = pixel_of(ymin).max(j0);
+        let row1 = pixel_of(ymax).min(j0 + (self.nby * BLOCK) as i64 - 1);
         if col0 > col1 || row0 > row1 {
             return;
         }
-
-        // the plane: s = a.s + gx (x − a.x) + gy (y − a.y)
-        let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
-        let (ds1, ds2) = (b[2] - a[2], c[2] - a[2]);
-        let gx = (ds1 * e2[1] - ds2 * e1[1]) / area2;
-        let gy = (ds2 * e1[0] - ds1 * e2[0]) / area2;
-        let smin = a[2].min(b[2]).min(c[2]);
         let smax = a[2].max(b[2]).max(c[2]);
 
+        // the plane, s = a.s + gx (x − a.x) + gy (y − a.y), and the edges,
+        // made when a block needs them (most triangles that get here
+        // have none)
+        let setup = || {
+            let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+            let (ds1, ds2) = (b[2] - a[2], c[2] - a[2]);
+            let gx = (ds1 * e2[1] - ds2 * e1[1]) / area2;
+            let gy = (ds2 * e1[0] - ds1 * e2[0]) / area2;
+            (gx, gy, Edges::new(grid, [a, b, c]))
+        };
+        let mut plane = None;
+        let smin = a[2].min(b[2]).min(c[2]);
+
         // columns as offsets from the image's first (they fit an i32)
-        let edges = Edges::new(p, [a, b, c]);
         let (col0, col1) = ((col0 - i0) as i32, (col1 - i0) as i32);
         let cols = (self.i0 + col0, self.i0 + col1);
         let (bc0, bc1) = (col0 as usize / BLOCK, col1 as usize / BLOCK);
@@ -290,6 +314,7 @@ impl BlockImage {
             if active.is_empty() {
                 continue;
             }
+            let &mut (gx, gy, ref edges) = plane.get_or_insert_with(setup);
             // the plane's x terms of every column, once per triangle
             if terms.is_empty() {
                 let a_m = p.pixel_m;
@@ -428,8 +453,9 @@ struct Spans {
 const QUOTIENT_LIMIT: f32 = 1.5 * (1u32 << 30) as f32;
 
 impl Edges {
-    /// The edges of the counter-clockwise triangle `t`.
-    fn new(p: &DepthMapParams, t: [[f32; 3]; 3]) -> Edges {
+    /// The edges of the counter-clockwise triangle `t`, for pixels of
+    /// side `pixel_m` (and its exact reciprocal, if it has one).
+    fn new((pixel_m, inverse): (f32, Option<f32>), t: [[f32; 3]; 3]) -> Edges {
         let mut e = Edges {
             upper: [[0.0; 4]; 3],
             n_upper: 0,
@@ -437,8 +463,8 @@ impl Edges {
             n_lower: 0,
             flat: [[0.0; 2]; 3],
             n_flat: 0,
-            pixel_m: p.pixel_m,
-            inverse: is_power_of_two(p.pixel_m).then(|| 1.0 / p.pixel_m),
+            pixel_m,
+            inverse,
         };
         for (ea, eb) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
             let dy = eb[1] - ea[1];
