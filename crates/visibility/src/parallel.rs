@@ -2,8 +2,8 @@
 //! (section 7.3) without a fixed-resolution image, an "irregular z-buffer"
 //! (Johnson et al. 2005) whose samples are the bake's own points.
 //!
-//! Once per job the points are laid out as columns (origin and normal, 4
-//! lanes at a time) and the triangles prepared. Then, for each direction
+//! Once per job the points are laid out in groups of 4 (origin and normal
+//! as lanes, one stream) and the triangles prepared. Then, for each direction
 //! `ω` of the set:
 //!
 //! 1. **Project and bin the points**: every point in front of its surface
@@ -48,12 +48,12 @@
 //! grid cells visited by triangles, `rays` live points looked at there, and
 //! `packs_tested` exact triangle tests.
 //!
-//! Working set: shared, the points' columns (24 bytes a point), the
+//! Working set: shared, the points' groups (24 bytes a point), the
 //! prepared triangles (52 bytes each) and the driver's visibility bits (64
 //! directions, 8 bytes a point); per thread, each point's cell (4 bytes),
 //! the binned records (16 bytes a point), the cell table (12 bytes a cell,
 //! about one per [`POINTS_PER_CELL`] points) and the blocks (4 bytes per
-//! `BLOCK`² cells): about 75 bytes a point on two threads. Callers batch
+//! `BLOCK`² cells): about 85 bytes a point on two threads. Callers batch
 //! the points of large bakes.
 
 use glam::Vec3;
@@ -67,10 +67,13 @@ use crate::TraceStats;
 
 /// Mean points per grid cell (of all the job's points; about half face a
 /// given direction): fewer cells cost triangle rasterisation, more cost
-/// points looked at beside the triangle. On the bench city the time is
-/// flat from 8 to 32 and 25 % higher at 2 (the cells' lowest depth spares
-/// most looks, so large cells cost little).
-pub const POINTS_PER_CELL: f32 = 8.0;
+/// points looked at beside the triangle. The bake's jobs hold one sample
+/// per texel (each sample gets its share of the direction set), so 2 here
+/// is the cell area of 8 when a job held all 4 samples of each texel,
+/// where the time was flat from 8 to 32. On the bench city's share jobs
+/// (one sample a texel) 2 looks at 2.9 points a pair instead of 4.6 and
+/// runs about 9 % fewer instructions than 8.
+pub const POINTS_PER_CELL: f32 = 2.0;
 
 /// Grid cells per side of a block: each block keeps the lowest depth of
 /// its points, so that a triangle skips the blocks under it that hold no
@@ -113,27 +116,40 @@ struct Cell {
     min_s: f32,
 }
 
-/// The job's points as columns (4-lane loads), padded to a multiple of 4
-/// lanes; a point with a non-finite origin gets a zero normal, so that it
-/// faces no direction and is never binned.
+/// The job's points in groups of 4 as lanes (origin x, y, z and normal
+/// x, y, z), one stream for the pass that bins them, padded with points
+/// that face nothing; a point with a non-finite origin gets a zero normal,
+/// so that it faces no direction and is never binned.
 struct Points {
-    o: [Vec<f32>; 3],
-    n: [Vec<f32>; 3],
+    groups: Vec<[f32x4; 6]>,
 }
 
 impl Points {
     fn new(job: &DirectionalJob<'_>) -> Points {
-        let len = job.origins.len().div_ceil(4) * 4;
-        let mut o = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        let mut n = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        for (i, (p, m)) in job.origins.iter().zip(job.normals).enumerate() {
-            let m = if p.is_finite() { *m } else { Vec3::ZERO };
-            for k in 0..3 {
-                o[k][i] = p[k];
-                n[k][i] = m[k];
+        let mut groups = vec![[f32x4::ZERO; 6]; job.origins.len().div_ceil(4)];
+        for (g, (o, n)) in groups
+            .iter_mut()
+            .zip(job.origins.chunks(4).zip(job.normals.chunks(4)))
+        {
+            let mut lanes = [[0.0f32; 4]; 6];
+            for (l, (p, m)) in o.iter().zip(n).enumerate() {
+                let m = if p.is_finite() { *m } else { Vec3::ZERO };
+                for k in 0..3 {
+                    lanes[k][l] = p[k];
+                    lanes[3 + k][l] = m[k];
+                }
             }
+            *g = lanes.map(f32x4::from);
         }
-        Points { o, n }
+        Points { groups }
+    }
+
+    /// The origin of point `i`.
+    #[inline(always)]
+    fn origin(&self, i: usize) -> [f32; 3] {
+        let g = &self.groups[i / 4];
+        let l = i % 4;
+        [0, 1, 2].map(|k| g[k].as_array_ref()[l])
     }
 }
 
@@ -361,22 +377,11 @@ impl Axes {
     }
 }
 
-/// Four lanes of `col` from `k`.
-#[inline(always)]
-fn lanes(col: &[f32], k: usize) -> f32x4 {
-    let four: &[f32; 4] = col[k..k + 4].try_into().expect("4 lanes");
-    f32x4::from(*four)
-}
-
 /// The origins of the 4 binned points from `k`, as lanes.
 #[inline(always)]
 fn origins(points: &[[f32; 4]], k: usize) -> [f32x4; 3] {
-    let [x, y, z, _] = f32x4::transpose([
-        f32x4::from(points[k]),
-        f32x4::from(points[k + 1]),
-        f32x4::from(points[k + 2]),
-        f32x4::from(points[k + 3]),
-    ]);
+    let four: &[[f32; 4]; 4] = points[k..k + 4].try_into().expect("4 records");
+    let [x, y, z, _] = f32x4::transpose(four.map(f32x4::from));
     [x, y, z]
 }
 
@@ -435,29 +440,23 @@ fn bin_points(
         f32x4::splat((grid.cols - 1) as f32),
         f32x4::splat((grid.rows - 1) as f32),
     );
-    // every entry is written below (the length is the job's)
-    let len = points.o[0].len();
-    scratch.cell_of.resize(len, u32::MAX);
+    // every entry is written below (the length is the job's, padded)
+    scratch.cell_of.resize(4 * points.groups.len(), u32::MAX);
     // points not in front of their surface go to the sentinel cell, so that
     // counting needs no branch
     let sentinel = ncells as u32;
     let mut binned = 0usize;
     let mut min_s = f32x4::splat(f32::INFINITY);
-    for k in (0..len).step_by(4) {
-        let o = [
-            lanes(&points.o[0], k),
-            lanes(&points.o[1], k),
-            lanes(&points.o[2], k),
-        ];
-        let nrm = [
-            lanes(&points.n[0], k),
-            lanes(&points.n[1], k),
-            lanes(&points.n[2], k),
-        ];
+    for (g, ids) in points
+        .groups
+        .iter()
+        .zip(scratch.cell_of.chunks_exact_mut(4))
+    {
+        let [ox, oy, oz, nx, ny, nz] = *g;
+        let o = [ox, oy, oz];
         // w · n in the order of `Vec3::dot` (the merge's test, bit for bit)
-        let facing = (dir[0] * nrm[0] + dir[1] * nrm[1] + dir[2] * nrm[2]).cmp_gt(f32x4::ZERO);
+        let facing = (dir[0] * nx + dir[1] * ny + dir[2] * nz).cmp_gt(f32x4::ZERO);
         let mask = facing.move_mask();
-        let ids = &mut scratch.cell_of[k..k + 4];
         if mask == 0 {
             ids.fill(sentinel);
             continue;
@@ -526,12 +525,8 @@ fn bin_points(
         let cell = &mut cells[c as usize];
         let at = (cell.start + cell.live) as usize;
         cell.live += 1;
-        scratch.points[at] = [
-            points.o[0][i],
-            points.o[1][i],
-            points.o[2][i],
-            f32::from_bits(i as u32),
-        ];
+        let [x, y, z] = points.origin(i);
+        scratch.points[at] = [x, y, z, f32::from_bits(i as u32)];
     }
     Some(grid)
 }
