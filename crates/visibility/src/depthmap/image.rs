@@ -524,7 +524,7 @@ impl Edges {
         let floor = |q: f32x4| {
             let q = q.fast_max(s4(-QUOTIENT_LIMIT)).fast_min(s4(QUOTIENT_LIMIT));
             let t = q.fast_trunc_int().round_float();
-            t.cmp_gt(q).blend(t - f32x4::ONE, t).fast_trunc_int()
+            (t - (t.cmp_gt(q) & f32x4::ONE)).fast_trunc_int()
         };
         let first = (i32x4::ZERO - floor(-quotient(x_lo))).max(i32x4::splat(cols.0));
         let last = floor(quotient(x_hi)).min(i32x4::splat(cols.1));
