@@ -48,12 +48,12 @@
 //! grid cells visited by triangles, `rays` live points looked at there, and
 //! `packs_tested` exact triangle tests.
 //!
-//! Working set: shared, the points' groups (24 bytes a point), the
+//! Working set: shared, the points' groups and records (40 bytes a point), the
 //! prepared triangles (52 bytes each) and the driver's visibility bits (64
 //! directions, 8 bytes a point); per thread, each point's cell (4 bytes),
 //! the binned records (16 bytes a point), the cell table (12 bytes a cell,
 //! about one per [`POINTS_PER_CELL`] points) and the blocks (4 bytes per
-//! `BLOCK`² cells): about 85 bytes a point on two threads. Callers batch
+//! `BLOCK`² cells): about 100 bytes a point on two threads. Callers batch
 //! the points of large bakes.
 
 use glam::Vec3;
@@ -122,6 +122,9 @@ struct Cell {
 /// so that it faces no direction and is never binned.
 struct Points {
     groups: Vec<[f32x4; 6]>,
+    /// Each point's binned record (ray origin and the bits of its index),
+    /// one stream for the counting sort to copy from.
+    records: Vec<[f32; 4]>,
 }
 
 impl Points {
@@ -141,15 +144,13 @@ impl Points {
             }
             *g = lanes.map(f32x4::from);
         }
-        Points { groups }
-    }
-
-    /// The origin of point `i`.
-    #[inline(always)]
-    fn origin(&self, i: usize) -> [f32; 3] {
-        let g = &self.groups[i / 4];
-        let l = i % 4;
-        [0, 1, 2].map(|k| g[k].as_array_ref()[l])
+        let records = job
+            .origins
+            .iter()
+            .enumerate()
+            .map(|(i, o)| [o.x, o.y, o.z, f32::from_bits(i as u32)])
+            .collect();
+        Points { groups, records }
     }
 }
 
@@ -492,41 +493,41 @@ fn bin_points(
         min_s: f32::INFINITY,
     };
 
-    // the blocks' lowest depths
+    // the blocks' lowest depths, and each cell's place (`live` is the
+    // fill cursor meanwhile), in one pass over the cells
     scratch.blocks.clear();
     scratch.blocks.resize(
         (grid.block_cols * grid.rows.div_ceil(BLOCK)) as usize,
         f32::INFINITY,
     );
-    for (row, cells) in cells[..ncells].chunks_exact(grid.cols as usize).enumerate() {
+    let mut start = 0;
+    for (row, cells) in cells[..ncells]
+        .chunks_exact_mut(grid.cols as usize)
+        .enumerate()
+    {
         let blocks = &mut scratch.blocks[row / BLOCK as usize * grid.block_cols as usize..];
-        for (col, cell) in cells.iter().enumerate() {
+        for (col, c) in cells.iter_mut().enumerate() {
             let b = &mut blocks[col / BLOCK as usize];
-            if cell.min_s < *b {
-                *b = cell.min_s;
+            if c.min_s < *b {
+                *b = c.min_s;
             }
+            c.start = start;
+            start += c.live;
+            c.live = 0;
         }
     }
 
-    // place (`live` is the fill cursor meanwhile)
-    let mut start = 0;
-    for c in cells.iter_mut() {
-        c.start = start;
-        start += c.live;
-        c.live = 0;
-    }
     // every record up to `binned` is written below; the padding's stale
     // contents are masked out where they are loaded
     scratch.points.resize(binned + 3, [0.0; 4]);
-    for (i, &c) in scratch.cell_of[..n].iter().enumerate() {
+    for (&c, record) in scratch.cell_of[..n].iter().zip(&points.records) {
         if c == sentinel {
             continue;
         }
         let cell = &mut cells[c as usize];
         let at = (cell.start + cell.live) as usize;
         cell.live += 1;
-        let [x, y, z] = points.origin(i);
-        scratch.points[at] = [x, y, z, f32::from_bits(i as u32)];
+        scratch.points[at] = *record;
     }
     Some(grid)
 }
@@ -597,8 +598,9 @@ fn occlude(
     };
     // a triangle over blocks with no point below its top does nothing
     let below = |b: u32, row: u32| scratch.blocks[(row * grid.block_cols + b) as usize] < smax;
-    if !(row0 / BLOCK..=row1 / BLOCK)
-        .any(|row| (col0 / BLOCK..=col1 / BLOCK).any(|b| below(b, row)))
+    // (half-open ranges: they iterate without the inclusive ones' checks)
+    if !(row0 / BLOCK..row1 / BLOCK + 1)
+        .any(|row| (col0 / BLOCK..col1 / BLOCK + 1).any(|b| below(b, row)))
     {
         return;
     }
@@ -626,7 +628,7 @@ fn occlude(
         facing,
     );
 
-    for row in row0..=row1 {
+    for row in row0..row1 + 1 {
         // the x extent of the triangle within this row's strip
         let y_lo = (grid.y0 + row as f32 * grid.cell).max(ymin);
         let y_hi = (grid.y0 + (row + 1) as f32 * grid.cell).min(ymax);
@@ -642,9 +644,9 @@ fn occlude(
             continue;
         };
         let block_row = row / BLOCK * grid.block_cols;
-        for col in (col0 / BLOCK..=col1 / BLOCK)
+        for col in (col0 / BLOCK..col1 / BLOCK + 1)
             .filter(|b| scratch.blocks[(block_row + b) as usize] < smax)
-            .flat_map(|b| (b * BLOCK).max(col0)..=(b * BLOCK + BLOCK - 1).min(col1))
+            .flat_map(|b| (b * BLOCK).max(col0)..(b * BLOCK + BLOCK).min(col1 + 1))
         {
             let cell_index = (row * grid.cols + col) as usize;
             work.nodes_visited += 1;
