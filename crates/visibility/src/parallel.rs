@@ -16,7 +16,12 @@
 //!    projection is recomputed from the origin where it is needed, with
 //!    the same operations). Each cell keeps its lowest depth, and so does
 //!    each block of 8 × 8 cells (`BLOCK`).
-//! 2. **Rasterise the triangles conservatively over the cells**: a triangle
+//! 2. **Rasterise the triangles conservatively over the cells**: first 8
+//!    consecutive triangles at a time (`RUN`, a sphere around them, made
+//!    once per job): a run whose sphere misses the grid, or whose top is
+//!    below every point of the blocks under it, is dropped whole (an
+//!    eighth of the backend's instructions on the bench city's share jobs
+//!    went to such triangles one by one). Then a triangle
 //!    whose highest corner is below every point, or below every point of
 //!    the blocks under its box, is dropped at once (most are: a batch's
 //!    points cover a small part of their projected box). Otherwise, per
@@ -298,9 +303,19 @@ impl DirectionalBackend for ParallelProjection {
             })
             .collect();
         let margin = margin_m(magnitude, size);
+        let runs: Vec<Run> = tris.chunks(RUN).map(Run::new).collect();
         let points = Points::new(job);
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
-            lit(job, &points, bounds, &tris, margin, j, scratch, bits)
+            lit(
+                job,
+                &points,
+                bounds,
+                (&tris, &runs),
+                margin,
+                j,
+                scratch,
+                bits,
+            )
         })
     }
 }
@@ -311,7 +326,7 @@ fn lit(
     job: &DirectionalJob<'_>,
     points: &Points,
     bounds: (Vec3, Vec3),
-    tris: &[Prepared],
+    (tris, runs): (&[Prepared], &[Run]),
     margin: f32,
     j: usize,
     scratch: &mut Scratch,
@@ -335,10 +350,68 @@ fn lit(
         axes: Axes::new(u, v, w),
         t_max: job.t_max,
     };
-    for t in tris {
-        occlude(t, &frame, &grid, margin, scratch, bits, &mut work);
+    for (run, tris) in runs.iter().zip(tris.chunks(RUN)) {
+        if !run.may_occlude(&frame, &grid, margin, &scratch.blocks) {
+            continue;
+        }
+        for t in tris {
+            occlude(t, &frame, &grid, margin, scratch, bits, &mut work);
+        }
     }
     work
+}
+
+/// Consecutive triangles (the scene's order keeps an object's together)
+/// tested together first, per direction.
+const RUN: usize = 8;
+
+/// A sphere around a run of [`RUN`] triangles.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    centre: Vec3,
+    radius: f32,
+}
+
+impl Run {
+    fn new(tris: &[Prepared]) -> Run {
+        let corners = || {
+            tris.iter().flat_map(|t| {
+                let v0 = Vec3::from_array(t.v0);
+                [v0, v0 + Vec3::from_array(t.e1), v0 + Vec3::from_array(t.e2)]
+            })
+        };
+        let (lo, hi) = corners().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), c| {
+            (lo.min(c), hi.max(c))
+        });
+        let centre = (lo + hi) * 0.5;
+        let radius = corners().map(|c| c.distance(centre)).fold(0.0, f32::max);
+        Run { centre, radius }
+    }
+
+    /// Whether any triangle of the run can pass [`occlude`]'s first tests
+    /// (its projection on the points' grid, its top above the lowest point
+    /// of a block under it). The sphere holds every corner, and its bounds
+    /// are grown by one more margin than a triangle's, far more than the
+    /// rounding of projecting corners and centre: when this says no, each
+    /// triangle's own box and top would say no.
+    fn may_occlude(&self, f: &Frame, grid: &Grid, margin: f32, blocks: &[f32]) -> bool {
+        let [cx, cy, cs] = project(self.centre, f.u, f.v, f.w);
+        let r = self.radius * (1.0 + 1e-5) + 2.0 * margin;
+        let top = cs + r;
+        if grid.min_s >= top {
+            return false;
+        }
+        let Some((row0, row1)) = grid.span(cy - r, cy + r, grid.y0, grid.rows) else {
+            return false;
+        };
+        let Some((col0, col1)) = grid.span(cx - r, cx + r, grid.x0, grid.cols) else {
+            return false;
+        };
+        (row0 / BLOCK..row1 / BLOCK + 1).any(|row| {
+            (col0 / BLOCK..col1 / BLOCK + 1)
+                .any(|b| blocks[(row * grid.block_cols + b) as usize] < top)
+        })
+    }
 }
 
 /// The direction and its image axes.
