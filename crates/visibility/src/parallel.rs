@@ -87,7 +87,7 @@ pub const POINTS_PER_CELL: f32 = 2.0;
 /// at their cells.
 const BLOCK: u32 = 8;
 
-/// Most grid cells per direction (the cell table is 8 bytes a cell).
+/// Most grid cells per direction (the cell table is 12 bytes a cell).
 const MAX_CELLS: f32 = (1u32 << 24) as f32;
 
 /// The exact parallel-projection backend.
