@@ -28,7 +28,8 @@ use std::time::Instant;
 use glam::Vec3;
 use rayon::prelude::*;
 use skylit_atlas::{Atlas, AtlasOptions, TexelRef};
-use skylit_bake::ao::{morton_order, AoEngine, AoSettings};
+use skylit_bake::ao::{AoEngine, AoSettings};
+use skylit_bake::directional::chart_order;
 use skylit_bake::shares::TexelShares;
 use skylit_sky::{DirectionSet, Sky};
 use skylit_visibility::{Bvh, TraceStats};
@@ -80,12 +81,7 @@ fn main() {
         .iter()
         .map(|c| u64::from(c.covered_texels))
         .sum();
-    let centres: Vec<(Vec3, Vec3)> = atlas
-        .charts
-        .iter()
-        .map(|c| (scene.triangles[c.triangles[0] as usize].p[0], Vec3::Z))
-        .collect();
-    let order = morton_order(&centres);
+    let order = chart_order(&scene, &atlas);
     let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
     let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
     let mut texels: Vec<(TexelRef, Vec<(Vec3, Vec3)>)> = Vec::new();

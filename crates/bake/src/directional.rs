@@ -173,8 +173,10 @@ pub fn bake_lightmaps_directional(
     LightMaps { pages, stats }
 }
 
-/// Chart indices sorted by the Morton code of their first triangle's centre.
-fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
+/// Chart indices in the order the bake gathers them: sorted by the Morton
+/// code of their first triangle's centre, so that consecutive charts lie
+/// close together (benchmarks take a run of them as one batch).
+pub fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
     let centres: Vec<(Vec3, Vec3)> = atlas
         .charts
         .iter()

@@ -504,8 +504,10 @@ mod determinism {
 mod directional_backends {
     use glam::Vec3;
     use skylit_atlas::{Atlas, AtlasOptions};
-    use skylit_bake::ao::{morton_order, AoEngine, AoSettings};
-    use skylit_bake::directional::{bake_lightmaps_directional, estimate_points, DirectionalBake};
+    use skylit_bake::ao::{AoEngine, AoSettings};
+    use skylit_bake::directional::{
+        bake_lightmaps_directional, chart_order, estimate_points, DirectionalBake,
+    };
     use skylit_bake::lightmap::bake_lightmaps;
     use skylit_scene::synthetic::{self, Probe, Site};
     use skylit_scene::Scene;
@@ -756,12 +758,7 @@ mod directional_backends {
         let occluders = scene.triangle_corners();
 
         // the texels of a run of charts in the bake's order, in the middle
-        let centres: Vec<(Vec3, Vec3)> = atlas
-            .charts
-            .iter()
-            .map(|c| (scene.triangles[c.triangles[0] as usize].p[0], Vec3::Z))
-            .collect();
-        let order = morton_order(&centres);
+        let order = chart_order(&scene, &atlas);
         let (mut points, mut texel_of) = (Vec::new(), Vec::new());
         let mut texels = 0usize;
         for &chart in &order[order.len() / 2..] {

@@ -21,7 +21,8 @@ use std::time::Instant;
 
 use glam::Vec3;
 use skylit_atlas::{Atlas, AtlasOptions};
-use skylit_bake::ao::{estimate_from_sums, global_denominators, morton_order};
+use skylit_bake::ao::{estimate_from_sums, global_denominators};
+use skylit_bake::directional::chart_order;
 use skylit_gpu::{GpuDepthMaps, Raster};
 use skylit_sky::{Directions, Sky};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
@@ -183,15 +184,7 @@ fn main() {
 /// The sample points of a Morton-order run of charts holding `fraction` of
 /// the covered texels (all of them for 1).
 fn samples(scene: &skylit_scene::Scene, atlas: &Atlas, covered: u64, fraction: f64) -> Samples {
-    let centres: Vec<(Vec3, Vec3)> = atlas
-        .charts
-        .iter()
-        .map(|c| {
-            let t = scene.triangles[c.triangles[0] as usize].p;
-            ((t[0] + t[1] + t[2]) / 3.0, Vec3::Z)
-        })
-        .collect();
-    let order = morton_order(&centres);
+    let order = chart_order(scene, atlas);
     let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
     let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
     let mut out = Samples {
