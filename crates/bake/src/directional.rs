@@ -20,10 +20,11 @@
 //! bit-identical to [`crate::lightmap::bake_lightmaps`] with an engine for
 //! `DirectionSet::Global` of the same set.
 //!
-//! Memory: a batch holds about 100 bytes per sample point (position and
-//! normal, the job's origin and normal while it runs, sums and slot) plus
-//! its texel list, and the backend's own working set for one share of it;
-//! nothing grows with the bake's size except the pages themselves.
+//! Memory: a batch holds about 80 bytes per sample point (position and
+//! normal 24, sums 36, slot 4, its texel list 4, and the running share
+//! job's origins, normals and members, 7 a point of the batch) and the
+//! backend's own working set for one share of it; nothing grows with the
+//! bake's size except the pages themselves.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
