@@ -40,7 +40,9 @@ use skylit_visibility::directional::{
 use skylit_visibility::offset_ray_origin;
 
 use crate::ao::{estimate_from_sums, global_denominators, morton_order, Estimate, NO_ESTIMATE};
-use crate::lightmap::{dilate_pages, empty_pages, put_texel, LightMapStats, LightMaps, OpenSky};
+use crate::lightmap::{
+    dilate_pages, empty_pages, put_texel, LightMapStats, LightMaps, OpenCache, OpenSky,
+};
 use crate::shares::TexelShares;
 
 /// Default sample points per batch: about 150 MB for the batch and a
@@ -236,18 +238,21 @@ fn bake_batch(
     // each texel over its shares
     (0..batch.texels.len())
         .into_par_iter()
-        .map(|t| {
-            let (first, last) = span(t);
-            let samples = (first..last).enumerate().filter_map(|(k, i)| {
-                let s = slot[i as usize];
-                (s != u32::MAX).then(|| {
-                    let num = sums[k % shares.len()][s as usize].num;
-                    (k, num, batch.points[i as usize].1)
-                })
-            });
-            let (value, se) = shares.texel_value(samples, relative);
-            (batch.texels[t].0, value, se)
-        })
+        .map_init(
+            || relative.map(OpenCache::new),
+            |open, t| {
+                let (first, last) = span(t);
+                let samples = (first..last).enumerate().filter_map(|(k, i)| {
+                    let s = slot[i as usize];
+                    (s != u32::MAX).then(|| {
+                        let num = sums[k % shares.len()][s as usize].num;
+                        (k, num, batch.points[i as usize].1)
+                    })
+                });
+                let (value, se) = shares.texel_value(samples, open.as_mut());
+                (batch.texels[t].0, value, se)
+            },
+        )
         .collect()
 }
 

@@ -139,6 +139,34 @@ impl OpenSky {
     }
 }
 
+/// Open-sky values for `--occlusion relative`, remembering the last normal
+/// asked: a value costs 4096 products, and a texel's samples and most of a
+/// polygon's texels share one normal. One per thread of a texel bake.
+#[derive(Debug)]
+pub struct OpenCache<'a> {
+    sky: &'a OpenSky,
+    last: Option<(Vec3, f32)>,
+}
+
+impl<'a> OpenCache<'a> {
+    /// A cache of `sky`'s values, empty.
+    pub fn new(sky: &'a OpenSky) -> OpenCache<'a> {
+        OpenCache { sky, last: None }
+    }
+
+    /// [`OpenSky::value`] of `n`.
+    pub fn value(&mut self, n: Vec3) -> f32 {
+        match self.last {
+            Some((m, v)) if m == n => v,
+            _ => {
+                let v = self.sky.value(n);
+                self.last = Some((n, v));
+                v
+            }
+        }
+    }
+}
+
 /// The AO settings for one sample point of a texel: the texel's `rays` are
 /// split among its `samples_per_texel` points (at least one ray each), so a
 /// texel costs `rays` rays whatever the supersampling (a global set keeps
@@ -180,6 +208,7 @@ pub fn bake_lightmaps(
         .map(|chart| {
             let mut stats = LightMapStats::default();
             let mut out = Vec::new();
+            let mut open = relative.map(OpenCache::new);
             atlas.for_each_texel(scene, chart, |texel, samples| {
                 let (value, se) = match &shares {
                     // each sample its own directions
@@ -189,7 +218,7 @@ pub fn bake_lightmaps(
                             stats.rays += u64::from(e.rays_traced);
                             (e, s.n)
                         });
-                        texel_value(estimates, relative)
+                        texel_value(estimates, open.as_mut())
                     }
                     // each sample its share of the global set
                     Some(shares) => {
@@ -200,7 +229,7 @@ pub fn bake_lightmaps(
                             stats.rays += u64::from(traced);
                             Some((k, num, s.n))
                         });
-                        shares.texel_value(sums, relative)
+                        shares.texel_value(sums, open.as_mut())
                     }
                 };
                 stats.samples += samples.len() as u64;
@@ -232,11 +261,13 @@ pub fn bake_lightmaps(
 /// finite. Shared by every texel bake.
 pub(crate) fn texel_value(
     estimates: impl Iterator<Item = (Estimate, Vec3)>,
-    relative: Option<&OpenSky>,
+    mut relative: Option<&mut OpenCache<'_>>,
 ) -> (f32, f32) {
     let (mut sum, mut var, mut n) = (0.0f32, 0.0f32, 0u32);
     for (e, normal) in estimates {
-        let open = relative.map_or(1.0, |o| o.value(normal).max(1e-3));
+        let open = relative
+            .as_deref_mut()
+            .map_or(1.0, |o| o.value(normal).max(1e-3));
         if e.value.is_finite() {
             sum += (e.value / open).min(1.0);
             var += (e.std_error / open).powi(2);

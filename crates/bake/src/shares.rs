@@ -28,7 +28,7 @@ use skylit_sky::Directions;
 use skylit_visibility::directional::SUBSETS;
 
 use crate::ao::{combine, SubsetSums};
-use crate::lightmap::OpenSky;
+use crate::lightmap::OpenCache;
 
 /// The directions one sample of a texel is asked, with their weights and
 /// per-subset denominators.
@@ -106,7 +106,7 @@ impl TexelShares {
     pub fn texel_value(
         &self,
         samples: impl IntoIterator<Item = (usize, [f32; SUBSETS], Vec3)>,
-        relative: Option<&OpenSky>,
+        mut relative: Option<&mut OpenCache<'_>>,
     ) -> (f32, f32) {
         // the texel's subset sums
         let mut sums = SubsetSums {
@@ -121,7 +121,9 @@ impl TexelShares {
                 *total += num[s];
                 *den += share.den[s];
             }
-            open += relative.map_or(1.0, |o| o.value(normal).max(1e-3));
+            open += relative
+                .as_deref_mut()
+                .map_or(1.0, |o| o.value(normal).max(1e-3));
             n += 1;
         }
         // the estimator over them
@@ -143,6 +145,7 @@ impl TexelShares {
 mod tests {
     use super::*;
     use crate::ao::{estimate_from_sums, global_denominators};
+    use crate::lightmap::OpenSky;
     use skylit_sky::Sky;
     use skylit_visibility::directional::PointSums;
 
@@ -233,10 +236,11 @@ mod tests {
                 )
             })
             .collect();
-        let (value, _) = shares.texel_value(wall.iter().copied(), Some(&open));
+        let mut open = OpenCache::new(&open);
+        let (value, _) = shares.texel_value(wall.iter().copied(), Some(&mut open));
         assert!((value - 1.0).abs() < 0.01, "{value}");
         let half = wall.iter().map(|&(k, num, n)| (k, num.map(|x| x / 2.0), n));
-        let (value, _) = shares.texel_value(half, Some(&open));
+        let (value, _) = shares.texel_value(half, Some(&mut open));
         assert!((value - 0.5).abs() < 0.01, "{value}");
     }
 
