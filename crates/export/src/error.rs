@@ -196,6 +196,30 @@ pub enum ExportError {
         /// Why it was refused.
         reason: &'static str,
     },
+    /// An output would replace one of the inputs.
+    #[error("{}: is an input ({}); choose another output name", output.display(), input.display())]
+    OutputIsInput {
+        /// The output asked for.
+        output: PathBuf,
+        /// The input it names.
+        input: PathBuf,
+    },
+    /// An output names a folder, not a file.
+    #[error("{}: is a folder; name an output file", path.display())]
+    OutputIsFolder {
+        /// The output asked for.
+        path: PathBuf,
+    },
+    /// An output's extension does not match what is written into it.
+    #[error("{}: this writes {writes}; name it .{}", path.display(), extensions.join(" or ."))]
+    WrongExtension {
+        /// The output asked for.
+        path: PathBuf,
+        /// What is written (`a binary glTF (GLB)`, …).
+        writes: &'static str,
+        /// The extensions that fit, without the dot.
+        extensions: &'static [&'static str],
+    },
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
     Io {

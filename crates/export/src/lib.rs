@@ -15,8 +15,9 @@
 //! - [`gltf_json`]: serde structs mirroring the glTF 2.0 JSON.
 //! - `glb`: the binary container ([`encode_glb`], [`split_glb`]).
 //! - `grey_png`: 8- and 16-bit grey PNGs from f32 ([`encode_grey_png`]).
-//! - `write`: files, via temporary name and rename ([`write_atomic`],
-//!   [`write_glb`], [`write_gltf`]).
+//! - `write`: files that appear together or not at all ([`OutputSet`]:
+//!   fresh temporary files, synced, renamed at the end; inputs protected),
+//!   [`write_atomic`], [`write_glb`], [`add_glb`], [`write_gltf`].
 //! - `merge`: one primitive per material ([`merge_by_material`]).
 //!
 //! Errors: [`ExportError`]. Output is deterministic: the same model gives
@@ -47,4 +48,7 @@ pub use merge::merge_by_material;
 pub use model::{
     ExportModel, Feature, Generator, ImageDef, ImageMime, MaterialDef, Primitive, TextureRef, Wrap,
 };
-pub use write::{path_inside, write_atomic, write_glb, write_gltf, Written};
+pub use write::{
+    add_glb, check_extension, path_inside, write_atomic, write_glb, write_gltf, OutputFile,
+    OutputSet, Written,
+};

@@ -785,6 +785,148 @@ mod files {
         );
     }
 
+    #[test]
+    fn issue_14_1_planted_symlink_at_the_old_temp_name_is_never_followed() {
+        let dir = out_dir("planted_link");
+        let victim = dir.join("victim.txt");
+        std::fs::write(&victim, "VICTIM").unwrap();
+        let out = dir.join("p");
+        std::fs::create_dir(&out).unwrap();
+        // the fixed names an older writer used, and the output itself
+        std::os::unix::fs::symlink(&victim, out.join("x.glb.tmp")).unwrap();
+        std::os::unix::fs::symlink(&victim, out.join("city_block_lm0.png.tmp")).unwrap();
+        std::os::unix::fs::symlink(&victim, out.join("city_block_lm0.png")).unwrap();
+        write_glb(&out, "x.glb", &city_block()).unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "VICTIM");
+        let meta = std::fs::symlink_metadata(out.join("city_block_lm0.png")).unwrap();
+        assert!(
+            meta.file_type().is_file(),
+            "the link was replaced, not followed"
+        );
+        assert_eq!(&std::fs::read(out.join("x.glb")).unwrap()[..4], b"glTF");
+    }
+
+    #[test]
+    fn issue_14_1_two_sets_writing_one_output_do_not_collide() {
+        let dir = out_dir("two_sets");
+        let target = dir.join("m.csv");
+        let (mut a, mut b) = (OutputSet::new(), OutputSet::new());
+        a.write(&target, &[b'a'; 10_000]).unwrap();
+        b.write(&target, &[b'b'; 20_000]).unwrap();
+        b.commit().unwrap();
+        a.commit().unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), vec![b'a'; 10_000]);
+        assert_eq!(walk(&dir), [target]);
+    }
+
+    #[test]
+    fn issue_14_5_outputs_that_are_inputs_are_refused() {
+        let dir = out_dir("output_is_input");
+        let input = dir.join("city.gml");
+        std::fs::write(&input, "<CityModel/>").unwrap();
+        std::fs::hard_link(&input, dir.join("hard.glb")).unwrap();
+        std::os::unix::fs::symlink(&dir, dir.join("again")).unwrap();
+        let mut set = OutputSet::new();
+        set.protect([&input]).unwrap();
+        for output in [
+            input.clone(),
+            dir.join("hard.glb"),
+            dir.join("again/city.gml"),
+            dir.join("./city.gml"),
+        ] {
+            let err = set.create(&output).unwrap_err();
+            assert!(
+                matches!(err, ExportError::OutputIsInput { .. }),
+                "{output:?}: {err}"
+            );
+            assert!(err.to_string().contains("is an input"), "{err}");
+        }
+        drop(set);
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "<CityModel/>");
+    }
+
+    #[test]
+    fn issue_14_8_a_folder_as_output_is_refused_before_anything_is_written() {
+        let dir = out_dir("folder_output");
+        std::fs::create_dir(dir.join("existing_dir.glb")).unwrap();
+        for bad in ["existing_dir.glb", "sub/", "."] {
+            let err = OutputSet::new().create(&dir.join(bad)).unwrap_err();
+            assert!(
+                matches!(err, ExportError::OutputIsFolder { .. }),
+                "{bad}: {err}"
+            );
+        }
+        let err = write_glb(&dir, "existing_dir.glb", &city_block()).unwrap_err();
+        assert!(matches!(err, ExportError::OutputIsFolder { .. }), "{err}");
+        assert_eq!(walk(&dir), [dir.join("existing_dir.glb")], "no PNG beside");
+    }
+
+    #[test]
+    fn issue_14_8_a_set_appears_whole_or_not_at_all() {
+        let dir = out_dir("whole_or_nothing");
+        // dropped before commit: nothing left, not even temporary files
+        let mut set = OutputSet::new();
+        set.write(&dir.join("page_0.png"), b"png").unwrap();
+        set.write(&dir.join("sub/page_1.png"), b"png").unwrap();
+        drop(set);
+        assert!(walk(&dir).iter().all(|p| p.is_dir()), "{:?}", walk(&dir));
+        // the second file cannot be made: the first never appears
+        std::fs::write(dir.join("blocker"), "a file, not a folder").unwrap();
+        let mut set = OutputSet::new();
+        set.write(&dir.join("page_0.png"), b"png").unwrap();
+        assert!(set.create(&dir.join("blocker/m.glb")).is_err());
+        drop(set);
+        assert!(!dir.join("page_0.png").exists());
+        // committed: both, in order, and no temporary file
+        let mut set = OutputSet::new();
+        set.write(&dir.join("page_0.png"), b"png").unwrap();
+        set.write(&dir.join("m.glb"), b"glb").unwrap();
+        let written = set.commit().unwrap();
+        assert_eq!(written.files, [dir.join("page_0.png"), dir.join("m.glb")]);
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        assert!(names.is_empty(), "{names:?}");
+    }
+
+    #[test]
+    fn issue_14_8_outputs_get_the_usual_file_mode() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = out_dir("mode");
+        write_atomic(&dir.join("m.png"), b"png").unwrap();
+        let mode = std::fs::metadata(dir.join("m.png"))
+            .unwrap()
+            .permissions()
+            .mode();
+        assert_ne!(
+            mode & 0o044,
+            0,
+            "readable by others as File::create makes it: {mode:o}"
+        );
+    }
+
+    #[test]
+    fn issue_14_5_extension_must_match_what_is_written() {
+        for (name, ok) in [
+            ("a.glb", true),
+            ("a.GLB", true),
+            ("a.gltf", false),
+            ("a.gml", false),
+            ("a", false),
+        ] {
+            let r = check_extension(Path::new(name), &["glb"], "a binary glTF (GLB)");
+            assert_eq!(r.is_ok(), ok, "{name}");
+        }
+        let err =
+            check_extension(Path::new("d.b3dm"), &["glb"], "a binary glTF (GLB)").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "d.b3dm: this writes a binary glTF (GLB); name it .glb"
+        );
+    }
+
     fn walk(dir: &Path) -> Vec<PathBuf> {
         let mut out = Vec::new();
         for entry in std::fs::read_dir(dir).unwrap() {
