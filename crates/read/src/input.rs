@@ -3,7 +3,10 @@
 //! A texture URI from a file is never trusted: it resolves relative to the
 //! input's folder (or inside the input's zip archive), and anything that
 //! would leave that folder — an absolute path, a drive letter, a `..` that
-//! climbs above the folder, a URL with a scheme — is refused and never read.
+//! climbs above the folder, a URL with a scheme, a symbolic link (of the file
+//! or of a folder on the way) whose real path lies outside the input folder's
+//! real path — is refused and never read. Zip members that are symbolic
+//! links are refused too.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -63,12 +66,21 @@ impl InputContext {
             }
             None => {
                 let path = self.base_dir.join(&relative);
-                let status = if path.is_file() {
-                    TextureStatus::Found
+                if !path.is_file() {
+                    return (Some(TextureLocation::File(path)), TextureStatus::Missing);
+                }
+                // links are followed only while the real path stays inside the real folder
+                let base = if self.base_dir.as_os_str().is_empty() {
+                    Path::new(".")
                 } else {
-                    TextureStatus::Missing
+                    &self.base_dir
                 };
-                (Some(TextureLocation::File(path)), status)
+                match (std::fs::canonicalize(&path), std::fs::canonicalize(base)) {
+                    (Ok(real), Ok(real_base)) if real.starts_with(&real_base) => {
+                        (Some(TextureLocation::File(real)), TextureStatus::Found)
+                    }
+                    _ => (None, TextureStatus::Refused),
+                }
             }
         }
     }
@@ -98,6 +110,11 @@ pub fn read_texture_bytes(location: &TextureLocation) -> std::io::Result<Vec<u8>
             let file = std::fs::File::open(archive)?;
             let mut zip = zip::ZipArchive::new(file).map_err(std::io::Error::other)?;
             let entry = zip.by_name(member).map_err(std::io::Error::other)?;
+            if entry.is_symlink() {
+                return Err(std::io::Error::other(
+                    "is a symbolic link inside the archive; refused",
+                ));
+            }
             let mut bytes = Vec::new();
             entry.take(MAX_TEXTURE_BYTES + 1).read_to_end(&mut bytes)?;
             if bytes.len() as u64 > MAX_TEXTURE_BYTES {
@@ -189,5 +206,35 @@ mod tests {
         ] {
             assert_eq!(safe_relative_path(bad), None, "{bad} must be refused");
         }
+    }
+
+    #[test]
+    fn issue_14_2_texture_links_that_leave_the_input_folder_are_refused() {
+        let root = std::env::temp_dir().join(format!("skylit-issue-14-2-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let (model_dir, outside) = (root.join("model"), root.join("outside"));
+        std::fs::create_dir_all(model_dir.join("tex")).unwrap();
+        std::fs::create_dir_all(&outside).unwrap();
+        std::fs::write(outside.join("secret.png"), "secret").unwrap();
+        std::fs::write(model_dir.join("tex/real.png"), "png").unwrap();
+        let link =
+            |to: &Path, at: &str| std::os::unix::fs::symlink(to, model_dir.join(at)).unwrap();
+        link(&outside.join("secret.png"), "tex/leak.png");
+        link(&outside, "linked_dir");
+        link(Path::new("/etc/passwd"), "passwd.png");
+        link(&model_dir.join("tex/real.png"), "inside.png");
+        let ctx = InputContext::for_file(&model_dir.join("city.gml"));
+        for uri in ["tex/leak.png", "linked_dir/secret.png", "passwd.png"] {
+            let (location, status) = ctx.resolve_texture(uri);
+            assert_eq!(status, TextureStatus::Refused, "{uri}");
+            assert!(location.is_none(), "{uri}: no location, so never read");
+        }
+        for uri in ["tex/real.png", "inside.png"] {
+            assert_eq!(ctx.resolve_texture(uri).1, TextureStatus::Found, "{uri}");
+        }
+        assert_eq!(
+            ctx.resolve_texture("tex/none.png").1,
+            TextureStatus::Missing
+        );
     }
 }

@@ -19,11 +19,13 @@ mod cityjson;
 pub mod crs;
 pub mod diagnostics;
 pub mod input;
+pub mod limits;
 pub mod model;
 mod open;
 
 pub use crs::{Crs, CrsKind};
 pub use diagnostics::{Diagnostic, Diagnostics, Level};
+pub use limits::{ReadLimits, MIB};
 pub use model::*;
 
 use std::path::{Path, PathBuf};
@@ -35,6 +37,8 @@ pub struct ReadOptions {
     pub lod: LodChoice,
     /// Appearance theme to apply; `None` takes the first theme the file uses.
     pub theme: Option<String>,
+    /// Caps on text run and document sizes ([`ReadLimits`]).
+    pub limits: ReadLimits,
 }
 
 /// What a successful read reports besides the model.
@@ -102,11 +106,40 @@ pub fn read_path(
     options: &ReadOptions,
     sink: &mut dyn ModelSink,
 ) -> Result<ReadReport, ReadError> {
-    let input = open::open_input(path)?;
+    read_input(&open::open_input(path)?, options, sink)
+}
+
+/// Reads model text held in memory into `sink`, as [`read_path`] reads a
+/// plain file named `name` (its extension, else the first byte, tells the
+/// format). Texture URIs resolve below `texture_dir`.
+pub fn read_bytes(
+    name: &str,
+    bytes: &[u8],
+    texture_dir: &Path,
+    options: &ReadOptions,
+    sink: &mut dyn ModelSink,
+) -> Result<ReadReport, ReadError> {
+    read_input(
+        &open::memory_input(name, bytes, texture_dir)?,
+        options,
+        sink,
+    )
+}
+
+fn read_input(
+    input: &open::Input,
+    options: &ReadOptions,
+    sink: &mut dyn ModelSink,
+) -> Result<ReadReport, ReadError> {
     match input.kind {
-        open::ModelKind::Gml => citygml::read_citygml(&input, options, sink),
+        open::ModelKind::Gml => citygml::read_citygml(input, options, sink),
         open::ModelKind::Json | open::ModelKind::JsonSeq => {
-            let mut stream = input.open().map_err(|source| ReadError::Io {
+            let cap = if input.kind == open::ModelKind::Json {
+                limits::Cap::Total(options.limits.max_document_bytes)
+            } else {
+                limits::Cap::Line(options.limits.max_line_bytes)
+            };
+            let mut stream = input.open_capped(cap).map_err(|source| ReadError::Io {
                 file: PathBuf::from(&input.ctx.file),
                 source,
             })?;

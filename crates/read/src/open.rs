@@ -40,6 +40,8 @@ enum Storage {
         compressed_size: u64,
         deflated: bool,
     },
+    /// Bytes in memory ([`crate::read_bytes`]).
+    Memory(std::sync::Arc<[u8]>),
 }
 
 /// An opened input: its context (name, texture folder) and its format.
@@ -61,6 +63,7 @@ impl Input {
     pub fn open(&self) -> io::Result<Box<dyn BufRead>> {
         Ok(match &self.storage {
             Storage::File(p) => Box::new(BufReader::with_capacity(BUF_SIZE, File::open(p)?)),
+            Storage::Memory(bytes) => Box::new(io::Cursor::new(bytes.clone())),
             Storage::Gzip(p) => {
                 let file = BufReader::with_capacity(BUF_SIZE, File::open(p)?);
                 Box::new(BufReader::with_capacity(
@@ -87,6 +90,14 @@ impl Input {
                 }
             }
         })
+    }
+}
+
+impl Input {
+    /// [`open`](Self::open) with a cap on the decompressed text
+    /// ([`crate::limits`]).
+    pub(crate) fn open_capped(&self, cap: crate::limits::Cap) -> io::Result<Box<dyn BufRead>> {
+        Ok(Box::new(crate::limits::Capped::new(self.open()?, cap)))
     }
 }
 
@@ -133,7 +144,33 @@ pub(crate) fn open_input(path: &Path) -> Result<Input, ReadError> {
         )
     };
 
-    // the format: by name, else by the first meaningful byte
+    with_kind(storage, ctx, &inner_name, path)
+}
+
+/// Model text in memory, named `name` (the extension tells the format, else
+/// the first bytes); textures resolve below `base_dir`.
+pub(crate) fn memory_input(name: &str, bytes: &[u8], base_dir: &Path) -> Result<Input, ReadError> {
+    let ctx = InputContext {
+        file: name.to_string(),
+        base_dir: base_dir.to_path_buf(),
+        zip: None,
+        zip_members: Vec::new(),
+    };
+    let storage = Storage::Memory(bytes.into());
+    with_kind(storage, ctx, &name.to_ascii_lowercase(), Path::new(name))
+}
+
+/// The input with its format: by name, else by the first meaningful byte.
+fn with_kind(
+    storage: Storage,
+    ctx: InputContext,
+    inner_name: &str,
+    path: &Path,
+) -> Result<Input, ReadError> {
+    let io_err = |source: io::Error| ReadError::Io {
+        file: path.to_path_buf(),
+        source,
+    };
     let by_name = if inner_name.ends_with(".gml") || inner_name.ends_with(".xml") {
         Some(ModelKind::Gml)
     } else if inner_name.ends_with(".jsonl") {

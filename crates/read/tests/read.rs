@@ -21,8 +21,14 @@ fn data(rel: &str) -> Option<PathBuf> {
 }
 
 /// A fresh folder for files a test writes.
+/// A fresh folder of this call's own (a counter keeps equal names apart).
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skylit-read-tests-{}-{name}", std::process::id()));
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!(
+        "skylit-read-tests-{}-{call}-{name}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -768,6 +774,7 @@ mod geometry {
         let options = ReadOptions {
             lod: LodChoice::Exact(skylit_read::Lod::new(1)),
             theme: None,
+            ..ReadOptions::default()
         };
         let (m, _) = read_with(&p, &options);
         assert!(m

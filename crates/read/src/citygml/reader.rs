@@ -179,9 +179,10 @@ pub(crate) fn read_citygml(
         source,
     };
     // first look: which ids are referenced, are there appearances
-    let scan = prescan::scan(input.open().map_err(io_err)?).map_err(io_err)?;
+    let cap = crate::limits::Cap::WithoutMarkup(options.limits.max_text_bytes);
+    let scan = prescan::scan(input.open_capped(cap).map_err(io_err)?).map_err(io_err)?;
     let mut parser = Parser::new(input, options, sink, scan);
-    let stream = input.open().map_err(io_err)?;
+    let stream = input.open_capped(cap).map_err(io_err)?;
     parser.run(stream)
 }
 
