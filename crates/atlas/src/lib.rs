@@ -70,6 +70,9 @@ pub struct AtlasOptions {
     pub gutter_texels: u32,
     /// Sample points per texel handed to [`Atlas::for_each_texel`].
     pub samples_per_texel: u32,
+    /// Most texels a build may lay out (slots, gutters included): the bake's
+    /// memory grows with them (`--limit texels=N`).
+    pub max_texels: u64,
 }
 
 impl Default for AtlasOptions {
@@ -80,9 +83,15 @@ impl Default for AtlasOptions {
             page_size: 4096,
             gutter_texels: 4,
             samples_per_texel: 4,
+            max_texels: DEFAULT_MAX_TEXELS,
         }
     }
 }
+
+/// Default [`AtlasOptions::max_texels`]: 256 M texels, 16 times the default
+/// budget (a texel bake holds about 40 bytes per texel at its peak, so about
+/// 10 GiB).
+pub const DEFAULT_MAX_TEXELS: u64 = 256 * 1024 * 1024;
 
 /// Smallest automatic texel size, metres.
 pub const MIN_TEXEL_SIZE_M: f32 = 0.1;
@@ -217,6 +226,16 @@ pub enum AtlasError {
         /// What is allowed.
         reason: &'static str,
     },
+    /// The texel size would need more texels than the cap allows.
+    #[error("texel size {texel_size_m} m needs {texels} texels, more than the cap of {limit}; choose a larger --texel-size or raise the cap with --limit texels=N")]
+    TooManyTexels {
+        /// The texel size asked for.
+        texel_size_m: f32,
+        /// Texels it needs (slots and gutters).
+        texels: u64,
+        /// [`AtlasOptions::max_texels`].
+        limit: u64,
+    },
 }
 
 /// The light-map atlas of a scene: charts on pages, and UVs per baked triangle.
@@ -256,6 +275,14 @@ impl Atlas {
         // and pack the chart slots onto pages; with an automatic size, grow it
         // in small steps until the pages fit the budget
         let mut texel_size_m = texel_size::choose(&charts, options, &mut warnings);
+        let texels = texel_size::slot_texels(&charts, texel_size_m, options);
+        if texels > options.max_texels {
+            return Err(AtlasError::TooManyTexels {
+                texel_size_m,
+                texels,
+                limit: options.max_texels,
+            });
+        }
         let (charts, pages, chart_warnings) = loop {
             let mut chart_warnings = Vec::new();
             texel_size::apply(

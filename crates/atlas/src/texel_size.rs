@@ -56,7 +56,7 @@ fn chart_texel_size(extent_m: [f32; 2], t: f32, options: &AtlasOptions) -> f32 {
 }
 
 /// Texels of all slots at texel size `t`.
-fn slot_texels(charts: &[Chart], t: f32, options: &AtlasOptions) -> u64 {
+pub(crate) fn slot_texels(charts: &[Chart], t: f32, options: &AtlasOptions) -> u64 {
     charts
         .iter()
         .map(|c| {

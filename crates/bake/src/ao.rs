@@ -45,6 +45,9 @@ pub enum AoError {
     /// Zero directions per point.
     #[error("rays per point must be at least 1, got 0")]
     NoRays,
+    /// More directions than [`MAX_RAYS`].
+    #[error("{0} rays is more than {MAX_RAYS}, the most a point can use (the estimate's standard error falls as 1/sqrt(rays): at {MAX_RAYS} it is below 0.002, far under the texel and model errors)")]
+    TooManyRays(u32),
     /// A maximum occluder distance that is not a positive number.
     #[error("max distance must be > 0 m, got {0}")]
     BadMaxDistance(f32),
@@ -52,6 +55,11 @@ pub enum AoError {
     #[error("global direction set: {0}")]
     Directions(#[from] SkyError),
 }
+
+/// Most directions per point or in a global set: a direction set costs 16
+/// bytes a direction and every point traces them all, so without a cap
+/// `--rays 4294967295` would ask for 64 GiB before the first ray.
+pub const MAX_RAYS: u32 = 1 << 16;
 
 /// How AO is estimated; typed at the edge, no defaults chosen downstream.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,6 +72,29 @@ pub struct AoSettings {
     pub rays: u32,
     /// Occluders farther than this (metres) are ignored; `None`: any distance.
     pub max_distance: Option<f32>,
+}
+
+impl AoSettings {
+    /// Checks what can be checked before any work: at least one and at most
+    /// [`MAX_RAYS`] directions, a positive maximum distance.
+    pub fn check(&self) -> Result<(), AoError> {
+        let n = match self.sampling {
+            DirectionSet::PerPoint => self.rays,
+            DirectionSet::Global(n) => n,
+        };
+        if n == 0 || self.rays == 0 {
+            return Err(AoError::NoRays);
+        }
+        if n > MAX_RAYS || self.rays > MAX_RAYS {
+            return Err(AoError::TooManyRays(n.max(self.rays)));
+        }
+        if let Some(d) = self.max_distance {
+            if d.is_nan() || d <= 0.0 {
+                return Err(AoError::BadMaxDistance(d));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for AoSettings {
@@ -123,6 +154,13 @@ impl AoEngine {
             if d.is_nan() || d <= 0.0 {
                 return Err(AoError::BadMaxDistance(d));
             }
+        }
+        let n = match settings.sampling {
+            DirectionSet::PerPoint => settings.rays,
+            DirectionSet::Global(n) => n,
+        };
+        if n > MAX_RAYS {
+            return Err(AoError::TooManyRays(n));
         }
         let sampler = match settings.sampling {
             DirectionSet::PerPoint => {

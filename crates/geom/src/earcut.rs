@@ -10,7 +10,8 @@
 //! point is ever made. Degenerate input (collinear runs, repeated points,
 //! touching holes) is handled by the same passes as in earcut: filter
 //! collinear points, cure local self-intersections, split the polygon along
-//! a valid diagonal. The work is bounded by a step budget; when it runs out
+//! a valid diagonal. The work is bounded by a step budget of about
+//! 8 n log2 n (loop turns and points looked at; see [`step_budget`]); when it runs out
 //! or some ring could not be joined, [`earcut`] returns `None` and the caller
 //! falls back (see [`crate::fallback`]).
 
@@ -46,9 +47,11 @@ struct Hash {
 struct Arena {
     n: Vec<Node>,
     out: Vec<[u32; 3]>,
-    /// Steps left before we give up (guards against endless loops on
-    /// pathological input; a clean polygon needs far fewer).
-    budget: u64,
+    /// Steps left before we give up: loop turns and points looked at by
+    /// the ear test. It guards against endless loops and the quadratic cases
+    /// of ear clipping (long thin ears over thousands of points, as in a
+    /// star with a million spikes); a clean polygon needs far fewer.
+    budget: std::cell::Cell<u64>,
     failed: bool,
     hash: Option<Hash>,
 }
@@ -61,7 +64,7 @@ pub fn earcut(rings: &[Vec<(u32, DVec2)>]) -> Option<Vec<[u32; 3]>> {
     let mut a = Arena {
         n: Vec::with_capacity(total + 2 * rings.len()),
         out: Vec::with_capacity(total),
-        budget: 16 * (total as u64 + 16) * (total as u64 + 16),
+        budget: std::cell::Cell::new(step_budget(total)),
         failed: false,
         hash: None,
     };
@@ -160,13 +163,35 @@ fn intersects(p1: &Node, q1: &Node, p2: &Node, q2: &Node) -> bool {
         || (o4 == 0 && on_segment(p2, q1, q2))
 }
 
+/// Steps allowed for `n` vertices: 8 n (log2 n + 1) plus a floor of 2^22
+/// for small rings. Clean rings need a few steps a vertex (the ring of the
+/// example's courtyard, the shared data's largest polygons); a million
+/// spikes get 168 M steps, some seconds, before the caller's fallback.
+pub(crate) fn step_budget(n: usize) -> u64 {
+    let n = n as u64 + 16;
+    let log = u64::from(64 - n.leading_zeros());
+    8 * n * (log + 1) + (1 << 22)
+}
+
 impl Arena {
     fn tick(&mut self) -> bool {
-        if self.budget == 0 {
+        if self.charge(1) {
+            true
+        } else {
             self.failed = true;
+            false
+        }
+    }
+
+    /// Takes `steps` from the budget; false when it runs out (the next
+    /// [`tick`](Self::tick) then fails the run).
+    fn charge(&self, steps: u64) -> bool {
+        let left = self.budget.get();
+        if left < steps {
+            self.budget.set(0);
             return false;
         }
-        self.budget -= 1;
+        self.budget.set(left - steps);
         true
     }
 
@@ -301,6 +326,14 @@ impl Arena {
     /// The ear test through the z-order hash: only points whose z value
     /// lies within the triangle's box are looked at.
     fn is_ear_hashed(&self, ear: usize, h: &Hash) -> bool {
+        let looked = std::cell::Cell::new(0u64);
+        let ear = self.ear_scan(ear, h, &looked);
+        self.charge(looked.get());
+        ear
+    }
+
+    /// [`is_ear_hashed`](Self::is_ear_hashed), counting the points looked at.
+    fn ear_scan(&self, ear: usize, h: &Hash, looked: &std::cell::Cell<u64>) -> bool {
         let (a, b, c) = (self.prev(ear), ear, self.next(ear));
         if self.area3(a, b, c) >= 0.0 {
             return false;
@@ -311,6 +344,7 @@ impl Arena {
         let min_z = z_order(x0, y0, h);
         let max_z = z_order(x1, y1, h);
         let blocks = |p: usize| -> bool {
+            looked.set(looked.get() + 1);
             let np = self.node(p);
             np.x >= x0
                 && np.x <= x1

@@ -91,52 +91,119 @@ fn decode_png(bytes: &[u8]) -> Result<Decoded, String> {
     if w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
         return Err(format!("PNG: {w}x{h} pixels, larger than {MAX_IMAGE_SIDE}"));
     }
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| "PNG: image too large".to_string())?;
-    let mut buf = vec![0; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .map_err(|e| format!("PNG: {e}"))?;
-    let channels = match info.color_type {
+    let (color_type, bit_depth) = reader.output_color_type();
+    let channels = match color_type {
         png::ColorType::Grayscale => 1,
         png::ColorType::GrayscaleAlpha => 2,
         png::ColorType::Rgb => 3,
         png::ColorType::Rgba => 4,
         png::ColorType::Indexed => return Err("PNG: palette not expanded".into()),
     };
-    let (sample_bytes, max) = match info.bit_depth {
+    let (sample_bytes, max) = match bit_depth {
         png::BitDepth::Sixteen => (2, 65535.0),
         png::BitDepth::Eight => (1, 255.0),
         other => return Err(format!("PNG: {other:?}-bit samples not expanded")),
     };
-    let sample = |i: usize| -> f32 {
-        let v = if sample_bytes == 2 {
-            u16::from_be_bytes([buf[2 * i], buf[2 * i + 1]]) as f32
-        } else {
-            buf[i] as f32
+    // row by row into the reduced image: memory is one row and the result
+    let mut reduced = Reduce::new(w, h);
+    let mut rows = 0;
+    while let Some(row) = reader.next_row().map_err(|e| format!("PNG: {e}"))? {
+        let data = row.data();
+        if data.len() < w as usize * channels * sample_bytes {
+            return Err("PNG: fewer samples than pixels".into());
+        }
+        let sample = |i: usize| -> f32 {
+            let v = if sample_bytes == 2 {
+                u16::from_be_bytes([data[2 * i], data[2 * i + 1]]) as f32
+            } else {
+                data[i] as f32
+            };
+            v / max
         };
-        v / max
-    };
-    let n = w as usize * h as usize;
-    if info.buffer_size() < n * channels * sample_bytes {
-        return Err("PNG: fewer samples than pixels".into());
-    }
-    let rgb = (0..n)
-        .map(|p| {
-            let at = p * channels;
+        reduced.add_row(rows, |x| {
+            let at = x * channels;
             if channels < 3 {
                 [sample(at); 3]
             } else {
                 [sample(at), sample(at + 1), sample(at + 2)]
             }
-        })
-        .collect();
-    Ok(Decoded {
-        width: w,
-        height: h,
-        rgb,
-    })
+        });
+        rows += 1;
+        if rows == h {
+            break;
+        }
+    }
+    if rows < h {
+        return Err("PNG: fewer rows than its height".into());
+    }
+    Ok(reduced.finish())
+}
+
+/// Largest JPEG side decoded, pixels: a JPEG is decoded whole (3 bytes a
+/// pixel, 192 MiB at this size) before it is reduced.
+const MAX_JPEG_SIDE: u32 = 8192;
+
+/// Longest side of a decoded texture, pixels: larger images are averaged
+/// down by a whole factor while they are decoded (a 16384² texture becomes
+/// 4096², 192 MiB instead of 3 GiB), which is more than a render or a light
+/// map can show of one facade.
+pub const MAX_DECODED_SIDE: u32 = 4096;
+
+/// A box filter that averages `factor × factor` blocks while rows arrive.
+struct Reduce {
+    width: u32,
+    height: u32,
+    factor: u32,
+    out_width: usize,
+    sums: Vec<[f32; 3]>,
+}
+
+impl Reduce {
+    fn new(width: u32, height: u32) -> Reduce {
+        let factor = width.max(height).div_ceil(MAX_DECODED_SIDE).max(1);
+        let out_width = width.div_ceil(factor) as usize;
+        let out_height = height.div_ceil(factor) as usize;
+        Reduce {
+            width,
+            height,
+            factor,
+            out_width,
+            sums: vec![[0.0; 3]; out_width * out_height],
+        }
+    }
+
+    /// Adds row `y`, whose pixel `x` is `pixel(x)`.
+    fn add_row(&mut self, y: u32, pixel: impl Fn(usize) -> [f32; 3]) {
+        let start = (y / self.factor) as usize * self.out_width;
+        let f = self.factor as usize;
+        for x in 0..self.width as usize {
+            let p = pixel(x);
+            let s = &mut self.sums[start + x / f];
+            for k in 0..3 {
+                s[k] += p[k];
+            }
+        }
+    }
+
+    fn finish(mut self) -> Decoded {
+        let f = self.factor;
+        let out_height = self.sums.len() / self.out_width.max(1);
+        for oy in 0..out_height {
+            let bh = f.min(self.height - oy as u32 * f) as f32;
+            for ox in 0..self.out_width {
+                let bw = f.min(self.width - ox as u32 * f) as f32;
+                let s = &mut self.sums[oy * self.out_width + ox];
+                for c in s.iter_mut() {
+                    *c /= bw * bh;
+                }
+            }
+        }
+        Decoded {
+            width: self.out_width as u32,
+            height: out_height as u32,
+            rgb: self.sums,
+        }
+    }
 }
 
 fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
@@ -145,8 +212,8 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
     use zune_jpeg::zune_core::options::DecoderOptions;
     let options = DecoderOptions::default()
         .jpeg_set_out_colorspace(ColorSpace::RGB)
-        .set_max_width(MAX_IMAGE_SIDE as usize)
-        .set_max_height(MAX_IMAGE_SIDE as usize);
+        .set_max_width(MAX_JPEG_SIDE as usize)
+        .set_max_height(MAX_JPEG_SIDE as usize);
     let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
     let pixels = decoder.decode().map_err(|e| format!("JPEG: {e:?}"))?;
     let info = decoder
@@ -162,17 +229,16 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
     if pixels.len() < n * channels {
         return Err(format!("JPEG: {} samples for {w}x{h} pixels", pixels.len()));
     }
-    let rgb = (0..n)
-        .map(|p| {
-            let s = |k: usize| f32::from(pixels[p * channels + k.min(channels - 1)]) / 255.0;
+    let mut reduced = Reduce::new(w, h);
+    for y in 0..h {
+        let row = y as usize * w as usize;
+        reduced.add_row(y, |x| {
+            let s =
+                |k: usize| f32::from(pixels[(row + x) * channels + k.min(channels - 1)]) / 255.0;
             [s(0), s(1), s(2)]
-        })
-        .collect();
-    Ok(Decoded {
-        width: w,
-        height: h,
-        rgb,
-    })
+        });
+    }
+    Ok(reduced.finish())
 }
 
 /// sRGB-encoded 0..1 → linear.
@@ -464,5 +530,31 @@ mod tests {
         assert!(decode_image(&[0xFF, 0xD8, 0xFF, 0xE0, 0, 0])
             .unwrap_err()
             .starts_with("JPEG"));
+    }
+
+    #[test]
+    fn issue_14_3_a_huge_png_is_averaged_down_while_it_is_decoded() {
+        // 8200 x 3 grey: left half 0, right half 255; reduced by 3 (8200 > 2 x 4096)
+        let (w, h) = (8200u32, 3u32);
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, w, h);
+            enc.set_color(png::ColorType::Grayscale);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut writer = enc.write_header().unwrap();
+            let row: Vec<u8> = (0..w).map(|x| if x < w / 2 { 0 } else { 255 }).collect();
+            writer.write_image_data(&row.repeat(h as usize)).unwrap();
+        }
+        let d = decode_image(&bytes).unwrap();
+        assert_eq!((d.width, d.height), (2734, 1));
+        assert_eq!(d.rgb[0], [0.0; 3]);
+        assert_eq!(d.rgb[2733], [1.0; 3]);
+        // the block across the middle (x 4098, 4099, 4100) is one third bright
+        assert!(
+            (d.rgb[1366][0] - 1.0 / 3.0).abs() < 1e-6,
+            "{:?}",
+            d.rgb[1366]
+        );
+        assert!(d.width.max(d.height) <= MAX_DECODED_SIDE);
     }
 }
