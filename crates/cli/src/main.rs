@@ -293,14 +293,67 @@ struct ReadArgs {
     /// Appearance theme to use; default: the first theme in the file.
     #[arg(long)]
     theme: Option<String>,
+    /// Raise or lower a memory cap (repeatable): text-mib (longest CityGML
+    /// text or CityJSONSeq line, 128), document-mib (largest CityJSON
+    /// document, 2048), texels (light-map texels per run, 268435456). The
+    /// README lists what each bounds.
+    #[arg(long = "limit", value_name = "NAME=N", value_parser = parse_limit)]
+    limits: Vec<(Limit, u64)>,
+}
+
+/// The caps `--limit` can set.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Limit {
+    TextMib,
+    DocumentMib,
+    Texels,
+}
+
+fn parse_limit(s: &str) -> Result<(Limit, u64), String> {
+    let usage = "expected NAME=N with NAME text-mib, document-mib or texels";
+    let (name, value) = s.split_once('=').ok_or(usage)?;
+    let limit = match name {
+        "text-mib" => Limit::TextMib,
+        "document-mib" => Limit::DocumentMib,
+        "texels" => Limit::Texels,
+        _ => return Err(format!("unknown limit '{name}'; {usage}")),
+    };
+    let n = value
+        .parse::<u64>()
+        .ok()
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("'{value}' is not a positive whole number"))?;
+    Ok((limit, n))
 }
 
 impl ReadArgs {
     fn options(&self) -> ReadOptions {
+        let mut limits = skylit::ReadLimits::default();
+        for &(limit, n) in &self.limits {
+            let bytes = n.saturating_mul(skylit::MIB);
+            match limit {
+                Limit::TextMib => {
+                    limits.max_text_bytes = bytes;
+                    limits.max_line_bytes = bytes;
+                }
+                Limit::DocumentMib => limits.max_document_bytes = bytes,
+                Limit::Texels => {}
+            }
+        }
         ReadOptions {
             lod: self.lod.map_or(LodChoice::Highest, LodChoice::Exact),
             theme: self.theme.clone(),
+            limits,
         }
+    }
+
+    /// The atlas options' cap on texels: `--limit texels=N` or the default.
+    fn max_texels(&self) -> u64 {
+        self.limits
+            .iter()
+            .rev()
+            .find(|(l, _)| *l == Limit::Texels)
+            .map_or(AtlasOptions::default().max_texels, |&(_, n)| n)
     }
 }
 
@@ -313,10 +366,55 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("skylit: {e:#}");
+            if is_broken_pipe(&e) {
+                return ExitCode::SUCCESS;
+            }
+            say(&format!("skylit: {}\n", error_text(&e)));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes, each cause only where the text so far does not
+/// already say it (library errors often print their source themselves).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
+}
+
+/// Whether the run failed because standard output was closed (`| head`).
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// Writes `text` to standard output. A reader that has gone (`skylit info …
+/// | head`) ends the run quietly with exit code 0, as ripgrep does.
+fn print_out(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        r => r.context("writing to standard output"),
+    }
+}
+
+/// Writes `text` to standard error with control characters escaped (names
+/// read from input may hold ESC or BEL); a closed standard error is ignored.
+pub(crate) fn say(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr()
+        .lock()
+        .write_all(skylit::escape_for_terminal(text).as_bytes());
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
@@ -348,6 +446,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     texel_budget,
                     page_size,
                     samples_per_texel,
+                    max_texels: read.max_texels(),
                     ..AtlasOptions::default()
                 },
                 ao: sky.settings(),
@@ -369,7 +468,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;
-            eprint!("{}", skylit::bake::render_summary(&summary));
+            say(&skylit::bake::render_summary(&summary));
             Ok(ExitCode::SUCCESS)
         }
         Command::Probe {
@@ -388,25 +487,38 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 ao: sky.settings(),
                 visibility: visibility.choice(),
             };
+            // the output checked before the work: a CSV, and none of the inputs
+            let outputs = match &output {
+                Some(path) => {
+                    let mut outputs = skylit_export::OutputSet::new();
+                    outputs.protect(options.models.iter().chain([&options.points]))?;
+                    outputs.check(path)?;
+                    skylit_export::check_extension(path, &["csv"], "CSV")?;
+                    Some((outputs, path))
+                }
+                None => None,
+            };
             let progress = bar::Bar::new(quiet);
             let result = skylit::probe::probe(&options, &progress)?;
-            match output {
-                Some(path) => skylit_export::write_atomic(&path, result.csv.as_bytes())
-                    .with_context(|| format!("writing {}", path.display()))?,
-                None => print!("{}", result.csv),
+            match outputs {
+                Some((mut outputs, path)) => {
+                    outputs.write(path, result.csv.as_bytes())?;
+                    outputs.commit()?;
+                }
+                None => print_out(&result.csv)?,
             }
             if !quiet {
                 for w in &result.warnings {
-                    eprintln!("skylit: {w}");
+                    say(&format!("skylit: {w}\n"));
                 }
-                eprintln!(
-                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})",
+                say(&format!(
+                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})\n",
                     result.estimates.len(),
                     result.triangles,
                     result.rays,
                     result.seconds,
                     result.visibility
-                );
+                ));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -436,6 +548,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 read: read.options(),
                 atlas: AtlasOptions {
                     texel_size_m: texel_size,
+                    max_texels: read.max_texels(),
                     ..AtlasOptions::default()
                 },
                 ao: sky.settings(),
@@ -464,7 +577,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let progress = bar::Bar::new(quiet);
             let summary = skylit::render::render(&options, &progress)?;
             if !quiet {
-                eprint!("{}", skylit::render::render_summary(&summary));
+                say(&skylit::render::render_summary(&summary));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -478,7 +591,7 @@ fn info(files: &[PathBuf], json: bool, options: &ReadOptions) -> Result<ExitCode
         match skylit::info::info_file(file, options) {
             Ok(r) => reports.push(r),
             Err(e) => {
-                eprintln!("skylit: {e}");
+                say(&format!("skylit: {e}\n"));
                 failed = true;
             }
         }
@@ -489,20 +602,19 @@ fn info(files: &[PathBuf], json: bool, options: &ReadOptions) -> Result<ExitCode
         } else {
             serde_json::json!({ "files": reports, "total": skylit::info::total(&reports) })
         };
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).context("writing JSON")?
-        );
+        let mut text = serde_json::to_string_pretty(&doc).context("writing JSON")?;
+        text.push('\n');
+        print_out(&text)?;
     } else {
+        // human-readable text: names from the file with control characters escaped
+        let mut text = String::new();
         for r in &reports {
-            print!("{}", skylit::info::render_text(r));
+            text.push_str(&skylit::info::render_text(r));
         }
         if reports.len() > 1 {
-            print!(
-                "{}",
-                skylit::info::render_text(&skylit::info::total(&reports))
-            );
+            text.push_str(&skylit::info::render_text(&skylit::info::total(&reports)));
         }
+        print_out(&skylit::escape_for_terminal(&text))?;
     }
     Ok(if failed {
         ExitCode::FAILURE

@@ -73,8 +73,14 @@ pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
     // the server
     let site = Site::new(glb);
     let server = Server::bind(&args.host, args.port, site, ServerOptions::default())?;
+    // from here Ctrl-C only stops the server (set before the URL line, which
+    // scripts wait for and may answer with a signal at once)
+    interrupt.serving.store(true, Ordering::SeqCst);
     let url = server.url();
-    println!("skylit view: {name} at {url}");
+    println!(
+        "skylit view: {} at {url}",
+        skylit::escape_for_terminal(&name)
+    );
     if !server.is_loopback() {
         println!(
             "skylit view: listening on {} — reachable from other machines",
@@ -92,7 +98,6 @@ pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
     }
 
     // serve until Ctrl-C (or SIGTERM)
-    interrupt.serving.store(true, Ordering::SeqCst);
     server.serve(&interrupt.stop)?;
     println!("skylit view: stopped");
     Ok(ExitCode::SUCCESS)
@@ -133,9 +138,13 @@ fn is_glb(path: &Path) -> bool {
 /// Bakes the inputs as `skylit bake` would, into a private temporary
 /// folder that is removed again, and returns the GLB's bytes.
 fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
-    let dir = TempDir::new()?;
+    // a folder of our own (created exclusively, mode 0700), removed on drop
+    let dir = tempfile::Builder::new()
+        .prefix("skylit-view-")
+        .tempdir()
+        .context("creating a temporary folder")?;
     if let Ok(mut t) = interrupt.temp.lock() {
-        *t = Some(dir.path.clone());
+        *t = Some(dir.path().to_path_buf());
     }
     let stem = args
         .files
@@ -145,13 +154,14 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
         .and_then(|n| n.split('.').next())
         .filter(|s| !s.is_empty())
         .unwrap_or("model");
-    let output = dir.path.join(format!("{stem}.glb"));
+    let output = dir.path().join(format!("{stem}.glb"));
     let options = BakeOptions {
         inputs: args.files.clone(),
         output: Some(output.clone()),
         read: args.read.options(),
         atlas: AtlasOptions {
             texel_size_m: args.texel_size,
+            max_texels: args.read.max_texels(),
             ..AtlasOptions::default()
         },
         ao: args.sky.settings(),
@@ -171,7 +181,7 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
             .lines()
             .filter(|l| !l.trim_start().starts_with("wrote"))
         {
-            eprintln!("{line}");
+            crate::say(&format!("{line}\n"));
         }
     }
     let bytes = std::fs::read(&output)
@@ -180,37 +190,4 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
         *t = None;
     }
     Ok(bytes)
-}
-
-/// A folder of our own under the system's temporary folder, removed on drop.
-struct TempDir {
-    path: PathBuf,
-}
-
-impl TempDir {
-    fn new() -> Result<TempDir> {
-        let base = std::env::temp_dir();
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.subsec_nanos());
-        for attempt in 0..100u32 {
-            let path = base.join(format!(
-                "skylit-view-{}-{nanos:x}-{attempt}",
-                std::process::id()
-            ));
-            // create_dir (not _all) fails if the name is taken: the folder is ours alone
-            match std::fs::create_dir(&path) {
-                Ok(()) => return Ok(TempDir { path }),
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
-            }
-        }
-        anyhow::bail!("no free temporary folder name under {}", base.display())
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.path);
-    }
 }

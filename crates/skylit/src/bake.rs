@@ -144,6 +144,16 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         ..BakeSummary::default()
     };
 
+    // check the settings and the outputs before the long work, so they fail fast
+    options.ao.check()?;
+    let output = output_path(options)?;
+    let mut outputs = output_set(&options.inputs, &output)?;
+    let stem = output
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("skylit")
+        .to_string();
+
     // read the inputs into one scene (fails when nothing gets light)
     let mut loaded = crate::pipeline::load(&options.inputs, &options.read, progress)?;
     let scene = &loaded.scene;
@@ -151,14 +161,6 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     summary.triangles = scene.triangles.len();
     summary.baked_triangles = loaded.baked_triangles;
 
-    // choose outputs before the long work, so a bad path fails fast
-    let output = output_path(options)?;
-    let out_dir = output.parent().map(Path::to_path_buf).unwrap_or_default();
-    let stem = output
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("skylit")
-        .to_string();
     let open_sky = match options.occlusion {
         Occlusion::Absolute => None,
         Occlusion::Relative => Some(OpenSky::new(options.ao.sky)?),
@@ -234,14 +236,8 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     // assemble and write
     let t = Instant::now();
     progress.stage("writing", 0);
-    let written = skylit_export::write_glb(
-        &out_dir,
-        output
-            .file_name()
-            .and_then(|s| s.to_str())
-            .unwrap_or("skylit.glb"),
-        &model,
-    )?;
+    skylit_export::add_glb(&mut outputs, &output, &model)?;
+    let written = outputs.commit()?;
     summary
         .outputs
         .extend(written.files.iter().map(|p| p.display().to_string()));
@@ -252,6 +248,31 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         .seconds
         .insert("total".into(), total.elapsed().as_secs_f64());
     Ok(summary)
+}
+
+/// The output set of a bake or render: `output` checked (a UTF-8 file name
+/// with the extension of what is written, not a folder, not an input) and
+/// the inputs protected.
+pub(crate) fn checked_outputs(
+    inputs: &[PathBuf],
+    output: &Path,
+    extensions: &'static [&'static str],
+    writes: &'static str,
+) -> Result<skylit_export::OutputSet, Error> {
+    let mut outputs = skylit_export::OutputSet::new();
+    outputs.protect(inputs)?;
+    outputs.check(output)?;
+    if output.file_name().and_then(|n| n.to_str()).is_none() {
+        return Err(Error::OutputName {
+            path: output.to_path_buf(),
+        });
+    }
+    skylit_export::check_extension(output, extensions, writes)?;
+    Ok(outputs)
+}
+
+fn output_set(inputs: &[PathBuf], output: &Path) -> Result<skylit_export::OutputSet, Error> {
+    checked_outputs(inputs, output, &["glb"], "a binary glTF (GLB)")
 }
 
 /// The output GLB: `-o`, or the first input with its extensions replaced.

@@ -23,7 +23,7 @@ pub mod progress;
 pub mod render;
 pub mod visibility;
 
-pub use skylit_read::{Lod, LodChoice, ReadOptions};
+pub use skylit_read::{Lod, LodChoice, ReadLimits, ReadOptions, MIB};
 
 /// Why a command failed as a whole.
 #[derive(Debug, thiserror::Error)]
@@ -60,6 +60,12 @@ pub enum Error {
         /// The cause.
         source: std::io::Error,
     },
+    /// An output file name that is not UTF-8 (glTF names its files in UTF-8).
+    #[error("{}: output names must be UTF-8", path.display())]
+    OutputName {
+        /// The output asked for.
+        path: std::path::PathBuf,
+    },
     /// No input file was given.
     #[error("no input files")]
     NoInputs,
@@ -85,6 +91,27 @@ pub enum Error {
     },
 }
 
+/// `text` made safe to print on a terminal: every control character but
+/// line feed and tab (C0, DEL, C1; ESC and BEL among them) becomes a
+/// `\u{..}` escape, so names read from a file (object ids, texture paths)
+/// can neither move the cursor, clear the screen nor set the window title.
+/// Every text the binary prints from input goes through it.
+pub fn escape_for_terminal(text: &str) -> std::borrow::Cow<'_, str> {
+    let unsafe_char = |c: char| c.is_control() && c != '\n' && c != '\t';
+    if !text.chars().any(unsafe_char) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if unsafe_char(c) {
+            out.push_str(&format!("\\u{{{:x}}}", u32::from(c)));
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
 /// One line per diagnostic kind: `level kind ×count: first example`.
 pub fn diagnostic_lines(diagnostics: &skylit_read::Diagnostics) -> Vec<String> {
     diagnostics
@@ -99,4 +126,22 @@ pub fn diagnostic_lines(diagnostics: &skylit_read::Diagnostics) -> Vec<String> {
             format!("{level} {kind} ×{}: {first}", s.count)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn issue_14_7_control_characters_are_escaped_for_the_terminal() {
+        assert_eq!(escape_for_terminal("B-17\tok\n"), "B-17\tok\n");
+        assert_eq!(
+            escape_for_terminal("a\u{1b}]0;title\u{7}b\u{1b}[2J\u{9b}c\r\u{7f}"),
+            "a\\u{1b}]0;title\\u{7}b\\u{1b}[2J\\u{9b}c\\u{d}\\u{7f}"
+        );
+        assert!(matches!(
+            escape_for_terminal("plain"),
+            std::borrow::Cow::Borrowed(_)
+        ));
+    }
 }

@@ -74,7 +74,7 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
                 header_line,
                 format!(
                     "header is '{}'; expected x,y,z or x,y,z,nx,ny,nz, optionally with id first",
-                    header.join(",")
+                    shortened(&header.join(","))
                 ),
             ))
         }
@@ -100,7 +100,11 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
                 .ok_or_else(|| {
                     err(
                         line,
-                        format!("{} = '{field}' is not a finite number", header[offset + i]),
+                        format!(
+                            "{} = '{}' is not a finite number",
+                            header[offset + i],
+                            shortened(field)
+                        ),
                     )
                 })?;
         }
@@ -122,15 +126,81 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
     Ok(PointsFile { header, points })
 }
 
+/// Longest line of a points file, bytes (an id and six numbers need far
+/// fewer): reading stops at the first longer one, so a file without line
+/// ends (`/dev/zero`) costs no memory.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// Largest points file, bytes (about 10 M points).
+pub const MAX_FILE_BYTES: u64 = 1024 * 1024 * 1024;
+
+/// A field as shown in a message: at most 40 characters.
+fn shortened(field: &str) -> String {
+    match field.char_indices().nth(40) {
+        Some((at, _)) => format!("{}… ({} bytes)", &field[..at], field.len()),
+        None => field.to_string(),
+    }
+}
+
 /// Reads and parses a points file.
 pub fn read_points(path: &Path) -> Result<PointsFile, PointsError> {
+    use std::io::Read;
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| PointsError {
+    let fail = |line: u32, message: String| PointsError {
         file: file.clone(),
-        line: 0,
-        message: e.to_string(),
+        line,
+        message,
+    };
+    let io = |e: std::io::Error| fail(0, e.to_string());
+    let mut input = std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_FILE_BYTES + 1);
+    let (mut bytes, mut chunk) = (Vec::new(), vec![0u8; 64 * 1024]);
+    let (mut lines, mut line_start) = (1u32, 0usize);
+    loop {
+        let n = input.read(&mut chunk).map_err(io)?;
+        if n == 0 {
+            break;
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        // the line being read must stay short
+        let new = bytes.len() - n;
+        for at in line_feeds(&bytes[new..]) {
+            lines += 1;
+            line_start = new + at + 1;
+        }
+        if bytes.len() - line_start > MAX_LINE_BYTES {
+            return Err(fail(
+                lines,
+                format!(
+                    "line longer than {MAX_LINE_BYTES} bytes; a points line is x,y,z[,nx,ny,nz]"
+                ),
+            ));
+        }
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(fail(
+                lines,
+                format!("file larger than {} MiB; split it", MAX_FILE_BYTES >> 20),
+            ));
+        }
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count() as u32;
+        fail(line, "not UTF-8 text".into())
     })?;
     parse_points(&file, &text)
+}
+
+/// Positions of the line feeds in `bytes`.
+fn line_feeds(bytes: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    bytes
+        .iter()
+        .enumerate()
+        .filter(|(_, &b)| b == b'\n')
+        .map(|(i, _)| i)
 }
 
 #[cfg(test)]
@@ -162,5 +232,28 @@ mod tests {
         assert!(parse_points("p.csv", "a,b\n").is_err());
         assert!(parse_points("p.csv", "x,y,z,nx,ny,nz\n1,2,3,0,0,0\n").is_err());
         assert!(parse_points("p.csv", "x,y,z\n1,NaN,3\n").is_err());
+    }
+
+    #[test]
+    fn issue_14_9_a_huge_field_is_cut_in_the_message() {
+        let text = format!("x,y,z\n1,{},3\n", "9".repeat(1 << 20) + "x");
+        let e = parse_points("p.csv", &text).unwrap_err().to_string();
+        assert!(e.len() < 200, "{} bytes", e.len());
+        assert!(e.contains("(1048577 bytes)"), "{e}");
+    }
+
+    #[test]
+    fn issue_14_3_a_file_without_line_ends_stops_at_the_line_cap() {
+        let e = read_points(Path::new("/dev/zero")).unwrap_err();
+        assert!(e.message.contains("line longer than"), "{e}");
+        let dir = std::env::temp_dir().join(format!("skylit-issue-14-3-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.csv");
+        std::fs::write(&path, format!("x,y,z\n1,2,3\n{}\n", "1".repeat(100_000))).unwrap();
+        let e = read_points(&path).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        std::fs::write(&path, b"x,y,z\n1,2,3\n1,\xff,3\n").unwrap();
+        assert_eq!(read_points(&path).unwrap_err().line, 3);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -55,6 +55,7 @@ pub struct ProbeResult {
 /// Runs a probe.
 pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeResult, Error> {
     let start = Instant::now();
+    options.ao.check()?;
     let points = crate::points::read_points(&options.points)?;
 
     // the scene and its occluders
@@ -69,16 +70,30 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
         crate::visibility::settings_for(backend, options.ao),
     )?;
 
-    // points and normals into the local frame
-    let local: Vec<(Vec3, Vec3)> = points
-        .points
-        .iter()
-        .map(|p| {
-            let p_local = scene.frame.to_local(DVec3::from_array(p.p_source));
-            let n_local = scene.frame.normal_to_local(DVec3::from_array(p.n_enu));
-            (p_local, n_local)
-        })
-        .collect();
+    // points and normals into the local frame; refuse what has no finite place there
+    let mut local: Vec<(Vec3, Vec3)> = Vec::with_capacity(points.points.len());
+    for p in &points.points {
+        let p_local = scene.frame.to_local(DVec3::from_array(p.p_source));
+        // scaled first: a normal of 1e300 is a direction like any other
+        let n = DVec3::from_array(p.n_enu);
+        let n_local = scene.frame.normal_to_local(n / n.abs().max_element());
+        let refuse = |message: String| crate::points::PointsError {
+            file: options.points.display().to_string(),
+            line: p.line,
+            message,
+        };
+        if !p_local.is_finite() {
+            return Err(refuse(format!(
+                "point {:?} lies too far from the model to be placed in its local frame",
+                p.p_source
+            ))
+            .into());
+        }
+        if !(n_local.is_finite() && n_local.length() > 0.5) {
+            return Err(refuse(format!("normal {:?} has no direction", p.n_enu)).into());
+        }
+        local.push((p_local, n_local));
+    }
 
     // trace
     progress.stage("probing", 0);

@@ -407,6 +407,9 @@ pub fn render(
     progress: &dyn Progress,
 ) -> Result<RenderSummary, RenderError> {
     let total = Instant::now();
+    options.ao.check().map_err(crate::Error::from)?;
+    let mut outputs =
+        crate::bake::checked_outputs(&options.inputs, &options.output, &["png"], "a PNG image")?;
     let prepared = prepare(
         &options.inputs,
         &options.read,
@@ -429,7 +432,10 @@ pub fn render(
     // encode and write
     let t = Instant::now();
     let bytes = encode_png(&image)?;
-    skylit_export::write_atomic(&options.output, &bytes).map_err(crate::Error::from)?;
+    outputs
+        .write(&options.output, &bytes)
+        .and_then(|()| outputs.commit())
+        .map_err(crate::Error::from)?;
     let mut seconds = prepared.seconds.clone();
     seconds.insert("render".into(), stats.seconds);
     seconds.insert("write".into(), t.elapsed().as_secs_f64());

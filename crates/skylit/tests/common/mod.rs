@@ -36,12 +36,22 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
     }
 }
 
-/// A fresh temporary folder for one test.
+/// A fresh temporary folder for one test: every call gets its own (process
+/// id and a counter in the name), so tests running at the same time never
+/// share one, even when they pass the same `name`.
 pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("skylit-test-{}-{name}", std::process::id()));
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir =
+        std::env::temp_dir().join(format!("skylit-test-{}-{call}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+#[test]
+fn issue_14_10_two_calls_with_one_name_get_two_folders() {
+    assert_ne!(temp_dir("same"), temp_dir("same"));
 }
 
 /// Coarse and quick light maps.

@@ -1,0 +1,248 @@
+//! The binary against hostile input and hostile surroundings (issue 14 and
+//! the robustness points of issue 16): outputs that are inputs, planted
+//! links, folders as outputs, closed pipes, control characters in names.
+//! Each test is named after the finding it protects.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn district() -> PathBuf {
+    repo().join("examples/district.gml")
+}
+
+/// A scratch folder of this test's own, emptied first.
+fn scratch(test: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("hostile")
+        .join(test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch folder");
+    dir
+}
+
+fn skylit() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_skylit"))
+}
+
+fn run(cmd: &mut Command) -> Output {
+    cmd.stdin(Stdio::null()).output().expect("run skylit")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A one-building CityJSON whose object id is `id` (JSON-escaped here),
+/// with one broken ring so that a diagnostic names the object.
+fn cityjson_with_id(id_json: &str) -> String {
+    format!(
+        r#"{{"type":"CityJSON","version":"2.0","transform":{{"scale":[1,1,1],"translate":[0,0,0]}},
+"metadata":{{"referenceSystem":"https://www.opengis.net/def/crs/EPSG/0/25833"}},
+"CityObjects":{{"{id_json}":{{"type":"Building","geometry":[{{"type":"MultiSurface","lod":"2",
+"boundaries":[[[0,1,2,3]],[[4,5,6,7]],[[0,1]]],"semantics":{{"surfaces":[{{"type":"RoofSurface"}},{{"type":"WallSurface"}}],"values":[0,1,1]}}}}]}}}},
+"vertices":[[0,0,10],[10,0,10],[10,10,10],[0,10,10],[0,0,0],[10,0,0],[10,0,10],[0,0,10]]}}"#
+    )
+}
+
+mod outputs {
+    use super::*;
+
+    #[test]
+    fn issue_14_5_bake_refuses_to_write_over_its_input() {
+        let dir = scratch("bake_over_input");
+        let model = dir.join("d.gml");
+        std::fs::copy(district(), &model).unwrap();
+        let before = std::fs::read(&model).unwrap();
+        std::fs::hard_link(&model, dir.join("hard.glb")).unwrap();
+        for output in [model.clone(), dir.join("hard.glb")] {
+            let out = run(skylit()
+                .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+                .arg(&output)
+                .arg(&model));
+            assert!(!out.status.success(), "{output:?}");
+            assert!(stderr(&out).contains("is an input"), "{}", stderr(&out));
+        }
+        assert_eq!(std::fs::read(&model).unwrap(), before);
+    }
+
+    #[test]
+    fn issue_14_5_probe_refuses_to_write_over_its_inputs() {
+        let dir = scratch("probe_over_input");
+        let points = dir.join("p.csv");
+        std::fs::write(&points, "x,y,z\n391000,5820000,40\n").unwrap();
+        for output in [points.clone(), district()] {
+            let out = run(skylit()
+                .arg("probe")
+                .arg(district())
+                .arg("--points")
+                .arg(&points)
+                .arg("-q")
+                .arg("-o")
+                .arg(&output));
+            assert!(!out.status.success());
+            let err = stderr(&out);
+            assert!(err.contains("is an input") || err.contains(".csv"), "{err}");
+        }
+        assert_eq!(
+            std::fs::read_to_string(&points).unwrap(),
+            "x,y,z\n391000,5820000,40\n"
+        );
+    }
+
+    #[test]
+    fn issue_14_5_an_extension_that_does_not_match_what_is_written_is_refused() {
+        let dir = scratch("extensions");
+        for name in ["d.gltf", "d.b3dm", "d.gml"] {
+            let out = run(skylit()
+                .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+                .arg(dir.join(name))
+                .arg(district()));
+            assert!(!out.status.success(), "{name}");
+            assert!(stderr(&out).contains("name it .glb"), "{}", stderr(&out));
+        }
+        let out = run(skylit()
+            .args(["render", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+            .arg(dir.join("x.jpg"))
+            .arg(district()));
+        assert!(stderr(&out).contains("name it .png"), "{}", stderr(&out));
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "nothing written"
+        );
+    }
+
+    #[test]
+    fn issue_14_8_a_folder_as_output_writes_nothing() {
+        let dir = scratch("folder_output");
+        std::fs::create_dir(dir.join("existing_dir.glb")).unwrap();
+        std::fs::create_dir(dir.join("sub")).unwrap();
+        for output in ["existing_dir.glb", "sub/"] {
+            let out = run(skylit()
+                .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+                .arg(format!("{}/{output}", dir.display()))
+                .arg(district()));
+            assert!(!out.status.success(), "{output}");
+            assert!(stderr(&out).contains("is a folder"), "{}", stderr(&out));
+        }
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            ["existing_dir.glb", "sub"],
+            "no PNG beside, none in the parent"
+        );
+    }
+
+    #[test]
+    fn issue_14_1_a_link_planted_at_the_temporary_name_is_not_followed() {
+        let dir = scratch("planted_link");
+        let victim = dir.join("v.txt");
+        std::fs::write(&victim, "VICTIM\n").unwrap();
+        std::fs::create_dir(dir.join("p")).unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("p/x.glb.tmp")).unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("p/x_lightmap_0.png.tmp")).unwrap();
+        let out = run(skylit()
+            .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+            .arg(dir.join("p/x.glb"))
+            .arg(district()));
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "VICTIM\n");
+        let glb = std::fs::symlink_metadata(dir.join("p/x.glb")).unwrap();
+        assert!(glb.file_type().is_file());
+    }
+
+    #[test]
+    fn issue_14_9_a_non_utf8_output_name_is_refused_not_renamed() {
+        use std::os::unix::ffi::OsStrExt;
+        let dir = scratch("non_utf8");
+        let name = std::ffi::OsStr::from_bytes(b"caf\xe9.glb");
+        let out = run(skylit()
+            .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+            .arg(dir.join(name))
+            .arg(district()));
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("UTF-8"), "{}", stderr(&out));
+        assert!(!dir.join("skylit.glb").exists());
+    }
+}
+
+mod terminal {
+    use super::*;
+
+    #[test]
+    fn issue_16_6_a_closed_pipe_ends_info_and_probe_quietly_with_0() {
+        let dir = scratch("broken_pipe");
+        let points = dir.join("p.csv");
+        let mut csv = String::from("x,y,z\n");
+        for i in 0..5000 {
+            csv.push_str(&format!("{},{},30\n", 390950 + i % 100, 5819950 + i / 100));
+        }
+        std::fs::write(&points, csv).unwrap();
+        let mut info = skylit();
+        info.arg("info").arg(district());
+        let mut probe = skylit();
+        probe
+            .arg("probe")
+            .arg(district())
+            .arg("--points")
+            .arg(&points)
+            .args(["--rays", "8", "-q"]);
+        for cmd in [&mut info, &mut probe] {
+            let mut child = cmd
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            drop(child.stdout.take()); // the reader goes away at once, as `| head -0` would
+            let out = child.wait_with_output().unwrap();
+            let err = stderr(&out);
+            assert!(out.status.success(), "{:?}: {err}", out.status);
+            assert!(
+                !err.contains("panicked") && !err.contains("Broken pipe"),
+                "{err}"
+            );
+        }
+    }
+
+    #[test]
+    fn issue_14_7_control_characters_in_object_ids_are_escaped() {
+        let dir = scratch("escapes");
+        let model = dir.join("evil.city.json");
+        std::fs::write(
+            &model,
+            cityjson_with_id("B\\u001b]0;pwned\\u0007\\u001b[2J"),
+        )
+        .unwrap();
+        let info = run(skylit().arg("info").arg(&model));
+        let glb = dir.join("evil.glb");
+        let bake = run(skylit()
+            .args(["bake", "--texel-size", "1", "--rays", "8", "-q", "-o"])
+            .arg(&glb)
+            .arg(&model));
+        for out in [&info, &bake] {
+            let all = [&out.stdout[..], &out.stderr[..]].concat();
+            assert!(
+                !all.contains(&0x1b) && !all.contains(&0x07),
+                "{}",
+                String::from_utf8_lossy(&all)
+            );
+        }
+        for out in [&info, &bake] {
+            let all = [&out.stdout[..], &out.stderr[..]].concat();
+            let all = String::from_utf8_lossy(&all);
+            assert!(
+                all.contains("B\\u{1b}]0;pwned\\u{7}\\u{1b}[2J"),
+                "the id, escaped: {all}"
+            );
+        }
+    }
+}
