@@ -299,6 +299,10 @@ struct ReadArgs {
     /// README lists what each bounds.
     #[arg(long = "limit", value_name = "NAME=N", value_parser = parse_limit)]
     limits: Vec<(Limit, u64)>,
+    /// Exit with code 2 when the inputs have error-level diagnostics
+    /// (truncated files, unusable geometry), after writing the outputs.
+    #[arg(long)]
+    strict: bool,
 }
 
 /// The caps `--limit` can set.
@@ -419,7 +423,7 @@ pub(crate) fn say(text: &str) {
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Info { files, json, read } => info(&files, json, &read.options()),
+        Command::Info { files, json, read } => info(&files, json, &read.options(), read.strict),
         Command::Bake {
             files,
             output,
@@ -469,7 +473,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;
             say(&skylit::bake::render_summary(&summary));
-            Ok(ExitCode::SUCCESS)
+            Ok(strict_exit(read.strict, &summary.warnings))
         }
         Command::Probe {
             models,
@@ -520,7 +524,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     result.visibility
                 ));
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(strict_exit(read.strict, &result.warnings))
         }
         Command::View(args) => view::run(args),
         Command::Render {
@@ -579,12 +583,23 @@ fn run(cli: Cli) -> Result<ExitCode> {
             if !quiet {
                 say(&skylit::render::render_summary(&summary));
             }
-            Ok(ExitCode::SUCCESS)
+            Ok(strict_exit(read.strict, &summary.warnings))
         }
     }
 }
 
-fn info(files: &[PathBuf], json: bool, options: &ReadOptions) -> Result<ExitCode> {
+/// Exit code 2 under `--strict` when a warning line is an error-level
+/// diagnostic (`diagnostic_lines` starts those with "error").
+fn strict_exit(strict: bool, warnings: &[String]) -> ExitCode {
+    if strict && warnings.iter().any(|w| w.starts_with("error ")) {
+        say("skylit: --strict: the inputs have error-level diagnostics (listed above)\n");
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn info(files: &[PathBuf], json: bool, options: &ReadOptions, strict: bool) -> Result<ExitCode> {
     let mut reports = Vec::new();
     let mut failed = false;
     for file in files {
@@ -616,8 +631,16 @@ fn info(files: &[PathBuf], json: bool, options: &ReadOptions) -> Result<ExitCode
         }
         print_out(&skylit::escape_for_terminal(&text))?;
     }
+    let errors = reports.iter().any(|r| {
+        r.diagnostics
+            .iter()
+            .any(|d| d.level == skylit::Level::Error)
+    });
     Ok(if failed {
         ExitCode::FAILURE
+    } else if strict && errors {
+        say("skylit: --strict: the inputs have error-level diagnostics (listed above)\n");
+        ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
     })

@@ -245,4 +245,59 @@ mod terminal {
             );
         }
     }
+
+    #[test]
+    fn issue_14_13_progress_lines_where_stderr_is_not_a_terminal() {
+        let dir = scratch("progress_lines");
+        let bake = |quiet: bool| {
+            let mut cmd = skylit();
+            cmd.args(["bake", "--texel-size", "2", "--rays", "16", "-o"])
+                .arg(dir.join("x.glb"))
+                .arg(district());
+            if quiet {
+                cmd.arg("-q");
+            }
+            run(&mut cmd)
+        };
+        let loud = stderr(&bake(false));
+        assert!(loud.contains("skylit: writing\n"), "{loud}");
+        let quiet = stderr(&bake(true));
+        assert!(!quiet.contains("skylit: writing"), "{quiet}");
+    }
+
+    #[test]
+    fn issue_14_12_strict_makes_error_level_diagnostics_a_failure() {
+        let dir = scratch("strict");
+        let model = dir.join("broken.city.json");
+        std::fs::write(&model, cityjson_with_id("B1")).unwrap();
+        let plain = run(skylit().arg("info").arg(&model));
+        assert_eq!(plain.status.code(), Some(0), "{}", stderr(&plain));
+        let strict = run(skylit().args(["info", "--strict"]).arg(&model));
+        assert_eq!(strict.status.code(), Some(2), "{}", stderr(&strict));
+        assert!(stderr(&strict).contains("--strict"), "{}", stderr(&strict));
+        let bake = run(skylit()
+            .args([
+                "bake",
+                "--strict",
+                "--texel-size",
+                "1",
+                "--rays",
+                "8",
+                "-q",
+                "-o",
+            ])
+            .arg(dir.join("b.glb"))
+            .arg(&model));
+        assert_eq!(bake.status.code(), Some(2), "{}", stderr(&bake));
+        assert!(dir.join("b.glb").is_file(), "the outputs are still written");
+    }
+
+    #[test]
+    fn issue_14_11_an_error_says_its_cause_once() {
+        let out = run(skylit().args(["bake", "/nonexistent/skylit.gml", "-q"]));
+        assert!(!out.status.success());
+        let err = stderr(&out);
+        let cause = "No such file or directory";
+        assert_eq!(err.matches(cause).count(), 1, "{err}");
+    }
 }

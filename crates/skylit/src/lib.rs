@@ -23,7 +23,7 @@ pub mod progress;
 pub mod render;
 pub mod visibility;
 
-pub use skylit_read::{Lod, LodChoice, ReadLimits, ReadOptions, MIB};
+pub use skylit_read::{Level, Lod, LodChoice, ReadLimits, ReadOptions, MIB};
 
 /// Why a command failed as a whole.
 #[derive(Debug, thiserror::Error)]
