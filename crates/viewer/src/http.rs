@@ -95,6 +95,12 @@ pub fn read_head(stream: &mut impl Read) -> io::Result<Option<Result<Vec<u8>, Re
             head.truncate(from + end + 4);
             return Ok(Some(Ok(head)));
         }
+        // lines ended by LF alone: answer 400 at once rather than wait
+        if find(&head[from.saturating_sub(1)..], b"\n\n").is_some() {
+            return Ok(Some(Err(Refusal::BadRequest(
+                "request lines must end in CR LF",
+            ))));
+        }
         if head.len() > MAX_HEAD_BYTES {
             return Ok(Some(Err(Refusal::HeadTooLarge)));
         }

@@ -2,7 +2,10 @@
 //! set, one thread per connection up to a bound, one request per
 //! connection. Limits keep a slow or hostile client from holding it: the
 //! request head must arrive within [`ServerOptions::head_timeout`] and
-//! within [`crate::http::MAX_HEAD_BYTES`]; writes time out too.
+//! within [`crate::http::MAX_HEAD_BYTES`], and the whole response within
+//! [`ServerOptions::write_timeout`] (one deadline per connection that a
+//! slow reader cannot stretch); far more connections than a page needs are
+//! allowed, so idle or stalled ones cannot take every slot.
 
 use std::io::{self, Read};
 use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
@@ -30,15 +33,16 @@ pub struct ServerOptions {
     pub max_connections: usize,
     /// Time for the whole request head to arrive.
     pub head_timeout: Duration,
-    /// Time for any one write of the response to make progress.
+    /// Time for the whole response to be written, however slowly the
+    /// client reads.
     pub write_timeout: Duration,
 }
 
 impl Default for ServerOptions {
     fn default() -> ServerOptions {
         ServerOptions {
-            max_connections: 32,
-            head_timeout: Duration::from_secs(10),
+            max_connections: 256,
+            head_timeout: Duration::from_secs(5),
             write_timeout: Duration::from_secs(30),
         }
     }
@@ -238,7 +242,11 @@ fn handle(
         ),
         Ok(request) => (site.respond(&request), Site::sends_body(&request)),
     };
-    response.write_to(&mut stream, with_body)?;
+    let mut writer = WriteDeadline {
+        stream: &mut stream,
+        until: Instant::now() + options.write_timeout,
+    };
+    response.write_to(&mut writer, with_body)?;
     stream.shutdown(std::net::Shutdown::Write)
 }
 
@@ -257,6 +265,27 @@ impl Read for Deadline<'_> {
         }
         self.stream.set_read_timeout(Some(left))?;
         self.stream.read(buf)
+    }
+}
+
+/// A writer that fails with `TimedOut` once `until` has passed, however
+/// slowly the client reads.
+struct WriteDeadline<'a> {
+    stream: &'a mut TcpStream,
+    until: Instant,
+}
+
+impl io::Write for WriteDeadline<'_> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let left = self.until.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        self.stream.set_write_timeout(Some(left))?;
+        io::Write::write(self.stream, buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        io::Write::flush(self.stream)
     }
 }
 
@@ -384,5 +413,28 @@ mod tests {
         let t = Instant::now();
         drop(run); // sets the flag and joins the serving thread
         assert!(t.elapsed() < ServerOptions::default().head_timeout);
+    }
+
+    #[test]
+    fn issue_14_6_forty_idle_sockets_do_not_lock_the_viewer_out() {
+        let run = Running::start(ServerOptions::default());
+        let idle: Vec<TcpStream> = (0..40)
+            .map(|_| TcpStream::connect(run.addr).unwrap())
+            .collect();
+        std::thread::sleep(Duration::from_millis(200));
+        let get = run.exchange(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+        assert!(get.starts_with("HTTP/1.1 200 OK\r\n"), "{get}");
+        drop(idle);
+    }
+
+    #[test]
+    fn issue_14_6_a_request_with_lf_only_lines_gets_400_at_once() {
+        let run = Running::start(ServerOptions {
+            head_timeout: Duration::from_secs(60),
+            ..ServerOptions::default()
+        });
+        // waiting for CR LF would end at the 60 s head deadline, not in a 400
+        let answer = run.exchange(b"GET / HTTP/1.1\nHost: 127.0.0.1\n\n");
+        assert!(answer.starts_with("HTTP/1.1 400 "), "{answer}");
     }
 }
