@@ -785,4 +785,22 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn issue_14_4_a_huge_star_ends_within_its_step_budget() {
+        // 200 000 spikes: quadratic ear clipping took minutes; the budget
+        // (about 8 n log2 n steps) hands it to the fallback
+        let n = 200_000;
+        let ring: Vec<DVec3> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                let r = if k % 2 == 0 { 1000.0 } else { 500.0 };
+                DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+            })
+            .collect();
+        let t = triangulate(&ring, &[]).unwrap();
+        assert_eq!(t.triangles.len(), n - 2);
+        assert!(t.repairs.contains(&Repair::FallbackUsed), "{:?}", t.repairs);
+        assert!(crate::earcut::step_budget(1_000_000) < 200_000_000);
+    }
 }
