@@ -601,3 +601,91 @@ mod visibility {
         assert_eq!(gpu.rays, depth.rays);
     }
 }
+
+/// The fuzz targets' regression inputs (`fuzz/regressions/<target>/`),
+/// replayed on stable Rust through the same entry points: each must give an
+/// error or a well-formed result, never a panic.
+mod fuzz_replay {
+    use std::path::{Path, PathBuf};
+
+    fn inputs(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fuzz/regressions")
+            .join(target);
+        let mut out: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+            .map(|e| e.unwrap().path())
+            .map(|p| {
+                let bytes = std::fs::read(&p).unwrap();
+                (p, bytes)
+            })
+            .collect();
+        out.sort();
+        assert!(!out.is_empty(), "no inputs in {}", dir.display());
+        out
+    }
+
+    fn well_formed(model: &skylit_read::CollectedModel) {
+        for o in &model.objects {
+            for s in &o.surfaces {
+                for p in &s.polygons {
+                    assert!(p.exterior.points.len() >= 3);
+                    assert!(p.exterior.points.iter().all(|q| q.is_finite()));
+                }
+            }
+        }
+    }
+
+    fn read(name: &str, bytes: &[u8]) {
+        let mut model = skylit_read::CollectedModel::default();
+        let textures = Path::new("/nonexistent/skylit-fuzz");
+        let options = skylit_read::ReadOptions::default();
+        if skylit_read::read_bytes(name, bytes, textures, &options, &mut model).is_ok() {
+            well_formed(&model);
+        }
+    }
+
+    #[test]
+    fn citygml_regressions_read_without_panic() {
+        for (_, bytes) in inputs("citygml") {
+            read("fuzz.gml", &bytes);
+        }
+    }
+
+    #[test]
+    fn cityjson_regressions_read_without_panic() {
+        for (_, bytes) in inputs("cityjson") {
+            if let Some((&first, text)) = bytes.split_first() {
+                read(
+                    if first & 1 == 0 {
+                        "fuzz.json"
+                    } else {
+                        "fuzz.jsonl"
+                    },
+                    text,
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn glb_regressions_read_without_panic() {
+        for (_, bytes) in inputs("glb") {
+            let _ = skylit_render::read_glb_bytes(&bytes, "fuzz.glb");
+        }
+    }
+
+    #[test]
+    fn probe_csv_regressions_parse_without_panic() {
+        for (path, bytes) in inputs("probe_csv") {
+            if let Ok(text) = std::str::from_utf8(&bytes) {
+                if let Ok(file) = skylit::points::parse_points(&path.display().to_string(), text) {
+                    assert!(file
+                        .points
+                        .iter()
+                        .all(|p| p.p_source.iter().all(|c| c.is_finite())));
+                }
+            }
+        }
+    }
+}
