@@ -11,7 +11,7 @@
 //! touching holes) is handled by the same passes as in earcut: filter
 //! collinear points, cure local self-intersections, split the polygon along
 //! a valid diagonal. The work is bounded by a step budget of about
-//! 8 n log2 n (loop turns and points looked at; see [`step_budget`]); when it runs out
+//! 8 n log2 n (loop turns and points looked at; see `step_budget`); when it runs out
 //! or some ring could not be joined, [`earcut`] returns `None` and the caller
 //! falls back (see [`crate::fallback`]).
 
