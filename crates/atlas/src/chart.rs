@@ -269,7 +269,7 @@ fn collect_facets(scene: &Scene, warnings: &mut Vec<AtlasWarning>) -> Vec<Facet>
         let Some(surface) = scene.surfaces.get(poly.surface as usize) else {
             continue;
         };
-        if !surface.kind.is_baked() {
+        if !scene.surface_is_baked(surface) {
             continue;
         }
         if poly.triangles.end as usize > scene.triangles.len() {

@@ -21,7 +21,7 @@ pub(crate) fn estimate(scene: &Scene, options: &AtlasOptions) -> f32 {
                 .polygons
                 .get(t.polygon as usize)
                 .and_then(|p| scene.surfaces.get(p.surface as usize))
-                .is_some_and(|s| s.kind.is_baked())
+                .is_some_and(|s| scene.surface_is_baked(s))
         })
         .map(|t| ((t.p[1] - t.p[0]).cross(t.p[2] - t.p[0]).length() * 0.5) as f64)
         .filter(|a| a.is_finite())

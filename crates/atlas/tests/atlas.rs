@@ -46,6 +46,7 @@ mod scenes {
                 kind: kind.into(),
                 parent,
                 input: 0,
+                occluder_only: false,
             });
             self.scene.objects.len() as u32 - 1
         }

@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
 use skylit::probe::ProbeOptions;
+use skylit::tiles::TilesOptions;
 use skylit::visibility::VisibilityChoice;
 use skylit::{Lod, LodChoice, ReadOptions};
 use skylit_atlas::AtlasOptions;
@@ -46,44 +47,15 @@ enum Command {
         /// Output GLB; default: the first input's name with .glb.
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// Texel size in metres; default: chosen to fit the texel budget.
-        #[arg(long)]
-        texel_size: Option<f32>,
-        /// Texels the automatic texel size aims for.
-        #[arg(long, default_value_t = 16 * 1024 * 1024)]
-        texel_budget: u64,
-        /// Atlas page size in texels.
-        #[arg(long, default_value_t = 4096)]
-        page_size: u32,
-        /// Sample points per texel.
-        #[arg(long, default_value_t = 4)]
-        samples_per_texel: u32,
-        /// texels (light-map atlas) or vertices (vertex colours).
-        #[arg(long, value_enum, default_value_t = ModeArg::Texels)]
-        mode: ModeArg,
-        /// Per-vertex mode: subdivide triangles to this edge length (metres).
-        #[arg(long)]
-        max_edge: Option<f32>,
-        /// absolute (A as defined) or relative (A / open value of the normal).
-        #[arg(long, value_enum, default_value_t = OcclusionArg::Absolute)]
-        occlusion: OcclusionArg,
-        /// Write 16-bit PNG pages.
-        #[arg(long)]
-        png16: bool,
-        /// occlusion (light map as occlusionTexture) or baked (also multiplied
-        /// into the base colour of untextured surfaces, for every viewer).
-        #[arg(long, value_enum, default_value_t = LookArg::Occlusion)]
-        look: LookArg,
         #[command(flatten)]
-        sky: SkyArgs,
-        #[command(flatten)]
-        visibility: VisibilityArgs,
-        #[command(flatten)]
-        read: ReadArgs,
+        bake: BakeArgs,
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Bake a whole city tile by tile into 3D Tiles 1.1 (tileset.json and
+    /// one GLB per tile, placed on the globe), in memory bounded by the tile.
+    Tiles(TilesArgs),
     /// AO / sky view factor at points from a CSV file (`x,y,z[,nx,ny,nz]`, optional `id` first).
     Probe {
         /// Model files that form one scene.
@@ -160,6 +132,138 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+}
+
+/// The flags of a bake, shared by `bake` and `tiles`.
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// Texel size in metres; default: bake chooses it to fit the texel
+    /// budget, tiles take 0.5 m for the whole city.
+    #[arg(long)]
+    texel_size: Option<f32>,
+    /// Texels the automatic texel size aims for.
+    #[arg(long, default_value_t = 16 * 1024 * 1024)]
+    texel_budget: u64,
+    /// Atlas page size in texels.
+    #[arg(long, default_value_t = 4096)]
+    page_size: u32,
+    /// Sample points per texel.
+    #[arg(long, default_value_t = 4)]
+    samples_per_texel: u32,
+    /// texels (light-map atlas) or vertices (vertex colours).
+    #[arg(long, value_enum, default_value_t = ModeArg::Texels)]
+    mode: ModeArg,
+    /// Per-vertex mode: subdivide triangles to this edge length (metres).
+    #[arg(long)]
+    max_edge: Option<f32>,
+    /// absolute (A as defined) or relative (A / open value of the normal).
+    #[arg(long, value_enum, default_value_t = OcclusionArg::Absolute)]
+    occlusion: OcclusionArg,
+    /// Write 16-bit PNG pages.
+    #[arg(long)]
+    png16: bool,
+    /// occlusion (light map as occlusionTexture) or baked (also multiplied
+    /// into the base colour of untextured surfaces, for every viewer).
+    #[arg(long, value_enum, default_value_t = LookArg::Occlusion)]
+    look: LookArg,
+    #[command(flatten)]
+    sky: SkyArgs,
+    #[command(flatten)]
+    visibility: VisibilityArgs,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+impl BakeArgs {
+    fn options(self, inputs: Vec<PathBuf>, output: Option<PathBuf>) -> BakeOptions {
+        BakeOptions {
+            inputs,
+            output,
+            read: self.read.options(),
+            atlas: AtlasOptions {
+                texel_size_m: self.texel_size,
+                texel_budget: self.texel_budget,
+                page_size: self.page_size,
+                samples_per_texel: self.samples_per_texel,
+                max_texels: self.read.max_texels(),
+                ..AtlasOptions::default()
+            },
+            ao: self.sky.settings(),
+            mode: match self.mode {
+                ModeArg::Texels => Mode::Texels,
+                ModeArg::Vertices => Mode::Vertices,
+            },
+            max_edge_m: self.max_edge,
+            occlusion: match self.occlusion {
+                OcclusionArg::Absolute => Occlusion::Absolute,
+                OcclusionArg::Relative => Occlusion::Relative,
+            },
+            png16: self.png16,
+            look: match self.look {
+                LookArg::Occlusion => LookChoice::Occlusion,
+                LookArg::Baked => LookChoice::Baked,
+            },
+            visibility: self.visibility.choice(),
+        }
+    }
+}
+
+/// Flags of `skylit tiles`.
+#[derive(clap::Args)]
+struct TilesArgs {
+    /// Model files that form one city (a folder's tiles, buildings and
+    /// terrain, CityJSONSeq).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// The tileset folder (tileset.json, content/).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Leaf tile side in metres; default: split until a tile holds at most
+    /// about 16 k triangles and half a 4096² light-map page.
+    #[arg(long)]
+    tile_size: Option<f64>,
+    /// Occluders taken from around each tile, metres.
+    #[arg(long)]
+    halo: Option<f64>,
+    /// Tiles baked at the same time (each bake uses every core).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Peak memory to stay under, e.g. 4G or 800M; default: half the machine's.
+    #[arg(long, value_parser = parse_bytes)]
+    memory_budget: Option<u64>,
+    /// Geoid model (GTX grid, e.g. /usr/share/proj/egm96_15.gtx): orthometric
+    /// heights become ellipsoidal (h = H + N).
+    #[arg(long)]
+    geoid: Option<PathBuf>,
+    #[command(flatten)]
+    bake: BakeArgs,
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// `800M`, `4G`, `1.5G` or plain bytes (`--memory-budget`).
+fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => (&t[..i], t[i..].to_ascii_uppercase()),
+        None => (t, String::new()),
+    };
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a size such as 800M or 4G"))?;
+    let scale = match unit.trim_end_matches('B').trim_end_matches('I') {
+        "" => 1.0,
+        "K" => 1024.0,
+        "M" => 1024.0 * 1024.0,
+        "G" => 1024.0 * 1024.0 * 1024.0,
+        _ => return Err(format!("'{s}': unit must be K, M or G")),
+    };
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!("'{s}' must be more than 0"));
+    }
+    Ok((v * scale) as u64)
 }
 
 /// `x,y,z` as three numbers (`--eye`, `--target`).
@@ -427,53 +531,34 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bake {
             files,
             output,
-            texel_size,
-            texel_budget,
-            page_size,
-            samples_per_texel,
-            mode,
-            max_edge,
-            occlusion,
-            png16,
-            look,
-            sky,
-            visibility,
-            read,
+            bake,
             quiet,
         } => {
-            let options = BakeOptions {
-                inputs: files,
-                output,
-                read: read.options(),
-                atlas: AtlasOptions {
-                    texel_size_m: texel_size,
-                    texel_budget,
-                    page_size,
-                    samples_per_texel,
-                    max_texels: read.max_texels(),
-                    ..AtlasOptions::default()
-                },
-                ao: sky.settings(),
-                mode: match mode {
-                    ModeArg::Texels => Mode::Texels,
-                    ModeArg::Vertices => Mode::Vertices,
-                },
-                max_edge_m: max_edge,
-                occlusion: match occlusion {
-                    OcclusionArg::Absolute => Occlusion::Absolute,
-                    OcclusionArg::Relative => Occlusion::Relative,
-                },
-                png16,
-                look: match look {
-                    LookArg::Occlusion => LookChoice::Occlusion,
-                    LookArg::Baked => LookChoice::Baked,
-                },
-                visibility: visibility.choice(),
-            };
+            let strict = bake.read.strict;
+            let options = bake.options(files, output);
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;
             say(&skylit::bake::render_summary(&summary));
-            Ok(strict_exit(read.strict, &summary.warnings))
+            Ok(strict_exit(strict, &summary.warnings))
+        }
+        Command::Tiles(args) => {
+            let strict = args.bake.read.strict;
+            let options = TilesOptions {
+                bake: args.bake.options(args.files, None),
+                output_dir: args.output,
+                tile_size_m: args.tile_size,
+                halo_m: args.halo,
+                jobs: args.jobs,
+                memory_budget: args.memory_budget,
+                geoid: args.geoid,
+            };
+            let progress = bar::Bar::new(args.quiet);
+            let summary = skylit::tiles::tiles(&options, &progress)?;
+            say(&skylit::tiles::render_summary(&summary));
+            if !summary.failed.is_empty() {
+                return Ok(ExitCode::from(2));
+            }
+            Ok(strict_exit(strict, &summary.warnings))
         }
         Command::Probe {
             models,

@@ -81,6 +81,7 @@ fn main() -> Result<(), ExportError> {
             .map(|b| Feature {
                 id: format!("BLDG_{b:06}"),
                 kind: "Building".into(),
+                sky_view: None,
             })
             .collect(),
         generator: Generator::skylit_export(),

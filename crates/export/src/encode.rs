@@ -34,6 +34,8 @@ pub const MAX_FLOAT_FEATURE_ID: u32 = 1 << 24;
 pub const METADATA_SCHEMA_ID: &str = "skylit";
 /// Class of the city-object property table.
 pub const METADATA_CLASS: &str = "cityObject";
+/// The `sky_view` property's no-data value: an object with no baked surface.
+pub const SKY_VIEW_NO_DATA: f32 = -1.0;
 
 /// What skylit writes to `asset.extras`: `{"skylit": {...}}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -634,6 +636,7 @@ fn structural_metadata(
         description: Some(description.into()),
         type_: "STRING".into(),
         required: Some(true),
+        ..Default::default()
     };
     let mut class = gj::MetadataClass {
         name: Some("City object".into()),
@@ -647,6 +650,19 @@ fn structural_metadata(
     class
         .properties
         .insert("type".into(), string_property("Object type, e.g. Building"));
+    class.properties.insert(
+        "sky_view".into(),
+        gj::ClassProperty {
+            description: Some(
+                "Area-weighted mean sky light A of the object's baked surfaces (open ground 1, open wall 0.5 under the uniform sky); -1: none baked"
+                    .into(),
+            ),
+            type_: "SCALAR".into(),
+            component_type: Some("FLOAT32".into()),
+            no_data: Some(serde_json::json!(SKY_VIEW_NO_DATA)),
+            required: Some(false),
+        },
+    );
 
     let mut properties = BTreeMap::new();
     let gml_ids = string_column(model.features.iter().map(|f| f.id.as_str()))?;
@@ -663,6 +679,25 @@ fn structural_metadata(
             },
         );
     }
+    let sky_view: Vec<f32> = model
+        .features
+        .iter()
+        .map(|f| {
+            f.sky_view
+                .filter(|v| v.is_finite())
+                .unwrap_or(SKY_VIEW_NO_DATA)
+        })
+        .collect();
+    let bytes: Vec<u8> = sky_view.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let values = bin.push_view(&bytes, None, None)?;
+    properties.insert(
+        "sky_view".into(),
+        gj::PropertyTableProperty {
+            values,
+            string_offsets: None,
+            string_offset_type: None,
+        },
+    );
 
     let mut classes = BTreeMap::new();
     classes.insert(METADATA_CLASS.to_string(), class);

@@ -446,6 +446,12 @@ pub struct ClassProperty {
     /// Whether every feature has a value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub required: Option<bool>,
+    /// "FLOAT32", … for SCALAR properties.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub component_type: Option<String>,
+    /// The value that stands for "no value".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_data: Option<serde_json::Value>,
 }
 
 /// `EXT_structural_metadata` property table.

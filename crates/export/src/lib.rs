@@ -19,6 +19,7 @@
 //!   fresh temporary files, synced, renamed at the end; inputs protected),
 //!   [`write_atomic`], [`write_glb`], [`add_glb`], [`write_gltf`].
 //! - `merge`: one primitive per material ([`merge_by_material`]).
+//! - [`tileset`]: 3D Tiles 1.1 `tileset.json`.
 //!
 //! Errors: [`ExportError`]. Output is deterministic: the same model gives
 //! the same bytes.
@@ -33,13 +34,14 @@ pub mod gltf_json;
 mod grey_png;
 mod merge;
 mod model;
+pub mod tileset;
 mod write;
 
 pub use axes::{enu_to_gltf, gltf_to_enu, AXES_NOTE};
 pub use colour_png::encode_srgb_png;
 pub use encode::{
     build_document, AssetExtras, Document, SkylitExtras, MAX_FLOAT_FEATURE_ID, METADATA_CLASS,
-    METADATA_SCHEMA_ID,
+    METADATA_SCHEMA_ID, SKY_VIEW_NO_DATA,
 };
 pub use error::ExportError;
 pub use glb::{encode_glb, glb_from_document, glb_from_parts, split_glb, GlbChunks};

@@ -234,10 +234,13 @@ impl ImageMime {
 }
 
 /// A city object: one row of the property table.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Feature {
     /// gml:id or CityJSON key.
     pub id: String,
     /// Object type as the standards spell it ("Building", "TINRelief", …).
     pub kind: String,
+    /// Area-weighted mean light (A) of its baked surfaces; `None` when it
+    /// has none (written as the property's no-data value).
+    pub sky_view: Option<f32>,
 }

@@ -109,6 +109,7 @@ mod models {
                     "BuildingPart"
                 }
                 .into(),
+                sky_view: Some(0.5 + (i % 10) as f32 * 0.01),
             })
             .collect()
     }

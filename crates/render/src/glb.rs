@@ -357,6 +357,7 @@ impl<'a> Reader<'a> {
             kind: String::new(),
             parent: None,
             input: 0,
+            occluder_only: false,
         });
         objects
     }
@@ -416,6 +417,7 @@ impl<'a> Reader<'a> {
                 kind,
                 parent: None,
                 input: 0,
+                occluder_only: false,
             })
             .collect())
     }

@@ -56,6 +56,9 @@ pub struct SceneBuilder {
     textures: Vec<Texture>,
     diagnostics: Diagnostics,
 
+    // objects handed on from now are occluder-only (a tile's halo)
+    occluders: bool,
+
     // parents named before they appear, resolved in `build`
     object_ids: HashMap<String, u32>,
     unresolved_parents: Vec<(u32, String)>,
@@ -103,6 +106,13 @@ impl SceneBuilder {
         self.inputs.push(path.to_path_buf());
         self.file = path.display().to_string();
         self.input_open = true;
+    }
+
+    /// Marks the objects handed on from now as occluder-only (`true`: a
+    /// tile's halo, which blocks light but gets none) or as baked (`false`,
+    /// the default).
+    pub fn set_occluder_only(&mut self, occluders: bool) {
+        self.occluders = occluders;
     }
 
     /// Adds diagnostics from elsewhere (the reader's report) to the scene's.
@@ -588,6 +598,7 @@ impl ModelSink for SceneBuilder {
             kind: object.kind.clone(),
             parent,
             input: self.inputs.len().saturating_sub(1) as u32,
+            occluder_only: self.occluders,
         });
 
         // its surfaces: closure and interior ones are dropped

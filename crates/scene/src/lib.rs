@@ -88,6 +88,10 @@ pub struct SceneObject {
     pub parent: Option<u32>,
     /// Index of the input file in [`Scene::inputs`].
     pub input: u32,
+    /// Only occludes: an object of a tile's halo, whose light belongs to
+    /// another tile. Its surfaces block rays but get no texels and are not
+    /// written ([`Scene::surface_is_baked`]).
+    pub occluder_only: bool,
 }
 
 /// A surface of the scene.
@@ -168,9 +172,20 @@ impl Scene {
         self.triangles.iter().map(|t| t.p).collect()
     }
 
-    /// True when the triangle gets light-map texels (not GroundSurface).
+    /// True when the triangle gets light-map texels (not GroundSurface,
+    /// not an occluder-only object).
     pub fn is_baked(&self, triangle: &Triangle) -> bool {
-        self.surface_of(triangle).kind.is_baked()
+        self.surface_is_baked(self.surface_of(triangle))
+    }
+
+    /// True when the surface gets light: a visible kind
+    /// ([`SurfaceType::is_baked`]) of an object that is not occluder-only.
+    pub fn surface_is_baked(&self, surface: &SceneSurface) -> bool {
+        surface.kind.is_baked()
+            && !self
+                .objects
+                .get(surface.object as usize)
+                .is_some_and(|o| o.occluder_only)
     }
 
     /// The object a triangle belongs to.

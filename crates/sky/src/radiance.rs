@@ -15,6 +15,14 @@ pub enum Sky {
 }
 
 impl Sky {
+    /// The stable name that flags and outputs use (`uniform`, `cie-overcast`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Sky::Uniform => "uniform",
+            Sky::CieOvercast => "cie-overcast",
+        }
+    }
+
     /// Relative radiance towards `d` (a unit vector with `d.z > 0`).
     #[inline]
     pub fn radiance(self, d: Vec3) -> f32 {

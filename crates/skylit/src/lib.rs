@@ -21,6 +21,7 @@ pub mod points;
 pub mod probe;
 pub mod progress;
 pub mod render;
+pub mod tiles;
 pub mod visibility;
 
 pub use skylit_read::{Level, Lod, LodChoice, ReadLimits, ReadOptions, MIB};
@@ -83,6 +84,39 @@ pub enum Error {
         /// The backend asked for (`depth-maps`, `gpu`).
         backend: &'static str,
     },
+    /// An option is out of range or contradicts another.
+    #[error("{what}")]
+    BadOption {
+        /// What is wrong, naming the option.
+        what: String,
+    },
+    /// Every tile of a tiles run failed.
+    #[error("none of the {tiles} tiles could be baked; the first: {first}")]
+    NoTileBaked {
+        /// Tiles that failed.
+        tiles: usize,
+        /// The first failure.
+        first: String,
+    },
+    /// The tile plan's object store could not be read back.
+    #[error("{file}: {message}")]
+    Store {
+        /// The store file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A tile could not be placed on the globe.
+    #[error("tile {tile}: {message}")]
+    Placement {
+        /// The tile.
+        tile: String,
+        /// Why.
+        message: String,
+    },
+    /// The model's CRS cannot be placed on the globe.
+    #[error(transparent)]
+    Crs(#[from] skylit_crs::CrsError),
     /// The inputs hold no surface that gets light.
     #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
     NothingToBake {

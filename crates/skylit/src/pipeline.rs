@@ -78,6 +78,26 @@ pub fn load(
     })
 }
 
+impl Loaded {
+    /// A scene built elsewhere (a tile of `skylit tiles`), read in
+    /// `read_s` seconds; `None` when nothing in it gets light.
+    pub fn from_scene(scene: Scene, read_s: f64) -> Option<Loaded> {
+        let baked_triangles = scene.triangles.iter().filter(|t| scene.is_baked(t)).count();
+        if baked_triangles == 0 {
+            return None;
+        }
+        let mut seconds = BTreeMap::new();
+        seconds.insert("read".into(), read_s);
+        let warnings = crate::diagnostic_lines(&scene.diagnostics);
+        Some(Loaded {
+            scene,
+            baked_triangles,
+            seconds,
+            warnings,
+        })
+    }
+}
+
 /// The BVH of every scene triangle, in scene order (all kept surfaces
 /// occlude; renderers index their hits with it).
 pub fn occluders(loaded: &mut Loaded, progress: &dyn Progress) -> Bvh {

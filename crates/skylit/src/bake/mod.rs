@@ -1,0 +1,330 @@
+//! `skylit bake`: model files in, a GLB with the sky light baked in out,
+//! plus the light-map pages as PNG beside it.
+//!
+//! Steps: load the scene, build the BVH of the occluders and the atlas,
+//! bake every texel (all three through [`crate::pipeline`], which
+//! `skylit render` shares) or every vertex, then assemble the export model
+//! (`model`: one primitive per atlas page and material, light map as
+//! `occlusionTexture`, feature ids per vertex) and write it atomically.
+//!
+//! - [`bake_scene`]: a loaded scene → an [`ExportModel`] and its summary,
+//!   in memory; `skylit tiles` bakes every tile through it.
+//! - [`bake_in_memory`]: the inputs → the same (`skylit view` shows it).
+//! - [`bake`]: [`bake_in_memory`], then the files.
+
+mod model;
+mod summary;
+
+pub use model::semantic_colour;
+pub use summary::{render_summary, BakeSummary};
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use skylit_atlas::AtlasOptions;
+use skylit_bake::ao::{AoEngine, AoSettings};
+use skylit_bake::lightmap::OpenSky;
+use skylit_bake::vertices::bake_vertices;
+use skylit_export::ExportModel;
+use skylit_read::ReadOptions;
+
+use crate::pipeline::Loaded;
+use crate::progress::Progress;
+use crate::Error;
+
+/// What the light map holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Occlusion {
+    /// A as DESIGN.md defines it (open ground 1, open wall 0.5).
+    #[default]
+    Absolute,
+    /// A divided by the open value for the surface's normal (open wall 1),
+    /// for viewers whose own lighting already darkens walls.
+    Relative,
+}
+
+impl Occlusion {
+    /// The name written into outputs (`absolute`, `relative`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Occlusion::Absolute => "absolute",
+            Occlusion::Relative => "relative",
+        }
+    }
+}
+
+/// How the light reaches viewers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LookChoice {
+    /// The light map as `occlusionTexture`: viewers apply it to ambient light.
+    #[default]
+    Occlusion,
+    /// Also multiply the light into the base colour of untextured surfaces
+    /// (a base-colour atlas per page), so that every viewer shows it, even
+    /// one that ignores occlusion. Those materials then carry no occlusion
+    /// texture, or viewers that use it would darken twice.
+    Baked,
+}
+
+impl LookChoice {
+    /// The name written into outputs (`occlusion`, `baked`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LookChoice::Occlusion => "occlusion",
+            LookChoice::Baked => "baked",
+        }
+    }
+}
+
+/// Where the light is stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Per texel of light-map atlas pages.
+    #[default]
+    Texels,
+    /// Per vertex, as vertex colour.
+    Vertices,
+}
+
+impl Mode {
+    /// The name written into outputs (`texels`, `vertices`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Texels => "texels",
+            Mode::Vertices => "vertices",
+        }
+    }
+}
+
+/// Everything a bake needs, typed.
+#[derive(Debug, Clone)]
+pub struct BakeOptions {
+    /// Model files that form one scene.
+    pub inputs: Vec<PathBuf>,
+    /// The GLB to write; `None`: the first input's name with `.glb`.
+    pub output: Option<PathBuf>,
+    /// What to read.
+    pub read: ReadOptions,
+    /// Atlas layout.
+    pub atlas: AtlasOptions,
+    /// Sky and sampling; `rays` counts rays per texel (split among its samples).
+    pub ao: AoSettings,
+    /// Texels or vertices.
+    pub mode: Mode,
+    /// Per-vertex mode: subdivide triangles down to this edge length (metres).
+    pub max_edge_m: Option<f32>,
+    /// Absolute or relative occlusion.
+    pub occlusion: Occlusion,
+    /// 16-bit PNG pages instead of 8-bit.
+    pub png16: bool,
+    /// Occlusion texture only, or light also baked into base colours.
+    pub look: LookChoice,
+    /// Which visibility backend answers the rays (`--visibility`).
+    pub visibility: crate::visibility::VisibilityChoice,
+}
+
+/// A bake held in memory: the model ready to encode, and what was done.
+#[derive(Debug, Clone)]
+pub struct BakeOutput {
+    /// The GLB's content: primitives in the scene's local frame, materials,
+    /// light-map and facade images, the city objects that were baked.
+    pub model: ExportModel,
+    /// What the bake did; `outputs` stays empty until something is written.
+    pub summary: BakeSummary,
+}
+
+/// Bakes `options.inputs` in memory: [`crate::pipeline::load`], then
+/// [`bake_scene`]. Image names for files beside the GLB follow the output
+/// name, as [`bake`] writes them.
+pub fn bake_in_memory(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeOutput, Error> {
+    let total = Instant::now();
+    options.ao.check()?;
+    let output = output_path(options)?;
+    let loaded = crate::pipeline::load(&options.inputs, &options.read, progress)?;
+    let stem = file_stem(&output);
+    let mut out = bake_scene(loaded, options, Some(&stem), progress)?;
+    out.summary.inputs = options
+        .inputs
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    out.summary
+        .seconds
+        .insert("total".into(), total.elapsed().as_secs_f64());
+    Ok(out)
+}
+
+/// Bakes a loaded scene into an export model: texels (BVH, atlas, light
+/// maps through [`crate::pipeline::bake_texels_with`]) or vertices, then
+/// the model's primitives, materials, images and features. Occluder-only
+/// objects (a tile's halo) block light but are neither baked nor part of
+/// the model. `beside` is the stem of image files written next to the GLB
+/// (`<stem>_lightmap_0.png`); `None` embeds every image only.
+pub fn bake_scene(
+    mut loaded: Loaded,
+    options: &BakeOptions,
+    beside: Option<&str>,
+    progress: &dyn Progress,
+) -> Result<BakeOutput, Error> {
+    let mut summary = BakeSummary {
+        rays_per_texel: options.ao.rays,
+        sky: options.ao.sky.name().into(),
+        ..BakeSummary::default()
+    };
+    let scene = &loaded.scene;
+    summary.objects = scene.objects.iter().filter(|o| !o.occluder_only).count();
+    summary.occluder_objects = scene.objects.len() - summary.objects;
+    summary.triangles = scene.triangles.len();
+    summary.baked_triangles = loaded.baked_triangles;
+    let open_sky = match options.occlusion {
+        Occlusion::Absolute => None,
+        Occlusion::Relative => Some(OpenSky::new(options.ao.sky)?),
+    };
+
+    let model = match options.mode {
+        Mode::Texels => {
+            // BVH, atlas and light maps: the pipeline `skylit render` shares
+            let baked = crate::pipeline::bake_texels_with(
+                &mut loaded,
+                &options.atlas,
+                options.ao,
+                options.visibility,
+                open_sky.as_ref(),
+                progress,
+            )?;
+            summary.visibility = baked.backend.name().into();
+            let (atlas, maps) = (&baked.atlas, &baked.maps);
+            let stats = atlas.stats();
+            summary.charts = atlas.charts.len();
+            summary.pages = atlas.pages.len();
+            summary.page_sizes = atlas.pages.iter().map(|p| [p.width, p.height]).collect();
+            summary.utilisation = stats.utilisation;
+            summary.texel_size_m = atlas.texel_size_m;
+            summary.texels = maps.stats.texels;
+            summary.samples = maps.stats.samples;
+            summary.rays = maps.stats.rays;
+            let bake_s = loaded.seconds.get("bake").copied().unwrap_or(0.0);
+            summary.rays_per_second = maps.stats.rays as f64 / bake_s.max(1e-9);
+            summary.warnings.append(&mut loaded.warnings);
+            model::texel_model(&loaded.scene, atlas, maps, options, beside, &mut summary)?
+        }
+        Mode::Vertices => {
+            let bvh = crate::pipeline::occluders(&mut loaded, progress);
+            let engine = AoEngine::new(bvh, options.ao)?;
+            // the vertex bake subdivides as it goes: rays one point at a time
+            summary.visibility = "bvh".into();
+            if !matches!(
+                options.visibility,
+                crate::visibility::VisibilityChoice::Auto
+                    | crate::visibility::VisibilityChoice::Bvh
+            ) {
+                summary.warnings.push(
+                    "per-vertex mode: --visibility answered by bvh (per-direction backends bake texels only)"
+                        .into(),
+                );
+            }
+            let t = Instant::now();
+            progress.stage("baking vertices", summary.baked_triangles as u64);
+            let (triangles, stats) = bake_vertices(
+                &loaded.scene,
+                &engine,
+                options.max_edge_m,
+                open_sky.as_ref(),
+                &|done| progress.set(done),
+            );
+            progress.done();
+            let bake_s = t.elapsed().as_secs_f64();
+            loaded.seconds.insert("bake".into(), bake_s);
+            summary.samples = stats.samples;
+            summary.rays = stats.rays;
+            summary.rays_per_second = stats.rays as f64 / bake_s.max(1e-9);
+            summary.warnings.append(&mut loaded.warnings);
+            summary.warnings.push(format!(
+                "per-vertex mode: {} source triangles became {}",
+                stats.source_triangles, stats.triangles
+            ));
+            model::vertex_model(&loaded.scene, &triangles, options, &mut summary)?
+        }
+    };
+    summary.seconds.append(&mut loaded.seconds);
+    Ok(BakeOutput { model, summary })
+}
+
+/// Runs a bake and writes the GLB and the images beside it.
+pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummary, Error> {
+    let total = Instant::now();
+    // check the settings and the outputs before the long work, so they fail fast
+    options.ao.check()?;
+    let output = output_path(options)?;
+    let mut outputs = checked_outputs(&options.inputs, &output, &["glb"], "a binary glTF (GLB)")?;
+    let BakeOutput { model, mut summary } = bake_in_memory(options, progress)?;
+
+    // write: the images beside, then the GLB, all appearing together
+    let t = Instant::now();
+    progress.stage("writing", 0);
+    skylit_export::add_glb(&mut outputs, &output, &model)?;
+    let written = outputs.commit()?;
+    summary
+        .outputs
+        .extend(written.files.iter().map(|p| p.display().to_string()));
+    summary
+        .seconds
+        .insert("write".into(), t.elapsed().as_secs_f64());
+    summary
+        .seconds
+        .insert("total".into(), total.elapsed().as_secs_f64());
+    Ok(summary)
+}
+
+/// The output set of a bake or render: `output` checked (a UTF-8 file name
+/// with the extension of what is written, not a folder, not an input) and
+/// the inputs protected.
+pub(crate) fn checked_outputs(
+    inputs: &[PathBuf],
+    output: &Path,
+    extensions: &'static [&'static str],
+    writes: &'static str,
+) -> Result<skylit_export::OutputSet, Error> {
+    let mut outputs = skylit_export::OutputSet::new();
+    outputs.protect(inputs)?;
+    outputs.check(output)?;
+    if output.file_name().and_then(|n| n.to_str()).is_none() {
+        return Err(Error::OutputName {
+            path: output.to_path_buf(),
+        });
+    }
+    skylit_export::check_extension(output, extensions, writes)?;
+    Ok(outputs)
+}
+
+/// The output GLB: `-o`, or the first input with its extensions replaced.
+fn output_path(options: &BakeOptions) -> Result<PathBuf, Error> {
+    if let Some(o) = &options.output {
+        return Ok(o.clone());
+    }
+    let first = options.inputs.first().ok_or(Error::NoInputs)?;
+    Ok(first.with_file_name(format!("{}.glb", model_stem(first))))
+}
+
+/// A model file's name without its model extensions: `city.gml.gz`,
+/// `x.city.json`, `x.city.jsonl` all give the part before them.
+pub fn model_stem(path: &Path) -> String {
+    let name = path.file_name().and_then(|s| s.to_str()).unwrap_or("model");
+    let mut stem = name.to_string();
+    for ext in [".gz", ".zip", ".gml", ".xml", ".jsonl", ".json", ".city"] {
+        if let Some(s) = stem.strip_suffix(ext) {
+            stem = s.to_string();
+        }
+    }
+    stem
+}
+
+/// The output's file name without its extension: the prefix of the images
+/// written beside it.
+fn file_stem(output: &Path) -> String {
+    output
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("skylit")
+        .to_string()
+}

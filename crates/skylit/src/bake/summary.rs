@@ -1,0 +1,115 @@
+//! What a bake did ([`BakeSummary`]) and how the terminal shows it.
+
+use std::collections::BTreeMap;
+
+/// What a bake did: the summary the binary prints.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct BakeSummary {
+    /// Input files.
+    pub inputs: Vec<String>,
+    /// City objects baked.
+    pub objects: usize,
+    /// Objects that only occlude (a tile's halo).
+    pub occluder_objects: usize,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Triangles that got light.
+    pub baked_triangles: usize,
+    /// Charts in the atlas.
+    pub charts: usize,
+    /// Atlas pages.
+    pub pages: usize,
+    /// Page sizes in texels, `[width, height]`.
+    pub page_sizes: Vec<[u32; 2]>,
+    /// Fraction of page area covered by chart texels.
+    pub utilisation: f64,
+    /// Texel size in metres.
+    pub texel_size_m: f32,
+    /// Texels baked.
+    pub texels: u64,
+    /// Sample points estimated.
+    pub samples: u64,
+    /// Rays traced.
+    pub rays: u64,
+    /// Rays per texel asked for.
+    pub rays_per_texel: u32,
+    /// Sky model.
+    pub sky: String,
+    /// Seconds: reading, atlas, BVH, bake, writing, all.
+    pub seconds: BTreeMap<String, f64>,
+    /// Rays per second of the bake step.
+    pub rays_per_second: f64,
+    /// The visibility backend that answered them (`bvh`, `parallel`, …).
+    pub visibility: String,
+    /// Files written.
+    pub outputs: Vec<String>,
+    /// Warnings and diagnostics, one line each (counts per kind).
+    pub warnings: Vec<String>,
+}
+
+/// The summary as text for the terminal.
+pub fn render_summary(s: &BakeSummary) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let secs = |k: &str| s.seconds.get(k).copied().unwrap_or(0.0);
+    let _ = writeln!(out, "skylit bake");
+    let _ = writeln!(out, "  input        {}", s.inputs.join(", "));
+    let _ = writeln!(
+        out,
+        "  scene        {} objects, {} triangles ({} baked)",
+        s.objects, s.triangles, s.baked_triangles
+    );
+    if s.occluder_objects > 0 {
+        let _ = writeln!(
+            out,
+            "  halo         {} objects that only occlude",
+            s.occluder_objects
+        );
+    }
+    if s.pages > 0 {
+        let sizes: Vec<String> = s
+            .page_sizes
+            .iter()
+            .map(|&[w, h]| {
+                if w == h {
+                    format!("{w}²")
+                } else {
+                    format!("{w}×{h}")
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "  atlas        {} charts on {} pages ({}), {:.1}% used, texel {:.3} m",
+            s.charts,
+            s.pages,
+            sizes.join(", "),
+            s.utilisation * 100.0,
+            s.texel_size_m
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  bake         {} texels, {} samples, {} rays ({} per texel or vertex, {} sky)",
+        s.texels, s.samples, s.rays, s.rays_per_texel, s.sky
+    );
+    let _ = writeln!(out, "  visibility   {}", s.visibility);
+    let _ = writeln!(
+        out,
+        "  time         {:.2} s total: read {:.2}, atlas {:.2}, bvh {:.2}, bake {:.2} ({:.1} M rays/s), write {:.2}",
+        secs("total"),
+        secs("read"),
+        secs("atlas"),
+        secs("bvh"),
+        secs("bake"),
+        s.rays_per_second / 1e6,
+        secs("write")
+    );
+    for o in &s.outputs {
+        let _ = writeln!(out, "  wrote        {o}");
+    }
+    for w in &s.warnings {
+        let _ = writeln!(out, "  note         {w}");
+    }
+    out
+}
