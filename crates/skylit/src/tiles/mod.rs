@@ -413,7 +413,6 @@ fn run_tile(
                 source,
             })?;
         }
-        skylit_export::write_atomic(&glb_path, &glb)?;
         let record = DoneRecord {
             inputs,
             glb_bytes: glb.len() as u64,
@@ -426,7 +425,12 @@ fn run_tile(
             rays: placed.summary.rays,
         };
         let json = serde_json::to_vec_pretty(&record).map_err(skylit_export::ExportError::from)?;
-        skylit_export::write_atomic(&record_path, &json)?;
+        // the GLB, then its record: a record never names a GLB that is not there
+        let mut outputs = skylit_export::OutputSet::new();
+        outputs.protect(&bake.inputs)?;
+        outputs.write(&glb_path, &glb)?;
+        outputs.write(&record_path, &json)?;
+        outputs.commit()?;
         Ok(record)
     };
     attempt().map_err(|e| {
