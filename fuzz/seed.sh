@@ -19,7 +19,7 @@ fi
 printf 'id,x,y,z,nx,ny,nz\nA,391000,5820000,40,0,0,1\n# c\n\nB,1,2,3,1,0,0\n' > corpus/probe_csv/seed.csv
 printf 'x,y,z\n1,2,3\n' > corpus/probe_csv/plain.csv
 if [ ! -f corpus/glb/district.glb ]; then
-    cargo run -q --release -p skylit-cli --manifest-path ../Cargo.toml -- \
+    cargo run -q -p skylit-cli --manifest-path ../Cargo.toml -- \
         bake ../examples/district.city.json --texel-size 4 --rays 8 -q -o "$PWD/corpus/glb/district.glb"
     rm -f corpus/glb/*.png
 fi

@@ -300,4 +300,21 @@ mod terminal {
         let cause = "No such file or directory";
         assert_eq!(err.matches(cause).count(), 1, "{err}");
     }
+
+    #[test]
+    fn issue_14_11_summaries_use_the_users_words_not_debug_forms() {
+        let dir = scratch("words");
+        let info = run(skylit().arg("info").arg(district()));
+        let text = String::from_utf8_lossy(&info.stdout).into_owned();
+        assert!(text.contains("(projected, metres)"), "{text}");
+        assert!(!text.contains("Projected {"), "{text}");
+        let bake = run(skylit()
+            .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
+            .arg(dir.join("x.glb"))
+            .args(["--sky", "cie-overcast"])
+            .arg(district()));
+        let err = stderr(&bake);
+        assert!(err.contains("cie-overcast sky"), "{err}");
+        assert!(!err.contains("CieOvercast"), "{err}");
+    }
 }

@@ -10,8 +10,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 use skylit_read::{
-    CityObject, Crs, Diagnostics, Envelope, Header, LateAppearance, Level, Material, ModelSink,
-    ReadOptions, Texture, TextureStatus,
+    CityObject, Crs, CrsKind, Diagnostics, Envelope, Header, LateAppearance, Level, Material,
+    ModelSink, ReadOptions, Texture, TextureStatus,
 };
 
 use crate::Error;
@@ -305,7 +305,18 @@ pub fn render_text(r: &InfoReport) -> String {
         } else {
             crs.name.as_str()
         };
-        let _ = writeln!(s, "  crs         {name} ({:?})", crs.kind);
+        let kind = match crs.kind {
+            CrsKind::Projected { xy_to_m, z_to_m } if xy_to_m == 1.0 && z_to_m == 1.0 => {
+                "projected, metres".to_string()
+            }
+            CrsKind::Projected { xy_to_m, z_to_m } => {
+                format!("projected, a unit is {xy_to_m} m across and {z_to_m} m up")
+            }
+            CrsKind::Geographic => "geographic: latitude, longitude, height".into(),
+            CrsKind::Local => "local, metres".into(),
+            CrsKind::Unknown => "not recognised; read as metres".into(),
+        };
+        let _ = writeln!(s, "  crs         {name} ({kind})");
     }
     if let Some(b) = &r.bbox {
         let _ = writeln!(

@@ -32,12 +32,13 @@ pub fn check_glb(file: &str, bytes: &[u8]) -> Result<(), ViewerError> {
     }
     match word(8) {
         Some(n) if n as usize == bytes.len() => {}
-        n => {
+        Some(n) => {
             return Err(fail(format!(
-                "header says {n:?} bytes, file has {}",
+                "the header says {n} bytes, the file has {}",
                 bytes.len()
             )))
         }
+        None => return Err(fail("too short for a GLB header".into())),
     }
     // the first chunk must be JSON
     if word(16) != Some(0x4E4F_534A) {
