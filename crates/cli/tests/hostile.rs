@@ -317,4 +317,40 @@ mod terminal {
         assert!(err.contains("cie-overcast sky"), "{err}");
         assert!(!err.contains("CieOvercast"), "{err}");
     }
+
+    #[test]
+    fn issue_14_9_probe_refuses_points_and_normals_it_cannot_place() {
+        let dir = scratch("probe_non_finite");
+        for (name, csv, says) in [
+            ("far.csv", "x,y,z\n1e300,5820000,40\n", "too far"),
+            (
+                "normal.csv",
+                "x,y,z,nx,ny,nz\n391000,5820000,40,1e300,1e300,1e300\n",
+                "ok",
+            ),
+        ] {
+            let points = dir.join(name);
+            std::fs::write(&points, csv).unwrap();
+            let out = run(skylit()
+                .arg("probe")
+                .arg(district())
+                .arg("--points")
+                .arg(&points)
+                .args(["--rays", "8", "-q"]));
+            let text = String::from_utf8_lossy(&out.stdout).into_owned();
+            assert!(!text.contains("NaN"), "{name}: {text}");
+            if says == "ok" {
+                // a normal of 1e300 is a direction like any other
+                assert!(out.status.success(), "{name}: {}", stderr(&out));
+            } else {
+                assert!(!out.status.success(), "{name}");
+                assert!(stderr(&out).contains(says), "{name}: {}", stderr(&out));
+                assert!(
+                    stderr(&out).contains(":2:"),
+                    "names the line: {}",
+                    stderr(&out)
+                );
+            }
+        }
+    }
 }
