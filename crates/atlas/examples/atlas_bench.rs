@@ -9,13 +9,13 @@ use skylit_atlas::{Atlas, AtlasOptions};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let path: PathBuf = args.get(1).map(PathBuf::from).unwrap_or_else(|| {
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/bench/city.gml"
-        )
-        .into()
-    });
+    let Some(path) = args
+        .get(1)
+        .map(PathBuf::from)
+        .or_else(skylit_testkit::bench_city)
+    else {
+        return;
+    };
     let options = AtlasOptions {
         texel_size_m: args.get(2).and_then(|s| s.parse().ok()),
         ..Default::default()

@@ -10,6 +10,7 @@
 //! demand: nothing per texel is stored in the atlas.
 
 use glam::{Vec2, Vec3};
+use skylit_geom::hash::{splitmix64, unit_f32};
 use skylit_scene::Scene;
 
 use crate::geom2::{barycentric, closest_on_triangle};
@@ -49,15 +50,8 @@ struct Tri {
 
 /// A hash of texel coordinates and sample number to two numbers in [0, 1).
 fn jitter(page: u32, x: u32, y: u32, k: u32) -> Vec2 {
-    let mut h = (page as u64) << 48 ^ (x as u64) << 32 ^ (y as u64) << 8 ^ k as u64;
-    // splitmix64 finaliser
-    h = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    h = (h ^ (h >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    h = (h ^ (h >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    h ^= h >> 31;
-    let a = (h >> 40) as f32 / (1u64 << 24) as f32;
-    let b = ((h >> 16) & 0xff_ffff) as f32 / (1u64 << 24) as f32;
-    Vec2::new(a, b)
+    let h = splitmix64((page as u64) << 48 ^ (x as u64) << 32 ^ (y as u64) << 8 ^ k as u64);
+    Vec2::new(unit_f32(h), unit_f32(h << 24))
 }
 
 impl Atlas {

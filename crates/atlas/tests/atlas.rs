@@ -143,20 +143,12 @@ mod scenes {
         b.scene
     }
 
-    /// The shared data folder.
-    pub fn data_dir() -> std::path::PathBuf {
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared").into()
-    }
-
     /// The bench city (`shared/bench/city.gml`), read by a parser that knows
     /// its layout: buildings with Roof/Wall/GroundSurface polygons (convex,
     /// closed rings) and one TINRelief of triangles. `None` when missing.
     pub fn bench_city() -> Option<Scene> {
-        let path = data_dir().join("bench/city.gml");
-        let Ok(text) = std::fs::read_to_string(&path) else {
-            eprintln!("note: {} missing; bench city tests skipped", path.display());
-            return None;
-        };
+        let path = skylit_testkit::bench_city()?;
+        let text = std::fs::read_to_string(&path).unwrap();
         let origin = DVec3::new(390000.0, 5819000.0, 0.0);
         let mut b = Builder::new();
         let mut surface = None;
@@ -870,8 +862,6 @@ mod real_data {
 
     use skylit_atlas::{Atlas, AtlasOptions};
 
-    use crate::scenes::data_dir;
-
     fn model_files(dir: &Path, out: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
             return;
@@ -895,30 +885,24 @@ mod real_data {
         }
     }
 
-    /// Loads a model with the scene builder; `None` (with a note) when the
-    /// reader cannot read it yet.
-    fn load(path: &Path) -> Option<skylit_scene::Scene> {
+    /// Loads a model with the scene builder.
+    fn load(path: &Path) -> skylit_scene::Scene {
         match skylit_scene::load(&[path.to_path_buf()], &Default::default()) {
-            Ok((scene, _)) => Some(scene),
-            Err(e) => {
-                eprintln!("note: {} not loaded: {e}", path.display());
-                None
-            }
+            Ok((scene, _)) => scene,
+            Err(e) => panic!("{}: {e}", path.display()),
         }
     }
 
     #[test]
     fn every_shared_dataset_makes_a_valid_atlas() {
-        let root = data_dir().join("data");
+        let Some(root) = skylit_testkit::shared("data") else {
+            return;
+        };
         let mut files = Vec::new();
         model_files(&root, &mut files);
-        if files.is_empty() {
-            eprintln!("note: no shared data at {}; skipped", root.display());
-            return;
-        }
-        let mut checked = 0;
+        assert!(!files.is_empty(), "no models in {}", root.display());
         for f in &files {
-            let Some(scene) = load(f) else { continue };
+            let scene = load(f);
             let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
             atlas.assert_no_overlap(&scene);
             let st = atlas.stats();
@@ -933,21 +917,16 @@ mod real_data {
                 st.utilisation * 100.0,
                 atlas.warnings.len(),
             );
-            checked += 1;
         }
-        eprintln!("{checked} of {} shared models checked", files.len());
+        eprintln!("{} shared models checked", files.len());
     }
 
     /// The shared model at `relative` (below the shared folder) with its
     /// atlas at the default options, checked for overlaps; `None` (with a
-    /// note) when the model is missing or unreadable.
+    /// note) when the model is missing.
     fn default_atlas(relative: &str) -> Option<(skylit_scene::Scene, Atlas)> {
-        let path = data_dir().join(relative);
-        if !path.exists() {
-            eprintln!("note: {} missing; skipped", path.display());
-            return None;
-        }
-        let scene = load(&path)?;
+        let path = skylit_testkit::shared(relative)?;
+        let scene = load(&path);
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         atlas.assert_no_overlap(&scene);
         Some((scene, atlas))
@@ -978,12 +957,10 @@ mod real_data {
 
     #[test]
     fn bench_city_through_the_scene_builder_makes_a_valid_atlas() {
-        let path = data_dir().join("bench/city.gml");
-        if !path.exists() {
-            eprintln!("note: {} missing; skipped", path.display());
+        let Some(path) = skylit_testkit::bench_city() else {
             return;
-        }
-        let Some(scene) = load(&path) else { return };
+        };
+        let scene = load(&path);
         let t0 = Instant::now();
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         let dt = t0.elapsed();

@@ -24,11 +24,11 @@
 use std::time::Instant;
 
 use glam::Vec3;
-use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{estimate_from_sums, global_denominators};
 use skylit_bake::directional::chart_order;
 use skylit_bake::shares::TexelShares;
 use skylit_sky::{Directions, Sky};
+use skylit_testkit::bench::{arg, flag, model, BenchCity};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::{
     BvhDirectional, DirectionalBackend, DirectionalJob, PointSums,
@@ -39,28 +39,13 @@ use skylit_visibility::{offset_ray_origin, Bvh};
 /// Points per backend call, as the bake batches them.
 const BATCH: usize = 2_000_000;
 
-fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
-
 fn main() {
     let fraction: f64 = arg("--fraction").unwrap_or(1.0);
     let n_dirs: u32 = arg("--directions").unwrap_or(256);
     let texel: Option<f32> = arg("--texel");
     let backends: String = arg("--backends").unwrap_or_else(|| "bvh,parallel,depth-maps".into());
-    let whole_set = std::env::args().any(|a| a == "--whole-set");
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/bench/city.gml"
-    );
-    if !std::path::Path::new(path).exists() {
-        eprintln!("skipped: {path} missing");
-        return;
-    }
+    let whole_set = flag("--whole-set");
+    let Some(path) = model() else { return };
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
         "load average at start: {}; threads: {}",
@@ -70,24 +55,11 @@ fn main() {
 
     // scene, atlas, directions
     let t = Instant::now();
-    let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
-        .expect("bench city loads");
+    let city = BenchCity::load(&path, texel);
+    let (scene, atlas, covered) = (&city.scene, &city.atlas, city.covered);
     let occluders = scene.triangle_corners();
-    let atlas = Atlas::build(
-        &scene,
-        &AtlasOptions {
-            texel_size_m: texel,
-            ..AtlasOptions::default()
-        },
-    )
-    .expect("atlas");
     let set = Directions::fibonacci(n_dirs, Sky::Uniform).expect("directions");
     let bvh = Bvh::build(&occluders);
-    let covered: u64 = atlas
-        .charts
-        .iter()
-        .map(|c| u64::from(c.covered_texels))
-        .sum();
     println!(
         "scene: {} triangles; atlas: texel {:.3} m, {} charts, {covered} covered texels; {} directions (setup {:.1} s)",
         occluders.len(),
@@ -97,38 +69,29 @@ fn main() {
         t.elapsed().as_secs_f64()
     );
 
-    // the sample points of a contiguous run of charts in the bake's Morton
-    // order (a compact part of the city, as one batch of the bake is),
-    // starting in the middle
-    let order = chart_order(&scene, &atlas);
-    let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
-    let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
-    // every texel's samples, in sample order (a texel whose sample cannot
-    // be estimated is left out)
+    // the sample points of a run of charts in the bake's order, every
+    // texel's samples in sample order (a texel whose sample cannot be
+    // estimated is left out)
+    let order = chart_order(scene, atlas);
     let spt = atlas.options.samples_per_texel as usize;
     let (mut origins, mut normals) = (Vec::new(), Vec::new());
-    let mut texels = 0u32;
-    for &chart in order.iter().cycle().skip(first).take(order.len()) {
-        if u64::from(texels) >= wanted {
-            break;
-        }
-        atlas.for_each_texel(&scene, chart, |_, samples| {
-            let ok =
-                |s: &skylit_atlas::Sample| s.p.is_finite() && s.n.normalize_or_zero() != Vec3::ZERO;
-            if samples.len() == spt && samples.iter().all(ok) {
-                for s in samples {
-                    let n = s.n.normalize_or_zero();
-                    origins.push(offset_ray_origin(s.p, n));
-                    normals.push(n);
-                }
-                texels += 1;
+    let texels = city.texel_run(&order, fraction, |_, samples| {
+        let ok =
+            |s: &skylit_atlas::Sample| s.p.is_finite() && s.n.normalize_or_zero() != Vec3::ZERO;
+        let keep = samples.len() == spt && samples.iter().all(ok);
+        if keep {
+            for s in samples {
+                let n = s.n.normalize_or_zero();
+                origins.push(offset_ray_origin(s.p, n));
+                normals.push(n);
             }
-        });
-    }
+        }
+        keep
+    });
     let shares = TexelShares::new(&set, if whole_set { 1 } else { spt as u32 });
     println!(
         "measured: a Morton-order run of charts: {texels} texels ({:.2} % of all), {} sample points; {}",
-        100.0 * f64::from(texels) / covered as f64,
+        100.0 * texels as f64 / covered as f64,
         origins.len(),
         if whole_set {
             "every sample the whole set".to_string()
@@ -185,7 +148,7 @@ fn main() {
         }
         let secs = t.elapsed().as_secs_f64();
         let cpu = cpu_seconds() - cpu0;
-        let whole = secs * covered as f64 / f64::from(texels.max(1));
+        let whole = secs * covered as f64 / texels.max(1) as f64;
         let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
         println!(
             "{name:>10}: {secs:8.2} s wall, {cpu:8.2} s CPU, {:7.3} M samples/s, {:8.2} M pairs/s; whole bake ≈ {whole:.0} s; load {}",

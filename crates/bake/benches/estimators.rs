@@ -27,20 +27,13 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
-use skylit_atlas::{Atlas, AtlasOptions, TexelRef};
+use skylit_atlas::TexelRef;
 use skylit_bake::ao::{AoEngine, AoSettings};
 use skylit_bake::directional::chart_order;
 use skylit_bake::shares::TexelShares;
 use skylit_sky::{DirectionSet, Sky};
+use skylit_testkit::bench::{arg, model, BenchCity};
 use skylit_visibility::{Bvh, TraceStats};
-
-fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
 
 /// One way of estimating a texel from its samples `(p, n)`: value and rays.
 type Way<'a> = Box<dyn Fn(&[(Vec3, Vec3)]) -> (f32, u64) + Sync + 'a>;
@@ -54,47 +47,21 @@ fn main() {
         Some("cie") => Sky::CieOvercast,
         _ => Sky::Uniform,
     };
-    let default_model = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/bench/city.gml"
-    );
-    let model: String = arg("--model").unwrap_or_else(|| default_model.into());
-    if !std::path::Path::new(&model).exists() {
-        eprintln!("skipped: {model} missing");
-        return;
-    }
+    let Some(model) = model() else { return };
 
     // scene, atlas, the measured texels
-    let (scene, _) =
-        skylit_scene::load(&[model.as_str().into()], &Default::default()).expect("model loads");
-    let atlas = Atlas::build(
-        &scene,
-        &AtlasOptions {
-            texel_size_m: texel,
-            ..AtlasOptions::default()
-        },
-    )
-    .expect("atlas");
+    let city = BenchCity::load(&model, texel);
+    let (scene, atlas, covered) = (&city.scene, &city.atlas, city.covered);
     let spt = atlas.options.samples_per_texel;
-    let covered: u64 = atlas
-        .charts
-        .iter()
-        .map(|c| u64::from(c.covered_texels))
-        .sum();
-    let order = chart_order(&scene, &atlas);
-    let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
-    let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
+    let order = chart_order(scene, atlas);
     let mut texels: Vec<(TexelRef, Vec<(Vec3, Vec3)>)> = Vec::new();
-    for &chart in order.iter().cycle().skip(first).take(order.len()) {
-        if texels.len() as u64 >= wanted {
-            break;
-        }
-        atlas.for_each_texel(&scene, chart, |t, samples| {
-            texels.push((t, samples.iter().map(|s| (s.p, s.n)).collect()));
-        });
-    }
+    city.texel_run(&order, fraction, |t, samples| {
+        texels.push((t, samples.iter().map(|s| (s.p, s.n)).collect()));
+        true
+    });
     println!(
-        "{model}: texel {:.3} m, {} of {covered} texels, {spt} samples each; {rays} rays a texel, {sky:?} sky; threads {}",
+        "{}: texel {:.3} m, {} of {covered} texels, {spt} samples each; {rays} rays a texel, {sky:?} sky; threads {}",
+        model.display(),
         atlas.texel_size_m,
         texels.len(),
         rayon::current_num_threads()

@@ -36,35 +36,30 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(1_000_000usize);
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/bench/city.gml"
-    );
-    let Ok(text) = std::fs::read_to_string(path) else {
-        eprintln!("skipped: {path} missing");
+    let Some(path) = skylit_testkit::bench_city() else {
         return;
     };
+    let text = std::fs::read_to_string(&path).expect("bench city");
 
     // load the scene
     let t = Instant::now();
-    let (scene, loader) =
-        match skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default()) {
-            Ok((scene, _)) => {
-                let triangles = scene
-                    .triangles
-                    .iter()
-                    .map(|t| SceneTriangle {
-                        p: t.p,
-                        baked: scene.is_baked(t),
-                    })
-                    .collect();
-                (triangles, "skylit_scene::load")
-            }
-            Err(e) => {
-                eprintln!("skylit_scene::load failed ({e}); using the minimal fallback reader");
-                (parse_city(&text), "fallback reader")
-            }
-        };
+    let (scene, loader) = match skylit_scene::load(&[path], &skylit_read::ReadOptions::default()) {
+        Ok((scene, _)) => {
+            let triangles = scene
+                .triangles
+                .iter()
+                .map(|t| SceneTriangle {
+                    p: t.p,
+                    baked: scene.is_baked(t),
+                })
+                .collect();
+            (triangles, "skylit_scene::load")
+        }
+        Err(e) => {
+            eprintln!("skylit_scene::load failed ({e}); using the minimal fallback reader");
+            (parse_city(&text), "fallback reader")
+        }
+    };
     let baked = scene.iter().filter(|t| t.baked).count();
     println!(
         "scene: {} triangles, {} baked (loaded by {loader} in {:.2} s)",
@@ -258,7 +253,7 @@ fn surface_points(scene: &[SceneTriangle], count: usize, seed: u64) -> Vec<(Vec3
     // pick a triangle by area, then a uniform point on it
     let mut state = seed;
     let mut next = || {
-        state = skylit_sky::splitmix64(state);
+        state = skylit_geom::hash::splitmix64(state);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     (0..count)

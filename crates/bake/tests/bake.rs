@@ -6,82 +6,8 @@
 /// local frame the way the scene stage does (subtract an f64 origin, then
 /// round to f32).
 mod scenes {
-    use glam::{DVec3, Vec3};
-
-    /// A scene in f64 world coordinates.
-    #[derive(Default)]
-    pub struct World {
-        pub triangles: Vec<[DVec3; 3]>,
-    }
-
-    impl World {
-        /// Two triangles of the quad a, b, c, d.
-        pub fn quad(&mut self, a: DVec3, b: DVec3, c: DVec3, d: DVec3) {
-            self.triangles.push([a, b, c]);
-            self.triangles.push([a, c, d]);
-        }
-
-        /// A closed box from `lo` to `hi`.
-        pub fn closed_box(&mut self, lo: DVec3, hi: DVec3) {
-            let p = DVec3::new;
-            let (a, b) = (lo, hi);
-            self.quad(
-                p(a.x, a.y, b.z),
-                p(b.x, a.y, b.z),
-                p(b.x, b.y, b.z),
-                p(a.x, b.y, b.z),
-            );
-            self.quad(
-                p(a.x, a.y, a.z),
-                p(a.x, b.y, a.z),
-                p(b.x, b.y, a.z),
-                p(b.x, a.y, a.z),
-            );
-            self.quad(
-                p(a.x, a.y, a.z),
-                p(b.x, a.y, a.z),
-                p(b.x, a.y, b.z),
-                p(a.x, a.y, b.z),
-            );
-            self.quad(
-                p(b.x, b.y, a.z),
-                p(a.x, b.y, a.z),
-                p(a.x, b.y, b.z),
-                p(b.x, b.y, b.z),
-            );
-            self.quad(
-                p(a.x, b.y, a.z),
-                p(a.x, a.y, a.z),
-                p(a.x, a.y, b.z),
-                p(a.x, b.y, b.z),
-            );
-            self.quad(
-                p(b.x, a.y, a.z),
-                p(b.x, b.y, a.z),
-                p(b.x, b.y, b.z),
-                p(b.x, a.y, b.z),
-            );
-        }
-
-        /// A ground square of half-size `r` around `c`, at `c.z`.
-        pub fn ground(&mut self, c: DVec3, r: f64) {
-            let p = |x: f64, y: f64| DVec3::new(c.x + x, c.y + y, c.z);
-            self.quad(p(-r, -r), p(r, -r), p(r, r), p(-r, r));
-        }
-
-        /// The triangles in the local frame with the given f64 origin.
-        pub fn local(&self, origin: DVec3) -> Vec<[Vec3; 3]> {
-            self.triangles
-                .iter()
-                .map(|t| t.map(|p| to_local(p, origin)))
-                .collect()
-        }
-    }
-
-    /// World to local: the one f64 → f32 step.
-    pub fn to_local(p: DVec3, origin: DVec3) -> Vec3 {
-        (p - origin).as_vec3()
-    }
+    use glam::DVec3;
+    pub use skylit_testkit::world::{to_local, World};
 
     /// A long street canyon along y centred on `c` (floor at `c.z`): two
     /// closed boxes `thick` wide, gap `w`, height `h`, length `len`, on a
@@ -509,9 +435,9 @@ mod directional_backends {
         bake_lightmaps_directional, chart_order, estimate_points, DirectionalBake,
     };
     use skylit_bake::lightmap::bake_lightmaps;
-    use skylit_scene::synthetic::{self, Probe, Site};
     use skylit_scene::Scene;
     use skylit_sky::{DirectionSet, Directions, Sky};
+    use skylit_testkit::synthetic::{analytic, Site};
     use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
     use skylit_visibility::directional::{BvhDirectional, DirectionalBackend};
     use skylit_visibility::parallel::ParallelProjection;
@@ -524,42 +450,11 @@ mod directional_backends {
     /// Points per probe for the depth images (see the analytic test).
     const JITTERED: usize = 16;
 
-    /// The analytic scenes of `DESIGN.md` with their probes.
-    fn scenes(site: &Site) -> Vec<(&'static str, Scene, Vec<Probe>)> {
-        vec![
-            (
-                "open ground",
-                site.open_ground(200.0),
-                synthetic::open_ground_probes(),
-            ),
-            (
-                "wall",
-                site.wall(20.0, 10.0, 4.0),
-                synthetic::wall_probes(10.0, 4.0),
-            ),
-            (
-                "street canyon",
-                site.street_canyon(10.0, 10.0, 400.0),
-                synthetic::street_canyon_probes(10.0, 10.0),
-            ),
-            (
-                "circular well",
-                site.circular_well(5.0, 10.0, 64),
-                synthetic::circular_well_probes(5.0, 10.0),
-            ),
-            (
-                "square courtyard",
-                site.square_courtyard(20.0, 10.0),
-                synthetic::square_courtyard_probes(20.0, 10.0),
-            ),
-        ]
-    }
-
     #[test]
     fn analytic_scenes_pass_on_every_backend() {
         let set = Directions::fibonacci(1024, Sky::Uniform).unwrap();
         for site in [Site::local(), Site::utm()] {
-            for (name, scene, probes) in scenes(&site) {
+            for (name, scene, probes) in analytic(&site) {
                 let occluders = scene.triangle_corners();
                 let bvh = Bvh::build(&occluders);
                 let bvh_backend = BvhDirectional { bvh: &bvh };
@@ -744,16 +639,10 @@ mod directional_backends {
 
     #[test]
     fn depth_maps_stay_within_0_02_of_exact_on_the_bench_city() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/bench/city.gml"
-        );
-        if !std::path::Path::new(path).exists() {
-            eprintln!("skipped: {path} missing");
+        let Some(path) = skylit_testkit::bench_city() else {
             return;
-        }
-        let (scene, _) =
-            skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default()).unwrap();
+        };
+        let (scene, _) = skylit_scene::load(&[path], &skylit_read::ReadOptions::default()).unwrap();
         let atlas = Atlas::build(&scene, &AtlasOptions::default()).unwrap();
         let occluders = scene.triangle_corners();
 

@@ -6,40 +6,22 @@
 //! `<repo>/../shared/schemas`, and `cjval` (`cargo install cjval --locked
 //! --features build-binary`). A missing program fails the test with the
 //! install step; a missing `shared/schemas` folder skips the CityGML check
-//! with a printed note, as for all shared data.
+//! with a printed note (a failure under `SKYLIT_REQUIRE_DATA`), as for all
+//! shared data.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The repository root.
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use skylit_testkit::{repo, temp_dir};
 
 fn example(name: &str) -> PathBuf {
     repo().join("examples").join(name)
 }
 
-/// `<repo>/../shared/schemas`, or `None` (with a note) when it is missing.
+/// `<repo>/../shared/schemas`, or `None` (with a note) when it is missing
+/// (a failure under `SKYLIT_REQUIRE_DATA`).
 fn schemas() -> Option<PathBuf> {
-    let dir = repo().join("../shared/schemas");
-    if dir.join("catalog.xml").is_file() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "note: {} is missing; skipping the CityGML schema check",
-            dir.display()
-        );
-        None
-    }
-}
-
-/// A scratch folder for one test, emptied first.
-fn scratch(test: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch folder");
-    dir
+    skylit_testkit::shared("schemas/catalog.xml").map(|catalog| catalog.with_file_name(""))
 }
 
 /// Runs a program, failing with the install step when it is not there.
@@ -104,7 +86,8 @@ mod citygml {
             1,
         );
         assert_ne!(original, broken, "district.gml has no bldg:measuredHeight");
-        let file = scratch("schema_check_rejects").join("broken.gml");
+        let dir = temp_dir("schema_check_rejects");
+        let file = dir.join("broken.gml");
         std::fs::write(&file, broken).expect("write broken.gml");
 
         let out = xmllint(&schemas, &file);
@@ -174,7 +157,8 @@ mod cityjson {
             original, broken,
             "district.city.json has no Solid boundaries"
         );
-        let file = scratch("cjval_check_rejects").join("broken.city.json");
+        let dir = temp_dir("cjval_check_rejects");
+        let file = dir.join("broken.city.json");
         std::fs::write(&file, broken).expect("write broken.city.json");
 
         let (valid, _, report) = cjval(&file);
@@ -192,12 +176,12 @@ mod generator {
     /// regenerating: run `python3 scripts/make_example_city.py` and commit.
     #[test]
     fn examples_are_what_the_generator_writes() {
-        let dir = scratch("examples_are_what_the_generator_writes");
+        let dir = temp_dir("examples_are_what_the_generator_writes");
         let out = run(
             Command::new("python3")
                 .arg(repo().join("scripts/make_example_city.py"))
                 .arg("--out")
-                .arg(&dir),
+                .arg(&*dir),
             "apt-get install python3",
         );
         assert!(out.status.success(), "generator failed:\n{}", text(&out));

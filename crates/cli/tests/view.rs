@@ -15,18 +15,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-/// The repository root.
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// A scratch folder for one test, emptied first.
-fn scratch(test: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch folder");
-    dir
-}
+use skylit_testkit::{repo, temp_dir};
 
 /// Flags that keep the example city's bake to about a second: coarse
 /// texels, few rays (the light is noisy but clearly there).
@@ -193,7 +182,7 @@ fn view_stops_cleanly_on_ctrl_c() {
 
 #[test]
 fn view_serves_a_glb_as_it_is_and_refuses_other_files() {
-    let dir = scratch("view_glb");
+    let dir = temp_dir("view_glb");
     let glb = dir.join("district.glb");
     let baked = Command::new(env!("CARGO_BIN_EXE_skylit"))
         .current_dir(repo())

@@ -8,19 +8,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 use skylit_export::*;
+use skylit_testkit::temp_dir;
 
 const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-const SCHEMAS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/schemas");
-
-/// A fresh, empty folder for one test.
-fn out_dir(test: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("export-tests")
-        .join(test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Test models that speak the domain: walls, boxes, light maps.
 mod models {
@@ -338,7 +328,7 @@ mod validator {
 
     #[test]
     fn city_block_glb_has_no_validator_errors_or_warnings() {
-        let dir = out_dir("validator_glb");
+        let dir = temp_dir("validator_glb");
         write_glb(&dir, "city_block.glb", &city_block()).unwrap();
         if let Some(report) = validate(&dir.join("city_block.glb")) {
             assert_clean(&report);
@@ -351,7 +341,7 @@ mod validator {
 
     #[test]
     fn city_block_gltf_with_external_files_has_no_validator_errors() {
-        let dir = out_dir("validator_gltf");
+        let dir = temp_dir("validator_gltf");
         let written = write_gltf(&dir, "city_block", &city_block()).unwrap();
         assert!(written
             .files
@@ -371,7 +361,7 @@ mod validator {
     #[cfg(unix)]
     #[test]
     fn validator_script_loads_nothing_from_outside_the_files_folder() {
-        let dir = out_dir("validator_confined");
+        let dir = temp_dir("validator_confined");
         let inner = dir.join("model");
         std::fs::create_dir(&inner).unwrap();
         write_gltf(&inner, "m", &one_triangle([0.0, 1.0, 0.0])).unwrap();
@@ -400,7 +390,7 @@ mod validator {
 
     #[test]
     fn model_without_triangles_is_valid_gltf() {
-        let dir = out_dir("validator_empty");
+        let dir = temp_dir("validator_empty");
         let mut model = one_triangle([0.0, 1.0, 0.0]);
         model.primitives[0].indices.clear();
         write_glb(&dir, "empty.glb", &model).unwrap();
@@ -411,7 +401,7 @@ mod validator {
 
     #[test]
     fn validator_script_reports_errors_with_nonzero_exit() {
-        let dir = out_dir("validator_broken");
+        let dir = temp_dir("validator_broken");
         let mut glb = encode_glb(&one_triangle([0.0, 1.0, 0.0])).unwrap();
         // claim a POSITION max the data does not have
         let chunks = split_glb(&glb).unwrap();
@@ -460,12 +450,7 @@ mod schemas {
     /// Validation errors of `instance` against the schema file `schema`
     /// (relative to shared/schemas); `None` when the folder is missing.
     fn errors(schema: &str, instance: &Value) -> Option<Vec<String>> {
-        let root = Path::new(SCHEMAS);
-        if !root.is_dir() {
-            eprintln!("note: {SCHEMAS} missing, schema check skipped");
-            return None;
-        }
-        let root = root.canonicalize().unwrap();
+        let root = skylit_testkit::shared("schemas")?.canonicalize().unwrap();
         let file = root.join(schema);
         assert!(file.is_file(), "{} missing", file.display());
         let validator = jsonschema::options()
@@ -714,7 +699,7 @@ mod files {
 
     #[test]
     fn same_model_written_twice_is_byte_identical() {
-        let (a, b) = (out_dir("determinism_a"), out_dir("determinism_b"));
+        let (a, b) = (temp_dir("determinism_a"), temp_dir("determinism_b"));
         write_glb(&a, "m.glb", &city_block()).unwrap();
         write_glb(&b, "m.glb", &city_block()).unwrap();
         for f in ["m.glb", "city_block_lm0.png", "maps/city_block_lm1.png"] {
@@ -728,7 +713,7 @@ mod files {
 
     #[test]
     fn atomic_write_leaves_no_temp_file() {
-        let dir = out_dir("atomic");
+        let dir = temp_dir("atomic");
         let written = write_glb(&dir, "m.glb", &city_block()).unwrap();
         assert_eq!(written.files.len(), 3);
         write_atomic(&dir.join("m.glb"), b"replaced").unwrap();
@@ -746,7 +731,7 @@ mod files {
 
     #[test]
     fn failed_write_removes_its_temp_file() {
-        let dir = out_dir("atomic_fail");
+        let dir = temp_dir("atomic_fail");
         std::fs::create_dir(dir.join("taken")).unwrap(); // rename onto a folder fails
         assert!(write_atomic(&dir.join("taken"), b"x").is_err());
         assert_eq!(walk(&dir), [dir.join("taken")]);
@@ -754,7 +739,7 @@ mod files {
 
     #[test]
     fn names_leaving_the_output_folder_are_refused_before_writing() {
-        let dir = out_dir("escape");
+        let dir = temp_dir("escape");
         let mut model = city_block();
         model.images[1].uri_beside = Some("../outside.png".into());
         let err = write_glb(&dir, "m.glb", &model).unwrap_err();
@@ -777,7 +762,7 @@ mod files {
 
     #[test]
     fn beside_png_is_the_embedded_image() {
-        let dir = out_dir("beside");
+        let dir = temp_dir("beside");
         let model = city_block();
         write_glb(&dir, "m.glb", &model).unwrap();
         assert_eq!(
@@ -788,7 +773,7 @@ mod files {
 
     #[test]
     fn issue_14_1_planted_symlink_at_the_old_temp_name_is_never_followed() {
-        let dir = out_dir("planted_link");
+        let dir = temp_dir("planted_link");
         let victim = dir.join("victim.txt");
         std::fs::write(&victim, "VICTIM").unwrap();
         let out = dir.join("p");
@@ -809,7 +794,7 @@ mod files {
 
     #[test]
     fn issue_14_1_two_sets_writing_one_output_do_not_collide() {
-        let dir = out_dir("two_sets");
+        let dir = temp_dir("two_sets");
         let target = dir.join("m.csv");
         let (mut a, mut b) = (OutputSet::new(), OutputSet::new());
         a.write(&target, &[b'a'; 10_000]).unwrap();
@@ -822,7 +807,7 @@ mod files {
 
     #[test]
     fn issue_14_5_outputs_that_are_inputs_are_refused() {
-        let dir = out_dir("output_is_input");
+        let dir = temp_dir("output_is_input");
         let input = dir.join("city.gml");
         std::fs::write(&input, "<CityModel/>").unwrap();
         std::fs::hard_link(&input, dir.join("hard.glb")).unwrap();
@@ -848,7 +833,7 @@ mod files {
 
     #[test]
     fn issue_14_8_a_folder_as_output_is_refused_before_anything_is_written() {
-        let dir = out_dir("folder_output");
+        let dir = temp_dir("folder_output");
         std::fs::create_dir(dir.join("existing_dir.glb")).unwrap();
         for bad in ["existing_dir.glb", "sub/", "."] {
             let err = OutputSet::new().create(&dir.join(bad)).unwrap_err();
@@ -864,7 +849,7 @@ mod files {
 
     #[test]
     fn issue_14_8_a_set_appears_whole_or_not_at_all() {
-        let dir = out_dir("whole_or_nothing");
+        let dir = temp_dir("whole_or_nothing");
         // dropped before commit: nothing left, not even temporary files
         let mut set = OutputSet::new();
         set.write(&dir.join("page_0.png"), b"png").unwrap();
@@ -895,7 +880,7 @@ mod files {
     #[test]
     fn issue_14_8_outputs_get_the_usual_file_mode() {
         use std::os::unix::fs::PermissionsExt;
-        let dir = out_dir("mode");
+        let dir = temp_dir("mode");
         write_atomic(&dir.join("m.png"), b"png").unwrap();
         let mode = std::fs::metadata(dir.join("m.png"))
             .unwrap()

@@ -1,4 +1,5 @@
-//! Geometry beneath every stage: polygon triangulation and geodesy, all f64.
+//! Geometry beneath every stage: polygon triangulation and geodesy, all f64,
+//! and the deterministic hash that seeds sampling.
 //!
 //! In: polygon rings as `DVec3` (any plane, any offset), geodetic coordinates.
 //! Out: [`Triangulation`] (index triples into the original ring vertices,
@@ -10,10 +11,13 @@
 //!   every triangle corner is an original ring vertex.
 //! - [`plane`]: Newell vectors and 2D bases of a plane.
 //! - [`geodesy`]: GRS80/WGS84 geodetic ↔ ECEF, and the east-north-up frame.
+//! - [`hash`]: SplitMix64 and position hashes (sky directions, atlas and
+//!   render jitter, test streams).
 
 pub mod earcut;
 pub mod fallback;
 pub mod geodesy;
+pub mod hash;
 pub mod plane;
 mod triangulate;
 

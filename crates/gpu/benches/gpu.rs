@@ -20,23 +20,15 @@
 use std::time::Instant;
 
 use glam::Vec3;
-use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::{estimate_from_sums, global_denominators};
 use skylit_bake::directional::chart_order;
 use skylit_gpu::{GpuDepthMaps, Raster};
 use skylit_sky::{Directions, Sky};
+use skylit_testkit::bench::{arg, model, BenchCity};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::{DirectionalBackend, DirectionalJob, PointSums};
 use skylit_visibility::offset_ray_origin;
 use skylit_visibility::parallel::ParallelProjection;
-
-fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-}
 
 /// The sample points of the measured texels.
 struct Samples {
@@ -53,17 +45,7 @@ fn main() {
     let texel: Option<f32> = arg("--texel");
     let backends: String =
         arg("--backends").unwrap_or_else(|| "gpu,gpu-compute,depth-maps,parallel".into());
-    let path = std::env::var("SKYLIT_BENCH_CITY").unwrap_or_else(|_| {
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/bench/city.gml"
-        )
-        .into()
-    });
-    if !std::path::Path::new(&path).exists() {
-        eprintln!("skipped: {path} missing");
-        return;
-    }
+    let Some(path) = model() else { return };
 
     // the device first: its adapter heads the output
     let t = Instant::now();
@@ -84,24 +66,11 @@ fn main() {
 
     // scene, atlas, directions, points
     let t = Instant::now();
-    let (scene, _) =
-        skylit_scene::load(&[path.clone().into()], &Default::default()).expect("bench city loads");
-    let occluders = scene.triangle_corners();
-    let atlas = Atlas::build(
-        &scene,
-        &AtlasOptions {
-            texel_size_m: texel,
-            ..AtlasOptions::default()
-        },
-    )
-    .expect("atlas");
+    let city = BenchCity::load(&path, texel);
+    let (atlas, covered) = (&city.atlas, city.covered);
+    let occluders = city.scene.triangle_corners();
     let set = Directions::fibonacci(n_dirs, Sky::Uniform).expect("directions");
-    let covered: u64 = atlas
-        .charts
-        .iter()
-        .map(|c| u64::from(c.covered_texels))
-        .sum();
-    let samples = samples(&scene, &atlas, covered, fraction);
+    let samples = samples(&city, fraction);
     println!(
         "scene: {} triangles; texel {:.3} m; {} directions; measured {} texels ({:.1} % of {covered}), {} sample points (setup {:.1} s)",
         occluders.len(),
@@ -183,32 +152,26 @@ fn main() {
 
 /// The sample points of a Morton-order run of charts holding `fraction` of
 /// the covered texels (all of them for 1).
-fn samples(scene: &skylit_scene::Scene, atlas: &Atlas, covered: u64, fraction: f64) -> Samples {
-    let order = chart_order(scene, atlas);
-    let wanted = (covered as f64 * fraction.clamp(0.0, 1.0)) as u64;
-    let first = if fraction >= 1.0 { 0 } else { order.len() / 2 };
+fn samples(city: &BenchCity, fraction: f64) -> Samples {
+    let order = chart_order(&city.scene, &city.atlas);
     let mut out = Samples {
         origins: Vec::new(),
         normals: Vec::new(),
         texel_of: Vec::new(),
         texels: 0,
     };
-    for &chart in order.iter().cycle().skip(first).take(order.len()) {
-        if u64::from(out.texels) >= wanted {
-            break;
-        }
-        atlas.for_each_texel(scene, chart, |_, points| {
-            for s in points {
-                let n = s.n.normalize_or_zero();
-                if s.p.is_finite() && n != Vec3::ZERO {
-                    out.origins.push(offset_ray_origin(s.p, n));
-                    out.normals.push(n);
-                    out.texel_of.push(out.texels);
-                }
+    city.texel_run(&order, fraction, |_, points| {
+        for s in points {
+            let n = s.n.normalize_or_zero();
+            if s.p.is_finite() && n != Vec3::ZERO {
+                out.origins.push(offset_ray_origin(s.p, n));
+                out.normals.push(n);
+                out.texel_of.push(out.texels);
             }
-            out.texels += 1;
-        });
-    }
+        }
+        out.texels += 1;
+        true
+    });
     out
 }
 

@@ -21,11 +21,10 @@ fn gpu() -> Option<GpuDepthMaps> {
             eprintln!("adapter: {}", gpu.adapter_info());
             Some(gpu)
         }
-        Err(e) if std::env::var_os("SKYLIT_REQUIRE_GPU").is_none() => {
-            eprintln!("skipped: {e} (set SKYLIT_REQUIRE_GPU=1 to make this a failure)");
+        Err(e) => {
+            skylit_testkit::skip(skylit_testkit::REQUIRE_GPU, e);
             None
         }
-        Err(e) => panic!("SKYLIT_REQUIRE_GPU is set: {e}"),
     }
 }
 
@@ -84,38 +83,7 @@ fn ao_both(
 
 mod analytic {
     use super::*;
-    use skylit_scene::synthetic::{self, Probe, Site};
-
-    /// Every analytic scene with its probes, at one site.
-    fn scenes(site: &Site) -> Vec<(&'static str, Scene, Vec<Probe>)> {
-        vec![
-            (
-                "open ground",
-                site.open_ground(100.0),
-                synthetic::open_ground_probes(),
-            ),
-            (
-                "wall",
-                site.wall(200.0, 10.0, 0.5),
-                synthetic::wall_probes(10.0, 0.5),
-            ),
-            (
-                "canyon",
-                site.street_canyon(10.0, 10.0, 400.0),
-                synthetic::street_canyon_probes(10.0, 10.0),
-            ),
-            (
-                "well",
-                site.circular_well(5.0, 10.0, 64),
-                synthetic::circular_well_probes(5.0, 10.0),
-            ),
-            (
-                "courtyard",
-                site.square_courtyard(20.0, 10.0),
-                synthetic::square_courtyard_probes(20.0, 10.0),
-            ),
-        ]
-    }
+    use skylit_testkit::synthetic::{analytic, Site};
 
     /// The probes of every scene with `n` directions on rasteriser
     /// `raster`: GPU and CPU depth maps within 0.01 of each other, and with
@@ -123,7 +91,7 @@ mod analytic {
     fn check_site(site: &Site, raster: Raster, n: u32) {
         let Some(mut gpu) = gpu() else { return };
         let dirs = Directions::fibonacci(n, Sky::Uniform).unwrap();
-        for (name, scene, probes) in scenes(site) {
+        for (name, scene, probes) in analytic(site) {
             let triangles = scene.triangle_corners();
             let params = DepthMapParams::auto(0.25, extent_m(&triangles));
             let points = Points::new(probes.iter().map(|p| (p.p, p.n)));
@@ -238,7 +206,7 @@ mod backend {
 
     /// A small city block: the courtyard scene with points on its floor.
     fn block() -> (Vec<[Vec3; 3]>, Points) {
-        let scene = skylit_scene::synthetic::square_courtyard(20.0, 10.0);
+        let scene = skylit_testkit::synthetic::square_courtyard(20.0, 10.0);
         let points = Points::new((0..400).map(|k| {
             let (x, y) = ((k % 20) as f32 - 9.5, (k / 20) as f32 - 9.5);
             (Vec3::new(x, y, 0.0), Vec3::Z)

@@ -8,7 +8,7 @@
 //! (`VmHWM`), which shows that the reader streams.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use skylit_read::{
@@ -46,11 +46,6 @@ impl ModelSink for Counter {
         }
     }
     fn late_appearance(&mut self, _appearance: LateAppearance) {}
-}
-
-fn london() -> PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        .join("london_lod2_citygml20/London_LOD2.gml")
 }
 
 /// Peak resident set size in kB, from /proc/self/status.
@@ -134,11 +129,9 @@ fn main() {
         return;
     }
     let big = args.iter().any(|a| a == "--big");
-    let src = london();
-    if !src.exists() {
-        eprintln!("skipping: {} is missing", src.display());
+    let Some(src) = skylit_testkit::data("london_lod2_citygml20/London_LOD2.gml") else {
         return;
-    }
+    };
     if big {
         let dst = std::env::temp_dir().join("skylit_bench_big.gml");
         write_big(&src, &dst, 500_000_000).expect("write big file");

@@ -4,26 +4,14 @@
 //! never panic.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::path::Path;
 
 use skylit_read::{
     read_path, CityObject, CollectedModel, Format, Level, Lod, LodChoice, ReadError, ReadOptions,
     ReadReport, SurfaceType, TextureStatus,
 };
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data");
-
-/// The shared data file, or `None` (with a note) when the folder is missing.
-fn data(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(DATA).join(rel);
-    if p.is_file() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} not found", p.display());
-        None
-    }
-}
+use skylit_testkit::data;
 
 fn read_file(path: &Path, options: &ReadOptions) -> (CollectedModel, ReadReport) {
     let mut model = CollectedModel::default();
@@ -37,18 +25,11 @@ fn read_text(
     seq: bool,
     options: &ReadOptions,
 ) -> Result<(CollectedModel, ReadReport), ReadError> {
-    static COUNTER: AtomicU32 = AtomicU32::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "skylit-cityjson-{}-{}",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = skylit_testkit::temp_dir("cityjson");
     let path = dir.join(if seq { "test.city.jsonl" } else { "test.json" });
     std::fs::write(&path, text).unwrap();
     let mut model = CollectedModel::default();
     let result = read_path(&path, options, &mut model);
-    std::fs::remove_dir_all(&dir).ok();
     Ok((model, result?))
 }
 

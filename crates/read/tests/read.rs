@@ -2,37 +2,14 @@
 //! folder, and tiny inputs written by the tests themselves.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use skylit_read::{
     read_path, CityObject, CollectedModel, Level, LodChoice, ReadError, ReadOptions, ReadReport,
     SurfaceType, TextureLocation, TextureStatus,
 };
 
-/// The shared data folder, or `None` (with a note) when it is missing.
-fn data(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")).join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} is missing", p.display());
-        None
-    }
-}
-
-/// A fresh folder for files a test writes.
-/// A fresh folder of this call's own (a counter keeps equal names apart).
-fn temp_dir(name: &str) -> PathBuf {
-    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "skylit-read-tests-{}-{call}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use skylit_testkit::{data, temp_dir};
 
 fn read(path: &Path) -> (CollectedModel, ReadReport) {
     read_with(path, &ReadOptions::default())

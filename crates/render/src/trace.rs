@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
+use skylit_geom::hash::{splitmix64, unit_f32};
 use skylit_scene::Scene;
 use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 
@@ -283,13 +284,8 @@ fn texture_lod(
 /// A deterministic jitter in [0, 1)² for sample `s` of pixel `(x, y)`
 /// (SplitMix64 of the three).
 fn jitter(x: u32, y: u32, s: u32) -> (f32, f32) {
-    let mut z = (u64::from(x) << 40) ^ (u64::from(y) << 16) ^ u64::from(s);
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    let unit = |bits: u64| (bits >> 40) as f32 / (1u64 << 24) as f32;
-    (unit(z), unit(z << 24))
+    let z = splitmix64((u64::from(x) << 40) ^ (u64::from(y) << 16) ^ u64::from(s));
+    (unit_f32(z), unit_f32(z << 24))
 }
 
 /// White text on a dark box with its top-left corner at `(x0, y0)`.

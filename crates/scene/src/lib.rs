@@ -15,12 +15,9 @@
 //!   polygons as they stream in (`builder.rs`).
 //! - [`LocalFrame`]: origin and CRS; the only f64 → f32 step (`frame.rs`,
 //!   `docs/adr/0001-local-frame.md`).
-//! - [`synthetic`]: analytic test scenes (open ground, wall, street canyon,
-//!   well, courtyard) with their reference probe points.
 
 mod builder;
 mod frame;
-pub mod synthetic;
 
 pub use builder::SceneBuilder;
 pub use frame::{FrameTransform, LocalFrame};

@@ -159,17 +159,7 @@ mod common {
             .sum()
     }
 
-    /// The shared data folder, or `None` (with a note) when it is missing.
-    pub fn data(rel: &str) -> Option<std::path::PathBuf> {
-        let p = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-            .join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found", p.display());
-            None
-        }
-    }
+    pub use skylit_testkit::data;
 }
 
 mod builder {
@@ -595,8 +585,8 @@ mod builder {
 mod synthetic {
     use std::collections::HashMap;
 
-    use skylit_scene::synthetic::{self, Probe, Site};
     use skylit_scene::Scene;
+    use skylit_testkit::synthetic::{self, Probe, Site};
 
     /// Every directed edge of each closed object is matched by the reverse
     /// edge: the surface is watertight and consistently oriented.
@@ -770,8 +760,8 @@ mod real_data {
     use skylit_read::ReadOptions;
     use skylit_scene::{load, Scene};
 
-    /// Loads a shared-data file, or `None` (with a note) when the data or
-    /// the reader is not there yet.
+    /// Loads a shared-data file, or `None` (with a note) when the data is
+    /// missing; a file the reader fails on fails the test.
     fn try_load(rel: &str) -> Option<Scene> {
         let path = data(rel)?;
         match load(&[path], &ReadOptions::default()) {
@@ -795,10 +785,7 @@ mod real_data {
                 }
                 Some(scene)
             }
-            Err(e) => {
-                eprintln!("skipping: {e}");
-                None
-            }
+            Err(e) => panic!("{rel}: {e}"),
         }
     }
 
@@ -919,10 +906,8 @@ mod real_data {
             return;
         };
         let mut model = skylit_read::CollectedModel::default();
-        if let Err(e) = skylit_read::read_path(&path, &ReadOptions::default(), &mut model) {
-            eprintln!("skipping: {e}");
-            return;
-        }
+        skylit_read::read_path(&path, &ReadOptions::default(), &mut model)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let utm = replay_shifted(&model, glam::DVec3::ZERO);
         let near_zero = replay_shifted(&model, -glam::DVec3::new(334_000.0, 5_730_000.0, 0.0));
         assert!(utm.frame.origin.x > 300_000.0 && near_zero.frame.origin.x.abs() < 2_000.0);
@@ -984,10 +969,7 @@ mod real_data {
         ) else {
             return;
         };
-        let Ok((s, reports)) = load(&[bldg, dem], &ReadOptions::default()) else {
-            eprintln!("skipping: reader not ready");
-            return;
-        };
+        let (s, reports) = load(&[bldg, dem], &ReadOptions::default()).expect("PLATEAU loads");
         s.assert_well_formed();
         assert_eq!(reports.len(), 2);
         assert_eq!(s.diagnostics.count_of("crs-mismatch"), 0);
@@ -1010,10 +992,7 @@ mod real_data {
         ) else {
             return;
         };
-        let Ok((s, _)) = load(&[london, plateau], &ReadOptions::default()) else {
-            eprintln!("skipping: reader not ready");
-            return;
-        };
+        let (s, _) = load(&[london, plateau], &ReadOptions::default()).expect("both load");
         s.assert_well_formed();
         assert_eq!(s.diagnostics.count_of("crs-mismatch"), 1);
         assert!(s.objects.iter().all(|o| o.input == 0));
@@ -1221,26 +1200,16 @@ mod triangulation_on_real_data {
             "sig3d_building_examples_citygml20_30/CityGMLv2/Building_and_garage_LOD2-EPSG25832.gml",
             "sig3d_building_examples_citygml20_30/CityGMLv3/Building_LOD3-EPSG25832.gml",
             "sig3d_building_examples_citygml20_30/CityGMLv3/Building_LOD1-LocalEngineeringCRS.gml",
-            "/work/shared/bench/city.gml",
         ];
-        for f in files {
-            let path = if f.starts_with('/') {
-                let p = std::path::PathBuf::from(f);
-                if !p.exists() {
-                    continue;
-                }
-                p
-            } else {
-                let Some(path) = super::common::data(f) else {
-                    continue;
-                };
-                path
-            };
+        let paths = files
+            .iter()
+            .map(|f| (f.to_string(), super::common::data(f)))
+            .chain([("bench city".to_string(), skylit_testkit::bench_city())]);
+        for (f, path) in paths {
+            let Some(path) = path else { continue };
             let mut check = Check::default();
-            if let Err(e) = skylit_read::read_path(&path, &ReadOptions::default(), &mut check) {
-                eprintln!("skipping {f}: {e}");
-                continue;
-            }
+            skylit_read::read_path(&path, &ReadOptions::default(), &mut check)
+                .unwrap_or_else(|e| panic!("{f}: {e}"));
             eprintln!(
                 "{f}: {} polygons, {} rejected, {} by fallback, worst relative error {:e}",
                 check.polygons, check.rejected, check.fallback, check.worst

@@ -35,7 +35,7 @@
 
 use glam::Vec3;
 
-use crate::hash::{hash_position, splitmix64, unit_f32};
+use skylit_geom::hash::{hash_position, splitmix64, unit_f32};
 
 /// Salt of the per-point hash, so other users of `hash_position` get other streams.
 const LATTICE_SALT: u64 = 0x5EED_0F5C_711A_7710;

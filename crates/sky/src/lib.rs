@@ -13,12 +13,10 @@
 //! Open horizontal ground therefore gets exactly 1.0 under every sky.
 
 mod directions;
-mod hash;
 mod lattice;
 mod radiance;
 
 pub use directions::{DirectionSet, Directions};
-pub use hash::{hash_position, splitmix64, unit_f32};
 pub use lattice::{tangent_frame, CosineLattice, PointFrame};
 pub use radiance::Sky;
 

@@ -47,7 +47,7 @@ mod images {
                 false,
             ),
         ] {
-            let Some(input) = shared(rel) else { continue };
+            let Some(input) = data(rel) else { continue };
             let p = prepare(&[input], 2.0, 16);
             let choice = if whole {
                 CameraChoice::Oblique
@@ -441,7 +441,7 @@ mod glb {
     #[test]
     fn baked_textured_glb_renders_like_the_city_model() {
         let Some(input) =
-            shared("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
         else {
             return;
         };
@@ -513,7 +513,7 @@ mod textures {
     /// facade textures and once with them taken away (white base factor),
     /// and compares the pixels whose primary hit is a textured triangle.
     fn textured_pixels_show_the_texture(rel: &str, textures: usize) {
-        let Some(input) = shared(rel) else { return };
+        let Some(input) = data(rel) else { return };
         let mut p = prepare(&[input], 2.0, 8);
         assert_eq!(p.looks.textures.len(), textures, "{rel}: decoded textures");
         let textured: Vec<usize> = (0..p.looks.triangles.len())
@@ -534,7 +534,8 @@ mod textures {
         };
         let with = p.render(&camera, &settings, false).unwrap().0;
         // kept for a look: the picture with textures
-        let out = temp_dir(&format!("textures-{textures}")).join("with.png");
+        let dir = temp_dir(&format!("textures-{textures}"));
+        let out = dir.join("with.png");
         std::fs::write(&out, skylit::render::encode_png(&with).unwrap()).unwrap();
         eprintln!("{rel}: wrote {}", out.display());
         for t in &mut p.looks.triangles {
@@ -594,7 +595,7 @@ mod textures {
     fn rotterdam_draws_its_one_present_texture_and_falls_back_for_the_rest() {
         let rel = "cityjson_v1.1_rotterdam_subset_textured/rotterdam_subset.json";
         textured_pixels_show_the_texture(rel, 1);
-        if let Some(input) = shared(rel) {
+        if let Some(input) = data(rel) {
             let p = prepare(&[input], 2.0, 8);
             assert!(
                 p.warnings.iter().any(|w| w.contains("textures missing")),

@@ -225,6 +225,7 @@ mod bake {
         let (scene, _) = skylit_scene::load(&options.inputs, &options.read).unwrap();
         let atlas = Atlas::build(&scene, &options.atlas).unwrap();
         let (size, page) = read_page(&dir.join("box_lightmap_0.png"));
+        let page = skylit_render::LightMap::new(size, size, page).unwrap();
         let maps_value = |p: Vec3, normal_z_min: f32, normal_z_max: f32| {
             let (ti, _) = scene
                 .triangles
@@ -240,14 +241,7 @@ mod bake {
             let k = chart.triangles.binary_search(&(ti as u32)).unwrap();
             let [x, y] = chart.page_texel_coords(k, p);
             // bilinear, as a viewer samples
-            let fx = (x - 0.5).clamp(0.0, size as f32 - 1.0);
-            let fy = (y - 0.5).clamp(0.0, size as f32 - 1.0);
-            let (x0, y0) = (fx.floor() as u32, fy.floor() as u32);
-            let (x1, y1) = ((x0 + 1).min(size - 1), (y0 + 1).min(size - 1));
-            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
-            let at = |x: u32, y: u32| page[(y * size + x) as usize];
-            (at(x0, y0) * (1.0 - ax) + at(x1, y0) * ax) * (1.0 - ay)
-                + (at(x0, y1) * (1.0 - ax) + at(x1, y1) * ax) * ay
+            page.sample([x / size as f32, y / size as f32])
         };
         let origin = scene
             .frame
@@ -368,7 +362,7 @@ mod bake {
         ];
         let dir = temp_dir("shared");
         for (i, set) in sets.iter().enumerate() {
-            let Some(inputs) = set.iter().map(|r| shared(r)).collect::<Option<Vec<_>>>() else {
+            let Some(inputs) = set.iter().map(|r| data(r)).collect::<Option<Vec<_>>>() else {
                 continue;
             };
             let out = dir.join(format!("set{i}.glb"));
@@ -458,12 +452,12 @@ mod probe {
     #[test]
     fn probe_reads_geographic_models_in_their_axis_order() {
         let Some(bldg) =
-            shared("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
         else {
             return;
         };
         let Some(dem) =
-            shared("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
+            data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
         else {
             return;
         };
@@ -507,7 +501,7 @@ mod info {
 
     #[test]
     fn info_counts_london_as_computed_independently() {
-        let Some(london) = shared("london_lod2_citygml20/London_LOD2.gml") else {
+        let Some(london) = data("london_lod2_citygml20/London_LOD2.gml") else {
             return;
         };
         let r = skylit::info::info_file(&london, &skylit::ReadOptions::default()).unwrap();
@@ -589,11 +583,10 @@ mod visibility {
         };
         let gpu = match bake(VisibilityChoice::Gpu, "gpu.glb") {
             Ok(summary) => summary,
-            Err(e) if std::env::var_os("SKYLIT_REQUIRE_GPU").is_none() => {
-                eprintln!("skipped: {e}");
+            Err(e) => {
+                skylit_testkit::skip(skylit_testkit::REQUIRE_GPU, e);
                 return;
             }
-            Err(e) => panic!("SKYLIT_REQUIRE_GPU is set: {e}"),
         };
         let depth = bake(VisibilityChoice::DepthMaps, "depth.glb").unwrap();
         assert_eq!(gpu.visibility, "gpu");

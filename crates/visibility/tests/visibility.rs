@@ -6,102 +6,22 @@ use skylit_visibility::{offset_ray_origin, oracle, Bvh, Ray};
 
 /// Test scenes and a deterministic random source.
 mod scenes {
-    use glam::Vec3;
-
-    /// SplitMix64 stream: deterministic, no dependency.
-    pub struct Rng(pub u64);
-
-    impl Rng {
-        pub fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-        /// Uniform in [0, 1).
-        pub fn f32(&mut self) -> f32 {
-            (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-        }
-        /// Uniform in [lo, hi).
-        pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-            lo + (hi - lo) * self.f32()
-        }
-        /// Uniform unit vector.
-        pub fn unit(&mut self) -> Vec3 {
-            let z = self.range(-1.0, 1.0);
-            let phi = self.range(0.0, std::f32::consts::TAU);
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            Vec3::new(r * phi.cos(), r * phi.sin(), z)
-        }
-    }
-
-    /// Two triangles of the quad a, b, c, d (counter-clockwise).
-    pub fn quad(out: &mut Vec<[Vec3; 3]>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
-        out.push([a, b, c]);
-        out.push([a, c, d]);
-    }
-
-    /// A closed box from `lo` to `hi` (12 triangles).
-    pub fn closed_box(out: &mut Vec<[Vec3; 3]>, lo: Vec3, hi: Vec3) {
-        let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
-        let (a, b) = (lo, hi);
-        quad(
-            out,
-            p(a.x, a.y, b.z),
-            p(b.x, a.y, b.z),
-            p(b.x, b.y, b.z),
-            p(a.x, b.y, b.z),
-        );
-        quad(
-            out,
-            p(a.x, a.y, a.z),
-            p(a.x, b.y, a.z),
-            p(b.x, b.y, a.z),
-            p(b.x, a.y, a.z),
-        );
-        quad(
-            out,
-            p(a.x, a.y, a.z),
-            p(b.x, a.y, a.z),
-            p(b.x, a.y, b.z),
-            p(a.x, a.y, b.z),
-        );
-        quad(
-            out,
-            p(b.x, b.y, a.z),
-            p(a.x, b.y, a.z),
-            p(a.x, b.y, b.z),
-            p(b.x, b.y, b.z),
-        );
-        quad(
-            out,
-            p(a.x, b.y, a.z),
-            p(a.x, a.y, a.z),
-            p(a.x, a.y, b.z),
-            p(a.x, b.y, b.z),
-        );
-        quad(
-            out,
-            p(b.x, a.y, a.z),
-            p(b.x, b.y, a.z),
-            p(b.x, b.y, b.z),
-            p(b.x, a.y, b.z),
-        );
-    }
+    use glam::{DVec3, Vec3};
+    use skylit_testkit::world::World;
+    pub use skylit_testkit::Rng;
 
     /// A generated city: `nx × ny` boxes on 40 m lots with random
     /// footprints and heights, on a ground plane with a 60 m border.
     pub fn box_city(nx: usize, ny: usize, seed: u64) -> Vec<[Vec3; 3]> {
         let mut rng = Rng(seed);
-        let mut out = Vec::new();
+        let mut world = World::default();
         let (w, h) = (nx as f32 * 40.0, ny as f32 * 40.0);
-        quad(
-            &mut out,
-            Vec3::new(-60.0, -60.0, 0.0),
-            Vec3::new(w + 60.0, -60.0, 0.0),
-            Vec3::new(w + 60.0, h + 60.0, 0.0),
-            Vec3::new(-60.0, h + 60.0, 0.0),
+        let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z).as_dvec3();
+        world.quad(
+            p(-60.0, -60.0, 0.0),
+            p(w + 60.0, -60.0, 0.0),
+            p(w + 60.0, h + 60.0, 0.0),
+            p(-60.0, h + 60.0, 0.0),
         );
         for i in 0..nx {
             for j in 0..ny {
@@ -109,14 +29,11 @@ mod scenes {
                 let x = i as f32 * 40.0 + rng.range(2.0, 38.0 - size);
                 let y = j as f32 * 40.0 + rng.range(2.0, 38.0 - size);
                 let height = (rng.range(0.0, 1.0) * 2.5).exp() * 6.0;
-                closed_box(
-                    &mut out,
-                    Vec3::new(x, y, 0.0),
-                    Vec3::new(x + size, y + size * 0.8, height),
-                );
+                world.closed_box(p(x, y, 0.0), p(x + size, y + size * 0.8, height));
             }
         }
-        out
+        // every coordinate came from f32: the frame at 0 gives them back exactly
+        world.local(DVec3::ZERO)
     }
 }
 
@@ -226,15 +143,10 @@ mod against_oracle {
 
     #[test]
     fn london_lod2_occlusion_matches_brute_force_on_100k_rays() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/london_lod2_citygml20/London_LOD2.gml"
-        );
-        if !std::path::Path::new(path).exists() {
-            eprintln!("skipped: {path} missing");
+        let Some(path) = skylit_testkit::data("london_lod2_citygml20/London_LOD2.gml") else {
             return;
-        }
-        let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
+        };
+        let (scene, _) = skylit_scene::load(&[path], &skylit_read::ReadOptions::default())
             .expect("London loads");
         let triangles: Vec<[Vec3; 3]> = scene.triangles.iter().map(|t| t.p).collect();
         assert!(triangles.len() > 1000, "{} triangles", triangles.len());
@@ -507,11 +419,7 @@ mod directional_backends {
         pub normals: Vec<Vec3>,
     }
 
-    pub fn sampled(path: &str, count: usize, seed: u64) -> Option<Sampled> {
-        if !std::path::Path::new(path).exists() {
-            eprintln!("skipped: {path} missing");
-            return None;
-        }
+    pub fn sampled(path: &std::path::Path, count: usize, seed: u64) -> Sampled {
         let (scene, _) = skylit_scene::load(&[path.into()], &skylit_read::ReadOptions::default())
             .expect("model loads");
         let triangles = scene.triangle_corners();
@@ -540,11 +448,11 @@ mod directional_backends {
                 normals.push(n);
             }
         }
-        Some(Sampled {
+        Sampled {
             triangles,
             origins,
             normals,
-        })
+        }
     }
 
     /// Fibonacci directions over the upper hemisphere, equal weights.
@@ -633,41 +541,35 @@ mod directional_backends {
         fraction
     }
 
-    fn shared(rel: &str) -> String {
-        format!("{}/../../../shared/data/{rel}", env!("CARGO_MANIFEST_DIR"))
-    }
-
     #[test]
     fn parallel_matches_bvh_on_the_example_district() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/district.gml");
-        let s = sampled(path, 20_000, 1).expect("the example is in the repository");
+        let s = sampled(&skylit_testkit::example_gml(), 20_000, 1);
         assert!(compare_exact("district", &s, 128) <= TIE_FRACTION);
     }
 
     #[test]
     fn parallel_matches_bvh_on_london_lod2() {
-        let Some(s) = sampled(&shared("london_lod2_citygml20/London_LOD2.gml"), 20_000, 2) else {
+        let Some(path) = skylit_testkit::data("london_lod2_citygml20/London_LOD2.gml") else {
             return;
         };
+        let s = sampled(&path, 20_000, 2);
         assert!(compare_exact("London", &s, 64) <= TIE_FRACTION);
     }
 
     #[test]
     fn parallel_matches_bvh_on_zurich_lod2() {
-        let Some(s) = sampled(
-            &shared("cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json"),
-            20_000,
-            3,
-        ) else {
+        let Some(path) =
+            skylit_testkit::data("cityjson_v1.0_zurich_subset_lod2/zurich_subset_lod2.json")
+        else {
             return;
         };
+        let s = sampled(&path, 20_000, 3);
         assert!(compare_exact("Zurich", &s, 64) <= TIE_FRACTION);
     }
 
     #[test]
     fn depth_maps_stay_close_to_exact_on_the_example_district() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/district.gml");
-        let s = sampled(path, 20_000, 4).expect("the example is in the repository");
+        let s = sampled(&skylit_testkit::example_gml(), 20_000, 4);
         let (dirs, weights) = directions(128);
         let bvh = Bvh::build(&s.triangles);
         let exact = run(&s, &dirs, &weights, &BvhDirectional { bvh: &bvh });

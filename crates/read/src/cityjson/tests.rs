@@ -3,23 +3,14 @@
 //! model, and never panics.
 
 use std::io::Cursor;
-use std::path::Path;
 
 use super::{read_cityjson, read_cityjson_seq};
 use crate::input::InputContext;
 use crate::{CollectedModel, ReadError, ReadOptions, ReadReport};
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data");
-
+/// A shared data file's bytes, or `None` (with a note) when it is missing.
 fn data(rel: &str) -> Option<Vec<u8>> {
-    let p = Path::new(DATA).join(rel);
-    match std::fs::read(&p) {
-        Ok(b) => Some(b),
-        Err(_) => {
-            eprintln!("skipping: {} not found", p.display());
-            None
-        }
-    }
+    skylit_testkit::data(rel).map(|p| std::fs::read(p).unwrap())
 }
 
 fn read_text(

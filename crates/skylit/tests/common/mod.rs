@@ -15,43 +15,14 @@ use skylit_atlas::AtlasOptions;
 use skylit_bake::ao::AoSettings;
 use skylit_render::{Image, RenderSettings};
 
-/// The repository root.
-pub fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The example city (CityGML).
-pub fn example_gml() -> PathBuf {
-    repo().join("examples/district.gml")
-}
-
-/// `<repo>/../shared/data/<rel>`, or `None` with a note when missing.
-pub fn shared(rel: &str) -> Option<PathBuf> {
-    let p = repo().join("../shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("note: {} missing; skipped", p.display());
-        None
-    }
-}
-
-/// A fresh temporary folder for one test: every call gets its own (process
-/// id and a counter in the name), so tests running at the same time never
-/// share one, even when they pass the same `name`.
-pub fn temp_dir(name: &str) -> PathBuf {
-    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir =
-        std::env::temp_dir().join(format!("skylit-test-{}-{call}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+pub use skylit_testkit::{data, example_gml, repo, temp_dir};
 
 #[test]
 fn issue_14_10_two_calls_with_one_name_get_two_folders() {
-    assert_ne!(temp_dir("same"), temp_dir("same"));
+    assert_ne!(
+        temp_dir("same").to_path_buf(),
+        temp_dir("same").to_path_buf()
+    );
 }
 
 /// Coarse and quick light maps.

@@ -1,5 +1,5 @@
-//! Analytic test scenes for the whole team, with the probe points of the
-//! reference checks in `DESIGN.md`.
+//! Analytic test scenes with the probe points of the reference checks in
+//! `DESIGN.md`; [`analytic`] lists them all at one size.
 //!
 //! Every scene is built as a real model would be: closed, outward-facing
 //! solids (RoofSurface on top, WallSurface around, GroundSurface below)
@@ -24,7 +24,7 @@ use skylit_read::{
     CityObject, Crs, Format, Header, Lod, ModelSink, Polygon, Ring, Surface, SurfaceType,
 };
 
-use crate::{LocalFrame, Scene, SceneBuilder};
+use skylit_scene::{LocalFrame, Scene, SceneBuilder};
 
 /// A point with a known ambient occlusion.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,6 +204,31 @@ impl Site {
         b.finish();
         b.build()
     }
+}
+
+/// Every analytic scene at `site` with its probes, each under a name for
+/// test messages: open ground, a wall, a street canyon, a circular well and
+/// a square courtyard.
+pub fn analytic(site: &Site) -> Vec<(&'static str, Scene, Vec<Probe>)> {
+    vec![
+        ("open ground", site.open_ground(200.0), open_ground_probes()),
+        ("wall", site.wall(20.0, 10.0, 4.0), wall_probes(10.0, 4.0)),
+        (
+            "street canyon",
+            site.street_canyon(10.0, 10.0, 400.0),
+            street_canyon_probes(10.0, 10.0),
+        ),
+        (
+            "circular well",
+            site.circular_well(5.0, 10.0, 64),
+            circular_well_probes(5.0, 10.0),
+        ),
+        (
+            "square courtyard",
+            site.square_courtyard(20.0, 10.0),
+            square_courtyard_probes(20.0, 10.0),
+        ),
+    ]
 }
 
 /// [`Site::open_ground`] at [`Site::local`].

@@ -1,4 +1,5 @@
-//! Deterministic hashing for per-point seeds: no RNG state, no dependency.
+//! Deterministic hashing: per-point seeds and sample jitter that are the same
+//! whatever thread or order computes them (no RNG state, no dependency).
 
 use glam::Vec3;
 
@@ -20,7 +21,8 @@ pub fn hash_position(p: Vec3, salt: u64) -> u64 {
     splitmix64(b ^ u64::from(p.z.to_bits()))
 }
 
-/// The top 24 bits of `h` as a float in [0, 1).
+/// The top 24 bits of `h` as a float in [0, 1) (`unit_f32(h << 24)` gives
+/// a second one from the next 24 bits).
 #[inline]
 pub fn unit_f32(h: u64) -> f32 {
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
