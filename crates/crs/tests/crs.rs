@@ -42,7 +42,7 @@ impl ModelSink for Points {
         for s in &object.surfaces {
             for p in &s.polygons {
                 for v in &p.exterior.points {
-                    if self.seen % self.stride == 0 && self.points.len() < 200 {
+                    if self.seen.is_multiple_of(self.stride) && self.points.len() < 200 {
                         self.points.push(*v);
                     }
                     self.seen += 1;

@@ -44,7 +44,7 @@ impl BinBuffer {
     }
 
     fn pad_to_4(&mut self) {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
     }

@@ -254,7 +254,7 @@ fn check_primitive(i: usize, p: &Primitive, model: &ExportModel) -> Result<(), E
             limit: u32::MAX as u64 - 1,
         });
     }
-    if p.indices.len() % 3 != 0 {
+    if !p.indices.len().is_multiple_of(3) {
         return Err(ExportError::IndexCount {
             primitive: i,
             count: p.indices.len(),
