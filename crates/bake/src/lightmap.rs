@@ -88,25 +88,6 @@ pub struct LightMaps {
     pub stats: LightMapStats,
 }
 
-impl LightMaps {
-    /// Bilinear lookup of page `page` at light-map UV `uv` (0..1, texel
-    /// centres at (i + 0.5) / width), clamped to the edge as the GLB's
-    /// sampler is: what a viewer shows at that point.
-    pub fn sample_bilinear(&self, page: u32, uv: [f32; 2]) -> f32 {
-        let p = &self.pages[page as usize];
-        let (w, h) = (p.width as f32, p.height as f32);
-        let x = (uv[0] * w - 0.5).clamp(0.0, w - 1.0);
-        let y = (uv[1] * h - 0.5).clamp(0.0, h - 1.0);
-        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-        let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
-        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-        let at = |x: u32, y: u32| p.values[(y * p.width + x) as usize];
-        let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
-        let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
-        top * (1.0 - fy) + bottom * fy
-    }
-}
-
 /// A texel with its value and standard error.
 pub(crate) type BakedTexel = (TexelRef, f32, f32);
 

@@ -34,13 +34,7 @@ pub fn encode_srgb_png(width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<Vec<
 
 /// Linear 0..=1 → sRGB-encoded 0..=255.
 fn srgb_u8(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let s = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
+    (crate::srgb::from_linear(v) * 255.0).round() as u8
 }
 
 #[cfg(test)]

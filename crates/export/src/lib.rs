@@ -15,6 +15,7 @@
 //! - [`gltf_json`]: serde structs mirroring the glTF 2.0 JSON.
 //! - `glb`: the binary container ([`encode_glb`], [`split_glb`]).
 //! - `grey_png`: 8- and 16-bit grey PNGs from f32 ([`encode_grey_png`]).
+//! - [`srgb`]: the sRGB transfer function, both ways.
 //! - `write`: files that appear together or not at all ([`OutputSet`]:
 //!   fresh temporary files, synced, renamed at the end; inputs protected),
 //!   [`write_atomic`], [`write_glb`], [`add_glb`], [`write_gltf`].
@@ -34,6 +35,7 @@ pub mod gltf_json;
 mod grey_png;
 mod merge;
 mod model;
+pub mod srgb;
 pub mod tileset;
 mod write;
 

@@ -12,6 +12,8 @@
 
 use std::io::Cursor;
 
+use skylit_export::srgb;
+
 /// Largest image side decoded, pixels (a 16k × 16k texture is 768 MiB of RGB).
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
@@ -241,25 +243,6 @@ fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
     Ok(reduced.finish())
 }
 
-/// sRGB-encoded 0..1 → linear.
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// Linear 0..1 → sRGB-encoded 0..1.
-fn linear_to_srgb(v: f32) -> f32 {
-    let v = v.clamp(0.0, 1.0);
-    if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
-}
-
 /// One mip level: 8-bit sRGB RGB, row-major.
 #[derive(Debug, Clone, PartialEq)]
 struct Level {
@@ -284,7 +267,7 @@ impl Texture {
     /// A texture from a decoded sRGB image, with its mip levels.
     pub fn from_srgb(image: &Decoded, wrap: Wrap) -> Texture {
         let table: Box<[f32; 256]> =
-            Box::new(std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)));
+            Box::new(std::array::from_fn(|i| srgb::to_linear(i as f32 / 255.0)));
         let to_u8 = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
         let mut levels = vec![Level {
             width: image.width.max(1),
@@ -310,7 +293,7 @@ impl Texture {
                             sum[k] += table[c[k] as usize];
                         }
                     }
-                    srgb.push(sum.map(|s| to_u8(linear_to_srgb(s * 0.25))));
+                    srgb.push(sum.map(|s| to_u8(srgb::from_linear(s * 0.25))));
                 }
             }
             levels.push(Level {
@@ -490,7 +473,7 @@ mod tests {
         let t = Texture::from_srgb(&img, Wrap::ClampToEdge);
         assert_eq!(t.levels(), 4, "5x3, 3x2, 2x1, 1x1");
         let c = t.sample([0.3, 0.9], 10.0);
-        assert!((c[1] - srgb_to_linear(0.4)).abs() < 0.01, "{c:?}");
+        assert!((c[1] - srgb::to_linear(0.4)).abs() < 0.01, "{c:?}");
     }
 
     #[test]

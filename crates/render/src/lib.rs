@@ -40,7 +40,7 @@ mod trace;
 
 pub use camera::{Camera, Projection};
 pub use glb::{read_glb, read_glb_bytes, GlbModel};
-pub use image::{decode_image, srgb_to_linear, Decoded, LightMap, Texture, Wrap, MAX_IMAGE_SIDE};
+pub use image::{decode_image, Decoded, LightMap, Texture, Wrap, MAX_IMAGE_SIDE};
 pub use looks::{Light, Looks, TriangleLook};
 pub use shade::{Look, RenderSettings, Sun};
 pub use trace::{render, render_compare, Image, RenderStats, View};

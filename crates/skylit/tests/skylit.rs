@@ -225,7 +225,8 @@ mod bake {
         let (scene, _) = skylit_scene::load(&options.inputs, &options.read).unwrap();
         let atlas = Atlas::build(&scene, &options.atlas).unwrap();
         let (size, page) = read_page(&dir.join("box_lightmap_0.png"));
-        let page = skylit_render::LightMap::new(size, size, page).unwrap();
+        let height = page.len() as u32 / size;
+        let page = skylit_render::LightMap::new(size, height, page).unwrap();
         let maps_value = |p: Vec3, normal_z_min: f32, normal_z_max: f32| {
             let (ti, _) = scene
                 .triangles
@@ -241,7 +242,7 @@ mod bake {
             let k = chart.triangles.binary_search(&(ti as u32)).unwrap();
             let [x, y] = chart.page_texel_coords(k, p);
             // bilinear, as a viewer samples
-            page.sample([x / size as f32, y / size as f32])
+            page.sample([x / size as f32, y / height as f32])
         };
         let origin = scene
             .frame

@@ -23,7 +23,7 @@ use crate::Error;
 /// Neutral linear base colours per semantic type, for untextured surfaces.
 pub fn semantic_colour(kind: SurfaceType) -> [f32; 4] {
     let srgb = |r: f32, g: f32, b: f32| {
-        let lin = |c: f32| ((c + 0.055) / 1.055).powf(2.4);
+        let lin = skylit_export::srgb::to_linear;
         [lin(r), lin(g), lin(b), 1.0]
     };
     match kind {
