@@ -37,14 +37,11 @@ use skylit_visibility::parallel::ParallelProjection;
 use crate::Error;
 
 /// Sample points from which `auto` answers a global direction set with
-/// the parallel projection instead of the BVH. Measured on the bench city
-/// (`cargo bench -p skylit-bake --bench directional`, 256 directions, one
-/// thread, CPU time, a compact run of charts as a bake batch is): parallel
-/// took 0.09 s against the BVH's 0.18 s at 4,480 points, 1.37 s against
-/// 1.81 s at 64,128, 18.9 s against 37.5 s at 997,248. Its fixed cost is
-/// per direction and triangle (every triangle is projected for every
+/// the parallel projection instead of the BVH. Its fixed cost is per
+/// direction and triangle (every triangle is projected for every
 /// direction), so for a few scattered points, such as a small probe file
-/// over a whole city, the BVH wins; 2,000 points is a safe side of that.
+/// over a whole city, the BVH wins; 2,000 points is on the safe side of
+/// the crossover (`docs/bench/visibility-auto.md`).
 pub const AUTO_PARALLEL_MIN_POINTS: u64 = 2_000;
 
 /// The `--visibility` choice, typed.

@@ -10,8 +10,8 @@
 //! every depth it could leave there is ≤ every point's `s + bias`, and no
 //! test changes. Such (triangle, block) pairs are skipped; the depths the
 //! image holds then differ from the full image's, the test results do not.
-//! On the bench city (0.56 m pixels) the blocks with points are about 7 %
-//! of the points' box, and the floors halve the pixels drawn in them.
+//! Blocks with points are a small part of the points' box, and the floors
+//! spare much of what is left (`docs/bench/depth-maps.md`).
 //!
 //! Points address their pixel by a *cell*, `slot << 8 | offset`: the
 //! slot of their block (its place in the depth buffer, given out in the

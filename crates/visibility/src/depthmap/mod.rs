@@ -30,23 +30,11 @@
 //!    depths four pixels at a time, in lanes, with the rule's operations;
 //! 5. each point in front tested against its pixel, four at a time.
 //!
-//! On the bench city (2 % of the charts, 1 M points, 256 directions,
-//! 0.56 m pixels) this is about 4× less CPU time than drawing the whole
-//! image (19.8 → 4.6 s on one thread) with the same answers. The pixel
-//! stays one per texel ([`PIXELS_PER_TEXEL`]): two texels a pixel saved
-//! only 6–7 % of the time (the points, not the pixels, now cost most) and
-//! raised the mean error by half (0.0022 → 0.0033).
-//!
-//! In the bake's share jobs (one sample of each texel, a quarter of the
-//! directions: on the bench city's 2 %, 250 k points and 64 directions a
-//! call) the triangles weigh more. There, counted with callgrind on one
-//! thread, drawing is about 40 % of the backend's instructions, the
-//! projection 35 %, the merge 10 % and the tests 7 %; the bias once per
-//! normal, the spans and depths in lanes and skipping what faces away took
-//! the backend from about 9.5 to 6.6 G instructions, same answers.
-//! Measured and dropped: a tighter per-block bound of a triangle's plane
-//! (only 14 % of the block rows drawn stay below the block's floor) and
-//! a cheaper box projection for the runs of triangles (no gain).
+//! Drawing only the blocks that hold points, and there only what may rise
+//! above their floors, gives the whole image's answers at a fraction of
+//! the work: most of a direction's image holds no point. The pixel stays one per texel ([`PIXELS_PER_TEXEL`]). What was
+//! measured for these choices, and what was tried and dropped, is in
+//! `docs/bench/depth-maps.md`.
 //!
 //! `t_max` is not honoured (an image keeps only the nearest surface
 //! towards the sky, not how far it is): the backend answers for

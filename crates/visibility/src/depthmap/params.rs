@@ -49,9 +49,9 @@
 use glam::Vec3;
 
 /// Depth pixels per bake texel along each axis in [`DepthMapParams::auto`]:
-/// one depth pixel per texel (before the rounding to a power of two).
-/// Measured on the bench city: two texels a pixel saved only 6–7 % of the
-/// CPU backend's time and raised the mean error by half.
+/// one depth pixel per texel (before the rounding to a power of two): a
+/// coarser pixel saves little time, as the points, not the pixels, cost
+/// most, and raises the error (`docs/bench/depth-maps.md`).
 pub const PIXELS_PER_TEXEL: f32 = 1.0;
 
 /// Largest depth-image side in pixels per direction over the whole extent

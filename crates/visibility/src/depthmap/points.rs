@@ -7,8 +7,7 @@
 //! [`DepthMapParams::pixel_of`], [`DepthMapParams::bias_m`]) operation for
 //! operation, so the lanes give the scalar functions' bits (a normal's
 //! bias depends on its bits only, so computing it once per normal changes
-//! nothing). On the bench city the bias per point was about a third of
-//! the projection's time.
+//! nothing), and per point it was a large part of the projection's time.
 
 use std::collections::HashMap;
 

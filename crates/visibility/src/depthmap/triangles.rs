@@ -2,9 +2,9 @@
 //! with its box, made once per job: a direction projects a run's box and
 //! draws its triangles only if the box may rise above a point of the image
 //! ([`BlockImage::may_rise`]). Scenes keep a surface's triangles together,
-//! so runs are compact; on the bench city most triangles of a direction
-//! lie below every point near them, and the runs let the direction skip
-//! them without projecting them one by one.
+//! so runs are compact; in a city most triangles of a direction lie below
+//! every point near them, and the runs let the direction skip them
+//! without projecting them one by one.
 
 use glam::Vec3;
 
