@@ -58,6 +58,7 @@ fn main() {
     let tile_size: Option<f64> = arg("--tile-size");
     let per_tile: usize = arg("--points").unwrap_or(2000);
     let rays: u32 = arg("--rays").unwrap_or(256);
+    let show_worst: usize = arg("--worst").unwrap_or(0);
     let halos: Vec<f64> = arg::<String>("--halos")
         .unwrap_or_else(|| "0,30,60,100,150,200,300,100000".into())
         .split(',')
@@ -105,6 +106,7 @@ fn main() {
         let mut store = Store::open(&plan).expect("store");
         let mut errors = Vec::new();
         let mut std_errors = Vec::new();
+        let mut worst: Vec<(f32, String)> = Vec::new();
         let mut rng = Rng(0x5eed);
         for tile in &plan.tiles {
             let Some(loaded) = load(&plan, tile, &mut store).expect("tile loads") else {
@@ -153,10 +155,26 @@ fn main() {
             }
             let a = engine.estimate_many(&tile_points);
             let b = whole.estimate_many(&city_points);
-            for (x, y) in a.iter().zip(&b) {
+            for (k, (x, y)) in a.iter().zip(&b).enumerate() {
                 if x.value.is_finite() && y.value.is_finite() {
-                    errors.push((x.value - y.value).abs());
+                    let e = (x.value - y.value).abs();
+                    errors.push(e);
                     std_errors.push(y.std_error);
+                    if show_worst > 0 && e > 0.2 {
+                        let (p, n) = tile_points[k];
+                        worst.push((
+                            e,
+                            format!(
+                                "tile {} p {:?} n {:?} source {:?}: tile {:.3} city {:.3}",
+                                tile.key,
+                                p,
+                                n,
+                                frame.to_source(p.as_dvec3()),
+                                x.value,
+                                y.value
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -171,6 +189,10 @@ fn main() {
             plan.tiles.len(),
             errors.len()
         );
+        worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (_, w) in worst.iter().take(show_worst) {
+            println!("    worst: {w}");
+        }
     }
     let _ = std::fs::remove_dir_all(&work);
 }

@@ -90,6 +90,14 @@ pub enum Error {
         /// What is wrong, naming the option.
         what: String,
     },
+    /// Another run is writing the tileset folder.
+    #[error("{dir}: another skylit tiles run (process {pid}) is writing this folder; wait for it, or remove {dir}/.skylit/lock if that process is gone")]
+    TilesetBusy {
+        /// The tileset folder.
+        dir: String,
+        /// The other run's process id.
+        pid: String,
+    },
     /// Every tile of a tiles run failed.
     #[error("none of the {tiles} tiles could be baked; the first: {first}")]
     NoTileBaked {

@@ -497,3 +497,481 @@ mod runs {
         assert!(differ.is_empty(), "resumed run differs in {differ:?}");
     }
 }
+
+mod agreement {
+    use super::*;
+    use skylit_crs::Georef;
+
+    /// One triangle of a GLB: where it is, how large, its mean light and
+    /// the object it belongs to.
+    #[derive(Debug, Clone)]
+    struct Lit {
+        centroid_ecef: DVec3,
+        /// Centroid in the GLB's own frame (east, north, up).
+        centroid_local: DVec3,
+        area_m2: f64,
+        light: f64,
+        object: String,
+        kind: String,
+    }
+
+    /// A grey PNG (8 or 16 bit) as values in 0..1.
+    fn grey(png_bytes: &[u8]) -> (u32, u32, Vec<f64>) {
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+        decoder.set_transformations(png::Transformations::IDENTITY);
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let (w, h) = (info.width, info.height);
+        let values = match info.bit_depth {
+            png::BitDepth::Sixteen => buf
+                .chunks_exact(2)
+                .map(|c| f64::from(u16::from_be_bytes([c[0], c[1]])) / 65535.0)
+                .collect(),
+            _ => buf.iter().map(|&b| f64::from(b) / 255.0).collect(),
+        };
+        (w, h, values)
+    }
+
+    fn accessor_f32(json: &Value, bin: &[u8], index: u64, width: usize) -> Vec<Vec<f64>> {
+        let a = &json["accessors"][index as usize];
+        let view = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+        let start = view["byteOffset"].as_u64().unwrap_or(0) as usize
+            + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let stride = view["byteStride"].as_u64().unwrap_or(4 * width as u64) as usize;
+        (0..a["count"].as_u64().unwrap() as usize)
+            .map(|k| {
+                (0..width)
+                    .map(|c| {
+                        let at = start + k * stride + 4 * c;
+                        f64::from(f32::from_le_bytes(bin[at..at + 4].try_into().unwrap()))
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    fn indices(json: &Value, bin: &[u8], index: u64) -> Vec<usize> {
+        let a = &json["accessors"][index as usize];
+        let view = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+        let start = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let n = a["count"].as_u64().unwrap() as usize;
+        match a["componentType"].as_u64().unwrap() {
+            5123 => (0..n)
+                .map(|k| {
+                    u16::from_le_bytes(bin[start + 2 * k..start + 2 * k + 2].try_into().unwrap())
+                        as usize
+                })
+                .collect(),
+            _ => (0..n)
+                .map(|k| {
+                    u32::from_le_bytes(bin[start + 4 * k..start + 4 * k + 4].try_into().unwrap())
+                        as usize
+                })
+                .collect(),
+        }
+    }
+
+    /// Per feature row: gml_id and type, from the property table.
+    fn features(json: &Value, bin: &[u8]) -> Vec<(String, String)> {
+        let ext = &json["extensions"]["EXT_structural_metadata"]["propertyTables"][0];
+        let count = ext["count"].as_u64().unwrap() as usize;
+        let column = |name: &str| -> Vec<String> {
+            let p = &ext["properties"][name];
+            let view = |i: u64| {
+                let v = &json["bufferViews"][i as usize];
+                let s = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+                &bin[s..s + v["byteLength"].as_u64().unwrap() as usize]
+            };
+            let values = view(p["values"].as_u64().unwrap());
+            let offsets = view(p["stringOffsets"].as_u64().unwrap());
+            let off = |k: usize| {
+                u32::from_le_bytes(offsets[4 * k..4 * k + 4].try_into().unwrap()) as usize
+            };
+            (0..count)
+                .map(|k| String::from_utf8(values[off(k)..off(k + 1)].to_vec()).unwrap())
+                .collect()
+        };
+        column("gml_id").into_iter().zip(column("type")).collect()
+    }
+
+    /// The lit triangles of a GLB; `to_ecef` places a POSITION (glTF axes).
+    fn lit_triangles(bytes: &[u8], to_ecef: &dyn Fn(DVec3) -> DVec3) -> Vec<Lit> {
+        let (json, bin) = glb_parts(bytes);
+        let rows = features(&json, &bin);
+        let image_bytes = |image: u64| {
+            let v = &json["bufferViews"][json["images"][image as usize]["bufferView"]
+                .as_u64()
+                .unwrap() as usize];
+            let s = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+            bin[s..s + v["byteLength"].as_u64().unwrap() as usize].to_vec()
+        };
+        let mut out = Vec::new();
+        for prim in json["meshes"][0]["primitives"].as_array().unwrap() {
+            let material = &json["materials"][prim["material"].as_u64().unwrap() as usize];
+            let occlusion = &material["occlusionTexture"];
+            let Some(texture) = occlusion["index"].as_u64() else {
+                continue;
+            };
+            let set = occlusion["texCoord"].as_u64().unwrap_or(0);
+            let image = json["textures"][texture as usize]["source"]
+                .as_u64()
+                .unwrap();
+            let (w, h, values) = grey(&image_bytes(image));
+            let attrs = &prim["attributes"];
+            let p = accessor_f32(&json, &bin, attrs["POSITION"].as_u64().unwrap(), 3);
+            let uv = accessor_f32(
+                &json,
+                &bin,
+                attrs[format!("TEXCOORD_{set}")].as_u64().unwrap(),
+                2,
+            );
+            let fid = accessor_f32(&json, &bin, attrs["_FEATURE_ID_0"].as_u64().unwrap(), 1);
+            let fid: Vec<usize> = if json["accessors"]
+                [attrs["_FEATURE_ID_0"].as_u64().unwrap() as usize]["componentType"]
+                == 5126
+            {
+                fid.iter().map(|v| v[0] as usize).collect()
+            } else {
+                // byte and short ids: read the raw little-endian integers
+                let a = &json["accessors"][attrs["_FEATURE_ID_0"].as_u64().unwrap() as usize];
+                let view = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+                let start = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+                let stride = view["byteStride"].as_u64().unwrap_or(4) as usize;
+                let short = a["componentType"] == 5123;
+                (0..a["count"].as_u64().unwrap() as usize)
+                    .map(|k| {
+                        let at = start + k * stride;
+                        if short {
+                            u16::from_le_bytes(bin[at..at + 2].try_into().unwrap()) as usize
+                        } else {
+                            bin[at] as usize
+                        }
+                    })
+                    .collect()
+            };
+            let sample = |u: f64, v: f64| {
+                let x = ((u * f64::from(w)).floor() as i64).clamp(0, i64::from(w) - 1) as usize;
+                let y = ((v * f64::from(h)).floor() as i64).clamp(0, i64::from(h) - 1) as usize;
+                values[y * w as usize + x]
+            };
+            let idx = indices(&json, &bin, prim["indices"].as_u64().unwrap());
+            for t in idx.chunks_exact(3) {
+                let gltf: Vec<DVec3> = t
+                    .iter()
+                    .map(|&i| DVec3::new(p[i][0], p[i][1], p[i][2]))
+                    .collect();
+                let local = gltf
+                    .iter()
+                    .map(|g| DVec3::new(g.x, -g.z, g.y))
+                    .fold(DVec3::ZERO, |a, b| a + b)
+                    / 3.0;
+                let q: Vec<DVec3> = gltf.iter().map(|&g| to_ecef(g)).collect();
+                let area_m2 = (q[1] - q[0]).cross(q[2] - q[0]).length() * 0.5;
+                // the mean light over the triangle: a 4 × 4 barycentric grid
+                let mut light = 0.0;
+                let mut n = 0.0;
+                for a in 0..4 {
+                    for b in 0..4 - a {
+                        let (s, r) = ((a as f64 + 0.33) / 4.0, (b as f64 + 0.33) / 4.0);
+                        let u = uv[t[0]][0]
+                            + (uv[t[1]][0] - uv[t[0]][0]) * s
+                            + (uv[t[2]][0] - uv[t[0]][0]) * r;
+                        let v = uv[t[0]][1]
+                            + (uv[t[1]][1] - uv[t[0]][1]) * s
+                            + (uv[t[2]][1] - uv[t[0]][1]) * r;
+                        light += sample(u, v);
+                        n += 1.0;
+                    }
+                }
+                let (object, kind) = rows[fid[t[0]]].clone();
+                out.push(Lit {
+                    centroid_ecef: (q[0] + q[1] + q[2]) / 3.0,
+                    centroid_local: local,
+                    area_m2,
+                    light: light / n,
+                    object,
+                    kind,
+                });
+            }
+        }
+        out
+    }
+
+    /// The light of the tiles and of one bake of the same model, on the
+    /// same triangles (matched by their centroids on the globe).
+    fn paired(dir: &Path, inputs: &[PathBuf], bake: &BakeOptions) -> Vec<(Lit, Lit)> {
+        // one bake of the whole model, placed through its CRS
+        let whole = skylit::bake::bake_in_memory(bake, &Quiet).unwrap();
+        let glb =
+            skylit_export::glb_from_document(&skylit_export::build_document(&whole.model).unwrap())
+                .unwrap();
+        let (scene, _) = skylit_scene::load(inputs, &Default::default()).unwrap();
+        let georef = Georef::new(&scene.frame.crs, None).unwrap();
+        let origin = DVec3::from_array(whole.model.origin);
+        let frame = skylit_scene::LocalFrame::new(scene.frame.crs.clone(), origin).transform();
+        let whole_lit = lit_triangles(&glb, &|p| {
+            let enu = DVec3::new(p.x, -p.z, p.y);
+            georef.ecef(frame.to_source(enu)).unwrap()
+        });
+
+        // the tiles
+        let mut tiles_lit = Vec::new();
+        for (m, file) in leaves(dir) {
+            let bytes = std::fs::read(&file).unwrap();
+            tiles_lit.extend(lit_triangles(&bytes, &|p| {
+                (m * DVec4::new(p.x, -p.z, p.y, 1.0)).truncate()
+            }));
+        }
+        let key = |p: DVec3| (p / 0.05).floor().as_i64vec3().to_array();
+        let mut by_place: HashMap<[i64; 3], Vec<Lit>> = HashMap::new();
+        for l in whole_lit {
+            by_place.entry(key(l.centroid_ecef)).or_default().push(l);
+        }
+        let nearest = |p: DVec3| -> Option<Lit> {
+            let c = key(p);
+            let mut best: Option<(f64, &Lit)> = None;
+            for d in 0..27 {
+                let k = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+                for l in by_place.get(&k).into_iter().flatten() {
+                    let dist = (l.centroid_ecef - p).length();
+                    if dist < 0.01 && best.is_none_or(|(b, _)| dist < b) {
+                        best = Some((dist, l));
+                    }
+                }
+            }
+            best.map(|(_, l)| l.clone())
+        };
+        tiles_lit
+            .into_iter()
+            .filter_map(|t| nearest(t.centroid_ecef).map(|w| (t, w)))
+            .collect()
+    }
+
+    #[test]
+    fn tiles_light_agrees_with_one_bake_and_has_no_seams() {
+        let inputs = vec![repo().join("examples/district.gml")];
+        let dir = temp_dir("agreement");
+        let mut opts = options(inputs.clone(), &dir, Some(64.0));
+        opts.bake.atlas.texel_size_m = Some(1.0);
+        opts.bake.ao.rays = 256;
+        opts.halo_m = None; // the default halo
+        let summary = run(&opts);
+        assert!(summary.tiles > 8);
+        let pairs = paired(&dir, &inputs, &opts.bake);
+        assert!(pairs.len() > 800, "{} triangles matched", pairs.len());
+
+        // per object, area-weighted: the light of every building
+        let mut objects: HashMap<String, (f64, f64, f64)> = HashMap::new();
+        for (t, w) in &pairs {
+            if t.kind.contains("Relief") || t.kind.contains("TIN") {
+                continue;
+            }
+            let e = objects.entry(t.object.clone()).or_default();
+            e.0 += t.area_m2 * t.light;
+            e.1 += w.area_m2 * w.light;
+            e.2 += t.area_m2;
+        }
+        let diffs: Vec<f64> = objects
+            .values()
+            .map(|(a, b, area)| ((a - b) / area).abs())
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let max = diffs.iter().copied().fold(0.0, f64::max);
+        eprintln!(
+            "{} buildings: mean |ΔA| {mean:.4}, max {max:.4}",
+            diffs.len()
+        );
+        assert!(
+            mean < 0.01 && max < 0.04,
+            "buildings differ: mean {mean:.4}, max {max:.4}"
+        );
+
+        // terrain next to tile borders agrees as well as terrain elsewhere:
+        // the tiles' squares from the plan, in the frame of the whole bake
+        let limits = skylit::tiles::plan::LeafLimits {
+            triangles: skylit::tiles::LEAF_TRIANGLES,
+            texels: skylit::tiles::LEAF_TEXELS,
+            texel_size_m: 1.0,
+            tile_size_m: Some(64.0),
+        };
+        let plan = skylit::tiles::plan::partition(
+            &inputs,
+            &Default::default(),
+            &limits,
+            150.0,
+            &dir.join("plan-for-test.bin"),
+            &Quiet,
+        )
+        .unwrap();
+        let border_m = |p: DVec3| {
+            plan.tiles
+                .iter()
+                .filter(|t| p.x >= t.min.x && p.x < t.max.x && p.y >= t.min.y && p.y < t.max.y)
+                .map(|t| {
+                    (p.x - t.min.x)
+                        .min(t.max.x - p.x)
+                        .min(p.y - t.min.y)
+                        .min(t.max.y - p.y)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let terrain: Vec<&(Lit, Lit)> = pairs
+            .iter()
+            .filter(|(t, _)| t.kind.contains("TIN"))
+            .collect();
+        let mean_of = |v: &[&(Lit, Lit)]| {
+            v.iter()
+                .map(|(a, b)| (a.light - b.light).abs())
+                .sum::<f64>()
+                / v.len().max(1) as f64
+        };
+        let (border, inside): (Vec<&(Lit, Lit)>, Vec<&(Lit, Lit)>) = terrain
+            .iter()
+            .partition(|(_, w)| border_m(w.centroid_local) < 3.0);
+        let (b, i) = (mean_of(&border), mean_of(&inside));
+        eprintln!(
+            "terrain: {} triangles within 3 m of a tile border, mean |ΔA| {b:.4}; {} elsewhere, {i:.4}",
+            border.len(),
+            inside.len()
+        );
+        assert!(border.len() > 20 && inside.len() > 20);
+        assert!(
+            b <= 1.5 * i + 0.005,
+            "a seam: terrain at tile borders differs by {b:.4}, elsewhere {i:.4}"
+        );
+    }
+}
+
+mod failures {
+    use super::*;
+
+    /// A CityGML 2.0 box building (roof, four walls, ground) with its
+    /// south-west corner at (x, y), ground at z = 0.
+    fn box_building(id: &str, x: f64, y: f64, side: f64, height: f64) -> String {
+        let ring = |pts: &[[f64; 3]]| {
+            let mut v: Vec<String> = pts
+                .iter()
+                .map(|p| format!("{} {} {}", p[0], p[1], p[2]))
+                .collect();
+            v.push(v[0].clone());
+            format!(
+                "<gml:surfaceMember><gml:Polygon><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"3\">{}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember>",
+                v.join(" ")
+            )
+        };
+        let (a, b, h) = ([x, y], [x + side, y + side], height);
+        let surface = |kind: &str, rings: Vec<String>| {
+            format!(
+                "<bldg:boundedBy><bldg:{kind}><bldg:lod2MultiSurface><gml:MultiSurface>{}</gml:MultiSurface></bldg:lod2MultiSurface></bldg:{kind}></bldg:boundedBy>",
+                rings.join("")
+            )
+        };
+        let roof = ring(&[
+            [a[0], a[1], h],
+            [b[0], a[1], h],
+            [b[0], b[1], h],
+            [a[0], b[1], h],
+        ]);
+        let ground = ring(&[
+            [a[0], a[1], 0.0],
+            [a[0], b[1], 0.0],
+            [b[0], b[1], 0.0],
+            [b[0], a[1], 0.0],
+        ]);
+        let walls = vec![
+            ring(&[
+                [a[0], a[1], 0.0],
+                [b[0], a[1], 0.0],
+                [b[0], a[1], h],
+                [a[0], a[1], h],
+            ]),
+            ring(&[
+                [b[0], a[1], 0.0],
+                [b[0], b[1], 0.0],
+                [b[0], b[1], h],
+                [b[0], a[1], h],
+            ]),
+            ring(&[
+                [b[0], b[1], 0.0],
+                [a[0], b[1], 0.0],
+                [a[0], b[1], h],
+                [b[0], b[1], h],
+            ]),
+            ring(&[
+                [a[0], b[1], 0.0],
+                [a[0], a[1], 0.0],
+                [a[0], a[1], h],
+                [a[0], b[1], h],
+            ]),
+        ];
+        format!(
+            "<core:cityObjectMember><bldg:Building gml:id=\"{id}\">{}{}{}</bldg:Building></core:cityObjectMember>\n",
+            surface("RoofSurface", vec![roof]),
+            surface("WallSurface", walls),
+            surface("GroundSurface", vec![ground])
+        )
+    }
+
+    fn city(buildings: &[String]) -> String {
+        format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<core:CityModel xmlns:core=\"http://www.opengis.net/citygml/2.0\" xmlns:bldg=\"http://www.opengis.net/citygml/building/2.0\" xmlns:gml=\"http://www.opengis.net/gml\"><gml:boundedBy><gml:Envelope srsName=\"EPSG:25833\" srsDimension=\"3\"><gml:lowerCorner>391000 5820000 0</gml:lowerCorner><gml:upperCorner>391100 5820100 30</gml:upperCorner></gml:Envelope></gml:boundedBy>\n{}</core:CityModel>\n",
+            buildings.concat()
+        )
+    }
+
+    #[test]
+    fn a_tile_that_cannot_be_placed_is_reported_and_the_others_are_written() {
+        let dir = temp_dir("failures");
+        let model = dir.join("city.gml");
+        // the last building lies far outside the projection's domain
+        std::fs::write(
+            &model,
+            city(&[
+                box_building("good_1", 391_000.0, 5_820_000.0, 20.0, 15.0),
+                box_building("good_2", 391_200.0, 5_820_000.0, 20.0, 25.0),
+                box_building("lost", 9.0e8, 5_820_000.0, 20.0, 10.0),
+            ]),
+        )
+        .unwrap();
+        let out = dir.join("tiles");
+        let summary = run(&options(vec![model], &out, Some(64.0)));
+        assert_eq!(summary.tiles, 3, "{summary:?}");
+        assert_eq!(summary.failed.len(), 1, "{:?}", summary.failed);
+        let failed = &summary.failed[0];
+        assert_eq!(failed.objects, vec!["lost".to_string()]);
+        assert!(
+            failed.error.contains("cannot be converted") || failed.error.contains("domain"),
+            "{}",
+            failed.error
+        );
+        // the good tiles are in the tileset
+        assert_eq!(leaves(&out).len(), 2);
+        let text = skylit::tiles::render_summary(&summary);
+        assert!(text.contains("failed") && text.contains("lost"), "{text}");
+    }
+
+    #[test]
+    fn tiles_baked_two_at_a_time_are_the_same_bytes() {
+        let inputs = vec![repo().join("examples/district.gml")];
+        let one = temp_dir("jobs-1");
+        let two = temp_dir("jobs-2");
+        run(&options(inputs.clone(), &one, Some(64.0)));
+        let mut o = options(inputs, &two, Some(64.0));
+        o.jobs = 2;
+        run(&o);
+        for (_, file) in leaves(&one) {
+            let rel = file.strip_prefix(&one).unwrap();
+            assert_eq!(
+                std::fs::read(&file).unwrap(),
+                std::fs::read(two.join(rel)).unwrap(),
+                "{}",
+                rel.display()
+            );
+        }
+        assert_eq!(
+            std::fs::read(one.join("tileset.json")).unwrap(),
+            std::fs::read(two.join("tileset.json")).unwrap()
+        );
+    }
+}

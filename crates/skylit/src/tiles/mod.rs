@@ -242,6 +242,7 @@ pub fn tiles(options: &TilesOptions, progress: &dyn Progress) -> Result<TilesSum
         move |source| Error::Io { file, source }
     };
     std::fs::create_dir_all(dir.join(".skylit/done")).map_err(io(dir))?;
+    let _lock = RunLock::take(dir)?;
 
     // 1. the plan, with the object store in a fresh file of the folder
     let t = Instant::now();
@@ -728,6 +729,93 @@ impl Drop for MemoryShare<'_> {
             *in_use = in_use.saturating_sub(self.bytes);
         }
         self.gate.freed.notify_all();
+    }
+}
+
+/// One run at a time writes a tileset folder: `.skylit/lock` holds the
+/// writer's process id. The lock of a process that is gone (killed) is
+/// taken over, and the temporary files that process left are removed.
+struct RunLock {
+    path: PathBuf,
+}
+
+impl RunLock {
+    fn take(dir: &Path) -> Result<RunLock, Error> {
+        let path = dir.join(".skylit/lock");
+        let io = |source| Error::Io {
+            file: path.display().to_string(),
+            source,
+        };
+        loop {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    write!(f, "{}", std::process::id()).map_err(io)?;
+                    return Ok(RunLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = pid.trim();
+                    if process_alive(pid) {
+                        return Err(Error::TilesetBusy {
+                            dir: dir.display().to_string(),
+                            pid: pid.to_string(),
+                        });
+                    }
+                    remove_stale_temporaries(dir);
+                    std::fs::remove_file(&path).map_err(io)?;
+                }
+                Err(e) => return Err(io(e)),
+            }
+        }
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether the process of a lock runs (Linux: `/proc/<pid>`; elsewhere a
+/// lock is taken as held, and the message says to remove it).
+fn process_alive(pid: &str) -> bool {
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return false;
+    }
+    if Path::new("/proc/self").exists() {
+        return Path::new("/proc").join(pid).exists();
+    }
+    true
+}
+
+/// Removes what a killed run left: temporary outputs (`.<name>.<random>.tmp`)
+/// and object stores (`.skylit/objects-*.tmp`) in the tileset's folders.
+fn remove_stale_temporaries(dir: &Path) {
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Ok(kind) = e.file_type() else {
+                continue;
+            };
+            if kind.is_dir() {
+                stack.push(p);
+            } else if kind.is_file()
+                && name.ends_with(".tmp")
+                && (name.starts_with('.') || name.starts_with("objects-"))
+            {
+                let _ = std::fs::remove_file(&p);
+            }
+        }
     }
 }
 

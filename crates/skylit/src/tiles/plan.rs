@@ -575,57 +575,187 @@ fn is_ground(object: &CityObject) -> bool {
         })
 }
 
-/// Cuts a ground object into one object per base cell: each polygon goes
-/// whole to the cell under its box's centre.
+/// Cuts a ground object into one object per base cell. A polygon goes
+/// whole to the cell under its box's centre, unless it is wider than a cell
+/// and has no holes (the long border triangles of a TIN, one large road
+/// polygon): then it is clipped to every cell it covers, so that no piece
+/// reaches far into other tiles. Neighbouring cells clip along the same
+/// lines from the same edges, so the pieces meet without cracks.
 fn cut_into_pieces(object: &CityObject, tf: &FrameTransform) -> Vec<CityObject> {
     let mut cells: BTreeMap<(i64, i64), CityObject> = BTreeMap::new();
     for s in &object.surfaces {
         for p in &s.polygons {
+            let local: Vec<DVec3> = p
+                .exterior
+                .points
+                .iter()
+                .map(|&q| tf.to_local_f64(q))
+                .collect();
             let mut lo = DVec2::splat(f64::INFINITY);
             let mut hi = DVec2::splat(f64::NEG_INFINITY);
-            for &q in &p.exterior.points {
-                let l = tf.to_local_f64(q).truncate();
+            for l in &local {
                 if l.is_finite() {
-                    lo = lo.min(l);
-                    hi = hi.max(l);
+                    lo = lo.min(l.truncate());
+                    hi = hi.max(l.truncate());
                 }
             }
-            let c = if lo.is_finite() {
-                (lo + hi) * 0.5
+            let wide = lo.is_finite() && (hi - lo).max_element() > BASE_CELL_M;
+            let parts: Vec<((i64, i64), skylit_read::Polygon)> = if wide && p.interiors.is_empty() {
+                clip_to_cells(p, &local, lo, hi, tf)
             } else {
-                DVec2::ZERO
+                let c = if lo.is_finite() {
+                    (lo + hi) * 0.5
+                } else {
+                    DVec2::ZERO
+                };
+                vec![(cell_of(c), p.clone())]
             };
-            let key = cell_of(c);
-            let piece = cells.entry(key).or_insert_with(|| CityObject {
-                id: object.id.clone(),
-                kind: object.kind.clone(),
-                parent: object.parent.clone(),
-                surfaces: Vec::new(),
-                lods_present: object.lods_present.clone(),
-                line: object.line,
-            });
-            // one surface per source surface and cell
-            let same = piece
-                .surfaces
-                .last()
-                .is_some_and(|last| last.id == s.id && last.kind == s.kind && last.lod == s.lod);
-            if !same {
-                piece.surfaces.push(skylit_read::Surface {
-                    id: s.id.clone(),
-                    kind: s.kind,
-                    lod: s.lod,
-                    polygons: Vec::new(),
+            for (key, part) in parts {
+                let piece = cells.entry(key).or_insert_with(|| CityObject {
+                    id: object.id.clone(),
+                    kind: object.kind.clone(),
+                    parent: object.parent.clone(),
+                    surfaces: Vec::new(),
+                    lods_present: object.lods_present.clone(),
+                    line: object.line,
                 });
+                // one surface per source surface and cell
+                let same = piece.surfaces.last().is_some_and(|last| {
+                    last.id == s.id && last.kind == s.kind && last.lod == s.lod
+                });
+                if !same {
+                    piece.surfaces.push(skylit_read::Surface {
+                        id: s.id.clone(),
+                        kind: s.kind,
+                        lod: s.lod,
+                        polygons: Vec::new(),
+                    });
+                }
+                piece
+                    .surfaces
+                    .last_mut()
+                    .expect("pushed above")
+                    .polygons
+                    .push(part);
             }
-            piece
-                .surfaces
-                .last_mut()
-                .expect("pushed above")
-                .polygons
-                .push(p.clone());
         }
     }
     cells.into_values().collect()
+}
+
+/// The parts of a polygon without holes in each base cell it covers
+/// (Sutherland–Hodgman against the cell's square in the city frame),
+/// heights and texture coordinates interpolated along the cut edges, each
+/// part back in source coordinates. A clipped part keeps the polygon's id
+/// only in the cell of the polygon's centre (ids stay unique).
+fn clip_to_cells(
+    p: &skylit_read::Polygon,
+    local: &[DVec3],
+    lo: DVec2,
+    hi: DVec2,
+    tf: &FrameTransform,
+) -> Vec<((i64, i64), skylit_read::Polygon)> {
+    let uv = p.exterior.uv.as_deref();
+    let ring: Vec<Corner> = local
+        .iter()
+        .enumerate()
+        .map(|(k, &q)| Corner {
+            p: q,
+            uv: uv
+                .and_then(|u| u.get(k))
+                .map(|&[a, b]| [f64::from(a), f64::from(b)]),
+        })
+        .collect();
+    let home = cell_of((lo + hi) * 0.5);
+    let (i0, j0) = cell_of(lo);
+    let (i1, j1) = cell_of(hi);
+    let mut out = Vec::new();
+    for j in j0..=j1 {
+        // rows first, then columns: neighbours cut the same edges
+        let y0 = j as f64 * BASE_CELL_M;
+        let row = clip(&clip(&ring, 1, y0, true), 1, y0 + BASE_CELL_M, false);
+        if row.len() < 3 {
+            continue;
+        }
+        for i in i0..=i1 {
+            let x0 = i as f64 * BASE_CELL_M;
+            let part = clip(&clip(&row, 0, x0, true), 0, x0 + BASE_CELL_M, false);
+            if part.len() < 3 {
+                continue;
+            }
+            let points = part.iter().map(|c| tf.to_source(c.p)).collect();
+            let uv = p.exterior.uv.as_ref().map(|_| {
+                part.iter()
+                    .map(|c| c.uv.map_or([0.0; 2], |[a, b]| [a as f32, b as f32]))
+                    .collect()
+            });
+            out.push((
+                (i, j),
+                skylit_read::Polygon {
+                    id: if (i, j) == home { p.id.clone() } else { None },
+                    exterior: skylit_read::Ring {
+                        id: if (i, j) == home {
+                            p.exterior.id.clone()
+                        } else {
+                            None
+                        },
+                        points,
+                        uv,
+                    },
+                    interiors: Vec::new(),
+                    material: p.material,
+                    texture: p.texture,
+                    line: p.line,
+                },
+            ));
+        }
+    }
+    out
+}
+
+/// A polygon corner while clipping: city-frame position and texture
+/// coordinates.
+#[derive(Debug, Clone, Copy)]
+struct Corner {
+    p: DVec3,
+    uv: Option<[f64; 2]>,
+}
+
+/// One Sutherland–Hodgman pass: keeps the part of `ring` with
+/// `p[axis] >= at` (`keep_above`) or `<= at`.
+fn clip(ring: &[Corner], axis: usize, at: f64, keep_above: bool) -> Vec<Corner> {
+    let inside = |c: &Corner| {
+        if keep_above {
+            c.p[axis] >= at
+        } else {
+            c.p[axis] <= at
+        }
+    };
+    let mut out = Vec::with_capacity(ring.len() + 2);
+    for k in 0..ring.len() {
+        let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+        if inside(&a) {
+            out.push(a);
+        }
+        if inside(&a) != inside(&b) {
+            // the crossing, always parameterised from the lower end of the
+            // edge along the axis so both sides compute the same point
+            let (u, v) = if a.p[axis] <= b.p[axis] {
+                (a, b)
+            } else {
+                (b, a)
+            };
+            let t = (at - u.p[axis]) / (v.p[axis] - u.p[axis]);
+            let mut p = u.p + (v.p - u.p) * t;
+            p[axis] = at;
+            let uv = match (u.uv, v.uv) {
+                (Some(x), Some(y)) => Some([x[0] + (y[0] - x[0]) * t, x[1] + (y[1] - x[1]) * t]),
+                _ => None,
+            };
+            out.push(Corner { p, uv });
+        }
+    }
+    out
 }
 
 /// The base cell under a point of the city frame.
@@ -727,8 +857,13 @@ fn quadtree(plan: &mut Plan, units: &[Unit], limits: &LeafLimits) {
         let side_m = BASE_CELL_M * (1u64 << (levels - key.level)) as f64;
         let min = plan.root_min + DVec2::new(key.x as f64, key.y as f64) * side_m;
         let max = min + DVec2::splat(side_m);
-        let lo = min - DVec2::splat(plan.halo_m);
-        let hi = max + DVec2::splat(plan.halo_m);
+        // the halo surrounds the content, which may reach beyond the square
+        let (content_lo, content_hi) = members.iter().fold((min, max), |(lo, hi), &u| {
+            let unit = &units[u as usize];
+            (lo.min(unit.min.truncate()), hi.max(unit.max.truncate()))
+        });
+        let lo = content_lo - DVec2::splat(plan.halo_m);
+        let hi = content_hi + DVec2::splat(plan.halo_m);
         let (ci0, cj0) = cell_of(lo - DVec2::splat(reach));
         let (ci1, cj1) = cell_of(hi + DVec2::splat(reach));
         let mut own: Vec<u32> = members.clone();
