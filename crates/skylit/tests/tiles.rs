@@ -156,6 +156,8 @@ fn tile_vertices_ecef(dir: &Path) -> Vec<DVec3> {
 struct Points {
     epsg: Option<u32>,
     points: Vec<DVec3>,
+    /// Where each exterior ring starts in `points` (and its length).
+    rings: Vec<(usize, usize)>,
 }
 
 impl ModelSink for Points {
@@ -171,6 +173,8 @@ impl ModelSink for Points {
     fn object(&mut self, object: CityObject) {
         for s in &object.surfaces {
             for p in &s.polygons {
+                self.rings
+                    .push((self.points.len(), p.exterior.points.len()));
                 self.points.extend(&p.exterior.points);
                 for h in &p.interiors {
                     self.points.extend(&h.points);
@@ -208,8 +212,10 @@ fn cs2cs(source: &str, points: &[DVec3]) -> Vec<DVec3> {
         .collect()
 }
 
-/// Largest distance from a tile vertex to the nearest input vertex as PROJ
-/// places it, metres.
+/// Largest distance from a tile vertex to the input surface as PROJ
+/// places it, metres: to the nearest input vertex, or, for the corners
+/// that cutting large ground polygons at tile borders makes, to the
+/// polygon they were cut from (a fan of its ring's PROJ positions).
 fn worst_placement_m(inputs: &[PathBuf], proj_crs: &str, dir: &Path) -> f64 {
     let mut sink = Points::default();
     for input in inputs {
@@ -217,33 +223,83 @@ fn worst_placement_m(inputs: &[PathBuf], proj_crs: &str, dir: &Path) -> f64 {
     }
     let reference = cs2cs(proj_crs, &sink.points);
     assert_eq!(reference.len(), sink.points.len());
-    let cell = |p: DVec3| (p / 0.5).floor().as_i64vec3().to_array();
-    let mut grid: HashMap<[i64; 3], Vec<DVec3>> = HashMap::new();
-    for r in reference {
-        grid.entry(cell(r)).or_default().push(r);
+
+    // the input's triangles in ECEF, in 10 m cells of their boxes
+    const CELL: f64 = 10.0;
+    let cell = |p: DVec3| (p / CELL).floor().as_i64vec3().to_array();
+    let mut triangles: Vec<[DVec3; 3]> = Vec::new();
+    for &(start, n) in &sink.rings {
+        for k in 1..n.saturating_sub(1) {
+            triangles.push([
+                reference[start],
+                reference[start + k],
+                reference[start + k + 1],
+            ]);
+        }
+    }
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for (t, tri) in triangles.iter().enumerate() {
+        let lo = cell(tri[0].min(tri[1]).min(tri[2]) - DVec3::splat(0.1));
+        let hi = cell(tri[0].max(tri[1]).max(tri[2]) + DVec3::splat(0.1));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    grid.entry([x, y, z]).or_default().push(t as u32);
+                }
+            }
+        }
     }
     let vertices = tile_vertices_ecef(dir);
     assert!(!vertices.is_empty());
     let mut worst: f64 = 0.0;
     for v in vertices {
-        let c = cell(v);
-        let mut best = f64::INFINITY;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    for r in grid
-                        .get(&[c[0] + dx, c[1] + dy, c[2] + dz])
-                        .into_iter()
-                        .flatten()
-                    {
-                        best = best.min((*r - v).length());
-                    }
-                }
-            }
-        }
+        let best = grid
+            .get(&cell(v))
+            .into_iter()
+            .flatten()
+            .map(|&t| distance_to_triangle(v, &triangles[t as usize]))
+            .fold(f64::INFINITY, f64::min);
         worst = worst.max(best);
     }
     worst
+}
+
+/// Distance from `p` to the triangle `t` (Ericson's closest point).
+fn distance_to_triangle(p: DVec3, t: &[DVec3; 3]) -> f64 {
+    let [a, b, c] = *t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (p - a).length();
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (p - b).length();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (p - (a + ab * v)).length();
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (p - c).length();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (p - (a + ac * w)).length();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (p - (b + (c - b) * w)).length();
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    (p - (a + ab * v + ac * w)).length()
 }
 
 mod placement {
@@ -826,7 +882,8 @@ mod agreement {
                 .sum::<f64>()
                 / v.len().max(1) as f64
         };
-        let (border, inside): (Vec<&(Lit, Lit)>, Vec<&(Lit, Lit)>) = terrain
+        type Pairs<'a> = Vec<&'a (Lit, Lit)>;
+        let (border, inside): (Pairs, Pairs) = terrain
             .iter()
             .partition(|(_, w)| border_m(w.centroid_local) < 3.0);
         let (b, i) = (mean_of(&border), mean_of(&inside));

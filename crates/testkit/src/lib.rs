@@ -11,7 +11,7 @@
 //!   probe points, built through the scene builder.
 //! - [`world`]: triangle soups in f64 world coordinates (quads, closed
 //!   boxes, ground squares).
-//! - [`bench`]: the benches' command-line arguments and their bench-city
+//! - [`bench`](mod@bench): the benches' command-line arguments and their bench-city
 //!   setup (scene, atlas, a run of charts in the bake's order).
 
 pub mod bench;
