@@ -342,6 +342,9 @@ fn primitive_json(
     let mut out = gj::MeshPrimitive {
         material: Some(p.material),
         mode: Some(gj::TRIANGLES),
+        extras: p.surface.clone().map(|surface| gj::PrimitiveExtras {
+            skylit: gj::PrimitiveSkylit { surface },
+        }),
         ..Default::default()
     };
     let mut add = |accessor: gj::Accessor| -> Result<u32, ExportError> {

@@ -154,6 +154,23 @@ pub struct MeshPrimitive {
     /// Primitive extensions.
     #[serde(default, skip_serializing_if = "PrimitiveExtensions::is_empty")]
     pub extensions: PrimitiveExtensions,
+    /// skylit's facts about the primitive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extras: Option<PrimitiveExtras>,
+}
+
+/// `mesh.primitive.extras` as skylit writes it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PrimitiveExtras {
+    /// Under skylit's own key, as in `asset.extras`.
+    pub skylit: PrimitiveSkylit,
+}
+
+/// What skylit says about a primitive's triangles.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PrimitiveSkylit {
+    /// Their semantic surface type (`RoofSurface`, `WallSurface`, …).
+    pub surface: String,
 }
 
 /// `accessor` (no sparse storage).

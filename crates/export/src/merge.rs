@@ -4,14 +4,17 @@
 use crate::bin_buffer::index_u32;
 use crate::{ExportError, Primitive};
 
-/// Merges primitives with the same `material` into one each, in the order
-/// in which the materials first appear; vertices and triangles keep their
-/// order within each material. Primitives merged together must agree on
-/// which optional attributes (uv0, uv1, colours, feature ids) they carry.
+/// Merges primitives with the same `material` and `surface` into one each,
+/// in the order in which they first appear; vertices and triangles keep
+/// their order within each. Primitives merged together must agree on which
+/// optional attributes (uv0, uv1, colours, feature ids) they carry.
 pub fn merge_by_material(primitives: Vec<Primitive>) -> Result<Vec<Primitive>, ExportError> {
     let mut merged: Vec<Primitive> = Vec::new();
     for p in primitives {
-        match merged.iter_mut().find(|m| m.material == p.material) {
+        match merged
+            .iter_mut()
+            .find(|m| m.material == p.material && m.surface == p.surface)
+        {
             Some(target) => append(target, p)?,
             None => merged.push(p),
         }

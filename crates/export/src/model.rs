@@ -87,6 +87,10 @@ pub struct Primitive {
     pub indices: Vec<u32>,
     /// Index into [`ExportModel::materials`].
     pub material: u32,
+    /// The semantic surface type of every triangle, by name
+    /// (`SurfaceType::name`: `RoofSurface`), written as the primitive's
+    /// `extras.skylit.surface`; `None` when the triangles mix types.
+    pub surface: Option<String>,
 }
 
 /// A glTF metallic-roughness material reduced to what skylit writes:

@@ -174,6 +174,29 @@ pub enum SurfaceType {
 }
 
 impl SurfaceType {
+    /// Every surface type, in declaration order.
+    pub const ALL: [SurfaceType; 14] = [
+        SurfaceType::Roof,
+        SurfaceType::Wall,
+        SurfaceType::Ground,
+        SurfaceType::Closure,
+        SurfaceType::OuterCeiling,
+        SurfaceType::OuterFloor,
+        SurfaceType::Door,
+        SurfaceType::Window,
+        SurfaceType::Interior,
+        SurfaceType::Terrain,
+        SurfaceType::Traffic,
+        SurfaceType::Water,
+        SurfaceType::Vegetation,
+        SurfaceType::Unclassified,
+    ];
+
+    /// The type whose [`name`](SurfaceType::name) is `name`.
+    pub fn from_name(name: &str) -> Option<SurfaceType> {
+        SurfaceType::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The name used in summaries and JSON output.
     pub fn name(self) -> &'static str {
         match self {
@@ -437,6 +460,14 @@ mod tests {
         assert!(Lod::new(1) < Lod::parse("1.2").unwrap());
         assert!(Lod::parse("1.3").unwrap() < Lod::new(2));
         assert_eq!(Lod::parse("2.2").unwrap().to_string(), "2.2");
+    }
+
+    #[test]
+    fn surface_names_read_back() {
+        for kind in SurfaceType::ALL {
+            assert_eq!(SurfaceType::from_name(kind.name()), Some(kind));
+        }
+        assert_eq!(SurfaceType::from_name("RoofSurface_page_0"), None);
     }
 
     #[test]

@@ -5,10 +5,11 @@
 //! Covers glTF 2.0 GLB as skylit writes it (`crates/export`): one BIN
 //! chunk holding every buffer view, embedded PNG / JPEG images, TRIANGLES
 //! primitives with indices (or none), POSITION, TEXCOORD_0/1, COLOR_0 and
-//! `_FEATURE_ID_0` (EXT_mesh_features) in any component type the
+//! `_FEATURE_ID_0` (EXT_mesh_features) in the component types the
 //! specification allows, `byteStride`, `normalized`; materials with a base
 //! colour factor, `baseColorTexture` and `occlusionTexture` on either
-//! texture coordinate set; samplers' wrap modes; the city objects of the
+//! texture coordinate set; samplers' wrap modes; each primitive's semantic
+//! surface type (`extras.skylit.surface`); the city objects of the
 //! EXT_structural_metadata property table (`gml_id`, `type`); the origin
 //! and CRS in `asset.extras.skylit`. Left out, as skylit never writes them,
 //! and an error when found: node transforms (every mesh is taken as placed
@@ -18,28 +19,36 @@
 //! textures, with a warning) or fail (light maps). Node hierarchies and
 //! optional extensions such as KHR_texture_transform are ignored.
 //!
+//! The `gltf` crate reads the JSON into its typed document, validates it
+//! (every index in range) and decodes the accessors (strides, component
+//! types, normalisation). Read here, where it has no API: the container
+//! (`skylit_export::split_glb`; the crate's own underflows on a header
+//! length below 12), `asset.extras.skylit`, the primitives' extras and the
+//! property table. Its accessor reader trusts what the JSON says (an element
+//! type it does not expect is `unreachable!`, a stride below the element
+//! size or a range past the view panics), so every accessor is checked
+//! here first ([`Reader::checked`]); so are the POSITION indices its
+//! validation looks up unchecked.
+//!
 //! glTF axes `(x, y, z) = (east, up, -north)` go back to the local frame
 //! (east, north, up) through [`skylit_export::gltf_to_enu`]. Each triangle
-//! becomes one scene polygon; its surface type comes from the material
-//! name skylit gives semantic materials (`RoofSurface_page_0`), else
-//! `Unclassified`.
+//! becomes one scene polygon; its surface type is its primitive's
+//! `extras.skylit.surface` (`RoofSurface`), else `Unclassified`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use glam::{DVec3, Vec3};
-use skylit_export::gltf_json::{self as gj, Root};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::{Mode, Semantic};
+use gltf::texture::WrappingMode;
+use skylit_export::gltf_json::{PrimitiveExtras, StructuralMetadata};
 use skylit_read::{Crs, Diagnostics, Lod, SurfaceType};
 use skylit_scene::{LocalFrame, Scene, SceneObject, ScenePolygon, SceneSurface, Triangle};
 
 use crate::image::{decode_image, LightMap, Texture, Wrap};
 use crate::looks::{Light, Looks, TriangleLook};
 use crate::RenderError;
-
-/// `accessor.componentType` BYTE.
-const BYTE: u32 = 5120;
-/// `accessor.componentType` SHORT.
-const SHORT: u32 = 5122;
 
 /// A GLB read back: the scene in its local frame, how each triangle looks,
 /// and what skylit wrote about the run.
@@ -78,13 +87,13 @@ pub fn read_glb_bytes(bytes: &[u8], file: &str) -> Result<GlbModel, RenderError>
 /// One GLB being read.
 struct Reader<'a> {
     file: &'a str,
-    root: Root,
+    doc: gltf::Document,
     bin: &'a [u8],
     warnings: Vec<String>,
     /// (image, wrap) → index into `looks.textures`, or `None` when it failed.
-    textures: BTreeMap<(u32, WrapKey), Option<u32>>,
+    textures: BTreeMap<(usize, WrapKey), Option<u32>>,
     /// image → index into `looks.light_maps`.
-    light_maps: BTreeMap<u32, u32>,
+    light_maps: BTreeMap<usize, u32>,
     looks: Looks,
 }
 
@@ -93,7 +102,7 @@ type WrapKey = u8;
 
 /// A texture use resolved: the image, its wrap mode and coordinate set.
 struct TextureUse {
-    image: u32,
+    image: usize,
     wrap: Wrap,
     tex_coord: u32,
 }
@@ -101,7 +110,6 @@ struct TextureUse {
 /// A material as the renderer needs it.
 struct MaterialLook {
     base: [f32; 3],
-    kind: SurfaceType,
     colour: Option<(u32, u32)>,
     light_map: Option<(u32, u32)>,
 }
@@ -113,20 +121,20 @@ impl<'a> Reader<'a> {
             what,
         };
         let chunks = skylit_export::split_glb(bytes).map_err(|e| bad(e.to_string()))?;
-        let raw: serde_json::Value = serde_json::from_slice(chunks.json)
-            .map_err(|e| bad(format!("glTF JSON does not parse: {e}")))?;
-        unsupported(&raw).map_err(bad)?;
-        let root: Root = serde_json::from_value(raw)
+        let root = gltf::json::deserialize::from_slice::<gltf::json::Root>(chunks.json)
+            .map_err(|e| bad(format!("glTF JSON does not parse as glTF 2.0: {e}")))?;
+        unsupported(&root).map_err(bad)?;
+        let doc = gltf::Document::from_json(root)
             .map_err(|e| bad(format!("glTF JSON does not fit glTF 2.0: {e}")))?;
-        if !root.asset.version.starts_with("2.") {
+        if !doc.as_json().asset.version.starts_with("2.") {
             return Err(bad(format!(
                 "glTF version {:?}, only 2.x is read",
-                root.asset.version
+                doc.as_json().asset.version
             )));
         }
         Ok(Reader {
             file,
-            root,
+            doc,
             bin: chunks.bin.unwrap_or(&[]),
             warnings: Vec::new(),
             textures: BTreeMap::new(),
@@ -144,11 +152,11 @@ impl<'a> Reader<'a> {
 
     fn read(mut self) -> Result<GlbModel, RenderError> {
         // the georeference: origin and CRS of the local frame
-        let extras = self
-            .root
-            .asset
-            .extras
-            .clone()
+        let extras: Option<serde_json::Value> = match &self.doc.as_json().asset.extras {
+            Some(raw) => serde_json::from_str(raw.get()).ok(),
+            None => None,
+        };
+        let extras = extras
             .filter(|e| e.get("skylit").is_some())
             .ok_or_else(|| {
                 self.err("not written by skylit bake: asset.extras.skylit (origin, CRS) missing")
@@ -181,10 +189,11 @@ impl<'a> Reader<'a> {
             diagnostics: Diagnostics::default(),
         };
         let mut surfaces: BTreeMap<(u32, SurfaceType), u32> = BTreeMap::new();
-        let meshes = std::mem::take(&mut self.root.meshes);
-        for (mi, mesh) in meshes.iter().enumerate() {
-            for (pi, primitive) in mesh.primitives.iter().enumerate() {
-                self.primitive(mi, pi, primitive, &mut scene, &mut surfaces)?;
+        let doc = self.doc.clone();
+        for mesh in doc.meshes() {
+            for primitive in mesh.primitives() {
+                let what = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+                self.primitive(&what, &primitive, &mut scene, &mut surfaces)?;
             }
         }
         if scene.triangles.is_empty() {
@@ -201,59 +210,97 @@ impl<'a> Reader<'a> {
     /// Appends the triangles of one primitive to the scene and the looks.
     fn primitive(
         &mut self,
-        mi: usize,
-        pi: usize,
-        primitive: &gj::MeshPrimitive,
+        what: &str,
+        primitive: &gltf::Primitive<'_>,
         scene: &mut Scene,
         surfaces: &mut BTreeMap<(u32, SurfaceType), u32>,
     ) -> Result<(), RenderError> {
-        let what = format!("mesh {mi} primitive {pi}");
-        if let Some(mode) = primitive.mode.filter(|&m| m != gj::TRIANGLES) {
-            return Err(self.err(format!("{what}: mode {mode}, only triangles (4) are read")));
+        if primitive.mode() != Mode::Triangles {
+            return Err(self.err(format!(
+                "{what}: mode {}, only triangles (4) are read",
+                primitive.mode().as_gl_enum()
+            )));
         }
-        let attribute = |name: &str| primitive.attributes.get(name).copied();
 
-        // vertex attributes
-        let position = attribute("POSITION")
+        // vertex attributes, each checked before the reader decodes it
+        const FLOAT_OR_NORMALISED: [DataType; 3] = [DataType::F32, DataType::U8, DataType::U16];
+        let bin = self.bin;
+        let reader = primitive.reader(|b| (b.index() == 0).then_some(bin));
+        let position = primitive
+            .get(&Semantic::Positions)
             .ok_or_else(|| self.err(format!("{what}: no POSITION attribute")))?;
-        let positions = self.floats(position, &["VEC3"], &format!("{what} POSITION"))?;
-        let n = positions.len();
-        let optional =
-            |s: &Self, name: &str, types: &[&str]| -> Result<Option<Vec<[f32; 4]>>, RenderError> {
-                match attribute(name) {
-                    None => Ok(None),
-                    Some(a) => {
-                        let v = s.floats(a, types, &format!("{what} {name}"))?;
-                        if v.len() != n {
-                            return Err(s.err(format!(
-                                "{what}: {name} has {} elements for {n} positions",
-                                v.len()
-                            )));
-                        }
-                        Ok(Some(v))
-                    }
+        let n = self.checked(
+            &position,
+            &format!("{what} POSITION"),
+            &[DataType::F32],
+            &[Dimensions::Vec3],
+            None,
+        )?;
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .map(Iterator::collect)
+            .unwrap_or_default();
+        if !positions.iter().flatten().all(|c| c.is_finite()) {
+            return Err(self.err(format!("{what}: a position is not finite")));
+        }
+        let mut uv: [Option<Vec<[f32; 2]>>; 2] = [None, None];
+        for (set, slot) in uv.iter_mut().enumerate() {
+            if let Some(a) = primitive.get(&Semantic::TexCoords(set as u32)) {
+                let name = format!("{what} TEXCOORD_{set}");
+                self.checked_vertices(&a, &name, &FLOAT_OR_NORMALISED, &[Dimensions::Vec2], n)?;
+                let values: Vec<[f32; 2]> = reader
+                    .read_tex_coords(set as u32)
+                    .map(|r| r.into_f32().collect())
+                    .unwrap_or_default();
+                self.finite(values.iter().flatten(), &name)?;
+                *slot = Some(values);
+            }
+        }
+        let colours: Option<Vec<f32>> = match primitive.get(&Semantic::Colors(0)) {
+            None => None,
+            Some(a) => {
+                let name = format!("{what} COLOR_0");
+                let dims = [Dimensions::Vec3, Dimensions::Vec4];
+                self.checked_vertices(&a, &name, &FLOAT_OR_NORMALISED, &dims, n)?;
+                let grey: Vec<f32> = reader
+                    .read_colors(0)
+                    .map(|r| r.into_rgb_f32().map(|c| c[0]).collect())
+                    .unwrap_or_default();
+                self.finite(grey.iter(), &name)?;
+                Some(grey)
+            }
+        };
+        let feature_ids = match primitive.get(&Semantic::Extras("FEATURE_ID_0".into())) {
+            None => None,
+            Some(a) => Some(self.feature_ids(&a, &format!("{what} _FEATURE_ID_0"), n)?),
+        };
+        let indices: Vec<u32> = match primitive.indices() {
+            Some(a) => {
+                let name = format!("{what} indices");
+                let types = [DataType::U8, DataType::U16, DataType::U32];
+                self.checked(&a, &name, &types, &[Dimensions::Scalar], Some(false))?;
+                let indices: Vec<u32> = reader
+                    .read_indices()
+                    .map(|r| r.into_u32().collect())
+                    .unwrap_or_default();
+                if let Some(i) = indices.iter().find(|&&i| i as usize >= n) {
+                    return Err(self.err(format!("{name}: index {i} with {n} vertices")));
                 }
-            };
-        let uv = [
-            optional(self, "TEXCOORD_0", &["VEC2"])?,
-            optional(self, "TEXCOORD_1", &["VEC2"])?,
-        ];
-        let colours = optional(self, "COLOR_0", &["VEC3", "VEC4"])?;
-        let feature_ids = optional(self, "_FEATURE_ID_0", &["SCALAR"])?;
-        let indices = match primitive.indices {
-            Some(a) => self.indices(a, n, &format!("{what} indices"))?,
+                indices
+            }
             None => (0..n as u32).collect(),
         };
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(self.err(format!(
                 "{what}: {} indices, not whole triangles",
                 indices.len()
             )));
         }
 
-        // the material: colour, texture, light map, surface type
-        let material = self.material(primitive.material, &what)?;
-        let uv_set = |s: &Self, set: u32, role: &str| -> Result<&Vec<[f32; 4]>, RenderError> {
+        // the material (colour, texture, light map) and the surface type
+        let material = self.material(&primitive.material())?;
+        let kind = surface_kind(primitive.extras());
+        let uv_set = |s: &Self, set: u32, role: &str| -> Result<&Vec<[f32; 2]>, RenderError> {
             uv.get(set as usize)
                 .and_then(Option::as_ref)
                 .ok_or_else(|| {
@@ -279,25 +326,19 @@ impl<'a> Reader<'a> {
                 corners[1] as usize,
                 corners[2] as usize,
             ];
-            let p = c.map(|i| {
-                let [x, y, z, _] = positions[i];
-                Vec3::from_array(skylit_export::gltf_to_enu([x, y, z]))
-            });
-            if !p.iter().all(|q| q.is_finite()) {
-                return Err(self.err(format!("{what}: a position is not finite")));
-            }
+            let p = c.map(|i| Vec3::from_array(skylit_export::gltf_to_enu(positions[i])));
             let object = feature_ids
                 .as_ref()
-                .map(|f| f[c[0]][0])
+                .map(|f| f[c[0]])
                 .filter(|&id| id >= 0.0 && (id as u32) < object_count)
                 .map_or(object_count - 1, |id| id as u32);
             let next = scene.surfaces.len() as u32;
-            let surface = *surfaces.entry((object, material.kind)).or_insert(next);
+            let surface = *surfaces.entry((object, kind)).or_insert(next);
             if surface == next {
                 scene.surfaces.push(SceneSurface {
                     object,
                     id: None,
-                    kind: material.kind,
+                    kind,
                     lod: Lod::new(2),
                 });
             }
@@ -317,7 +358,7 @@ impl<'a> Reader<'a> {
                 triangles: triangle..triangle + 1,
             });
             scene.triangles.push(Triangle { p, polygon });
-            let texture = colour_uv.map(|(t, uv)| (t, c.map(|i| [uv[i][0], uv[i][1]])));
+            let texture = colour_uv.map(|(t, uv)| (t, c.map(|i| uv[i])));
             // the scene keeps texture coordinates as CityGML has them (v up)
             scene
                 .uvs
@@ -325,9 +366,9 @@ impl<'a> Reader<'a> {
             let light = match (light_uv, &colours) {
                 (Some((page, uv)), _) => Light::Map {
                     page,
-                    uv: c.map(|i| [uv[i][0], uv[i][1]]),
+                    uv: c.map(|i| uv[i]),
                 },
-                (None, Some(col)) => Light::Vertex(c.map(|i| col[i][0])),
+                (None, Some(col)) => Light::Vertex(c.map(|i| col[i])),
                 (None, None) => Light::Open,
             };
             self.looks.triangles.push(TriangleLook {
@@ -337,6 +378,161 @@ impl<'a> Reader<'a> {
             });
         }
         Ok(())
+    }
+
+    /// Checks what the `gltf` reader takes on trust before it reads
+    /// accessor `a`: not sparse, one of the component `types` and
+    /// `dimensions`, integers normalised as `normalized` says (`None`:
+    /// either), at least one element, a stride no smaller than an element,
+    /// and every element inside its buffer view, which lies in the BIN
+    /// chunk. Returns the element count.
+    fn checked(
+        &self,
+        a: &gltf::Accessor<'_>,
+        what: &str,
+        types: &[DataType],
+        dimensions: &[Dimensions],
+        normalized: Option<bool>,
+    ) -> Result<usize, RenderError> {
+        let index = a.index();
+        if a.sparse().is_some() {
+            return Err(self.err(format!(
+                "{what}: accessor {index} is sparse, which is not read"
+            )));
+        }
+        let (t, d) = (a.data_type(), a.dimensions());
+        if !types.contains(&t) || !dimensions.contains(&d) {
+            return Err(self.err(format!(
+                "{what}: accessor {index} is {d:?} of {t:?}, expected {dimensions:?} of {types:?}"
+            )));
+        }
+        if let Some(wanted) = normalized.filter(|_| t != DataType::F32) {
+            if a.normalized() != wanted {
+                return Err(self.err(format!(
+                    "{what}: accessor {index} has normalized {}, needs {wanted}",
+                    a.normalized()
+                )));
+            }
+        }
+        let Some(view) = a.view() else {
+            return Err(self.err(format!("{what}: accessor {index} has no buffer view")));
+        };
+        let bytes = self.view_bytes(&view).map_err(|e| self.err(e))?;
+        let (count, element) = (a.count(), a.size());
+        let stride = view.stride().unwrap_or(element);
+        if count == 0 {
+            return Err(self.err(format!("{what}: accessor {index} has no elements")));
+        }
+        if stride < element {
+            return Err(self.err(format!(
+                "{what}: accessor {index}: byteStride {stride} is smaller than an element ({element} bytes)"
+            )));
+        }
+        let offset = a.offset();
+        let end = (count - 1)
+            .checked_mul(stride)
+            .and_then(|x| x.checked_add(element))
+            .and_then(|x| x.checked_add(offset));
+        match end {
+            Some(end) if end <= bytes.len() => Ok(count),
+            _ => Err(self.err(format!(
+                "{what}: accessor {index}: {count} elements of {element} bytes (stride {stride}, offset {offset}) run past buffer view {} ({} bytes)",
+                view.index(),
+                bytes.len()
+            ))),
+        }
+    }
+
+    /// [`Reader::checked`] for a vertex attribute (integers normalised) that
+    /// must have one element per position.
+    fn checked_vertices(
+        &self,
+        a: &gltf::Accessor<'_>,
+        what: &str,
+        types: &[DataType],
+        dimensions: &[Dimensions],
+        vertices: usize,
+    ) -> Result<(), RenderError> {
+        let count = self.checked(a, what, types, dimensions, Some(true))?;
+        if count != vertices {
+            return Err(self.err(format!("{what}: {count} elements for {vertices} positions")));
+        }
+        Ok(())
+    }
+
+    /// Fails when a decoded value is not finite.
+    fn finite<'v>(
+        &self,
+        values: impl IntoIterator<Item = &'v f32>,
+        what: &str,
+    ) -> Result<(), RenderError> {
+        if values.into_iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(self.err(format!("{what}: a value is not finite")))
+        }
+    }
+
+    /// The feature id of every vertex (EXT_mesh_features: unsigned integers
+    /// or floats holding them, never normalised).
+    fn feature_ids(
+        &self,
+        a: &gltf::Accessor<'_>,
+        what: &str,
+        vertices: usize,
+    ) -> Result<Vec<f32>, RenderError> {
+        let types = [DataType::U8, DataType::U16, DataType::U32, DataType::F32];
+        let count = self.checked(a, what, &types, &[Dimensions::Scalar], Some(false))?;
+        if count != vertices {
+            return Err(self.err(format!("{what}: {count} elements for {vertices} positions")));
+        }
+        let bin = self.bin;
+        let get = |b: gltf::Buffer<'_>| (b.index() == 0).then_some(bin);
+        let ids: Option<Vec<f32>> =
+            match a.data_type() {
+                DataType::U8 => gltf::accessor::Iter::<u8>::new(a.clone(), get)
+                    .map(|i| i.map(f32::from).collect()),
+                DataType::U16 => gltf::accessor::Iter::<u16>::new(a.clone(), get)
+                    .map(|i| i.map(f32::from).collect()),
+                DataType::U32 => gltf::accessor::Iter::<u32>::new(a.clone(), get)
+                    .map(|i| i.map(|v| v as f32).collect()),
+                _ => gltf::accessor::Iter::<f32>::new(a.clone(), get).map(Iterator::collect),
+            };
+        let ids = ids.unwrap_or_default();
+        self.finite(ids.iter(), what)?;
+        Ok(ids)
+    }
+
+    /// The bytes of buffer view `view`; it must lie in the BIN chunk.
+    fn view_bytes(&self, view: &gltf::buffer::View<'_>) -> Result<&'a [u8], String> {
+        let index = view.index();
+        let buffer = view.buffer();
+        if buffer.index() != 0 || !matches!(buffer.source(), gltf::buffer::Source::Bin) {
+            return Err(format!(
+                "buffer view {index}: buffer {} is not the GLB's BIN chunk (external buffers are not read)",
+                buffer.index()
+            ));
+        }
+        let (start, length) = (view.offset(), view.length());
+        match start.checked_add(length) {
+            Some(end) if end <= self.bin.len() => Ok(&self.bin[start..end]),
+            _ => Err(format!(
+                "buffer view {index}: bytes {start}..{} run past the BIN chunk ({} bytes)",
+                start.saturating_add(length),
+                self.bin.len()
+            )),
+        }
+    }
+
+    /// The bytes of buffer view `index`, named by an extension (which the
+    /// `gltf` validation does not check).
+    fn view_by_index(&self, index: usize) -> Result<&'a [u8], String> {
+        let view = self
+            .doc
+            .views()
+            .nth(index)
+            .ok_or_else(|| format!("buffer view {index} does not exist"))?;
+        self.view_bytes(&view)
     }
 
     /// The city objects of the property table, and one more for triangles
@@ -363,11 +559,14 @@ impl<'a> Reader<'a> {
     }
 
     /// The rows `gml_id`, `type` of the first EXT_structural_metadata
-    /// property table; empty when there is none.
+    /// property table; empty when there is none. The `gltf` crate keeps
+    /// the extension as JSON; its typed form is the writer's.
     fn property_table(&self) -> Result<Vec<SceneObject>, String> {
-        let Some(meta) = &self.root.extensions.ext_structural_metadata else {
+        let Some(meta) = self.doc.extension_value("EXT_structural_metadata") else {
             return Ok(Vec::new());
         };
+        let meta: StructuralMetadata = serde_json::from_value(meta.clone())
+            .map_err(|e| format!("EXT_structural_metadata: {e}"))?;
         let Some(table) = meta.property_tables.first() else {
             return Ok(Vec::new());
         };
@@ -375,11 +574,11 @@ impl<'a> Reader<'a> {
             let Some(p) = table.properties.get(name) else {
                 return Ok(vec![String::new(); table.count as usize]);
             };
-            let values = self.view(p.values).map_err(|e| e.to_string())?.0;
+            let values = self.view_by_index(p.values as usize)?;
             let offsets_view = p
                 .string_offsets
                 .ok_or_else(|| format!("column {name}: no string offsets"))?;
-            let offsets = self.view(offsets_view).map_err(|e| e.to_string())?.0;
+            let offsets = self.view_by_index(offsets_view as usize)?;
             let wide = match p.string_offset_type.as_deref().unwrap_or("UINT32") {
                 "UINT32" => 4,
                 "UINT16" => 2,
@@ -422,107 +621,55 @@ impl<'a> Reader<'a> {
             .collect())
     }
 
-    /// The renderer's view of material `index` (none: white, no textures).
-    fn material(&mut self, index: Option<u32>, what: &str) -> Result<MaterialLook, RenderError> {
-        let Some(index) = index else {
+    /// The renderer's view of a material (the default one: white, no
+    /// textures).
+    fn material(&mut self, m: &gltf::Material<'_>) -> Result<MaterialLook, RenderError> {
+        let Some(index) = m.index() else {
             return Ok(MaterialLook {
                 base: [1.0; 3],
-                kind: SurfaceType::Unclassified,
                 colour: None,
                 light_map: None,
             });
         };
-        let m = self
-            .root
-            .materials
-            .get(index as usize)
-            .cloned()
-            .ok_or_else(|| self.err(format!("{what}: material {index} does not exist")))?;
-        let pbr = m.pbr_metallic_roughness.clone().unwrap_or_default();
-        let factor = pbr.base_color_factor.unwrap_or([1.0; 4]);
+        let pbr = m.pbr_metallic_roughness();
+        let factor = pbr.base_color_factor();
         let base =
             [factor[0], factor[1], factor[2]].map(|c| if c.is_finite() { c.max(0.0) } else { 1.0 });
-        let kind = surface_kind(m.name.as_deref().unwrap_or(""));
 
         // the light map must be there: it is what the render shows
-        let light_map = match &m.occlusion_texture {
+        let light_map = match m.occlusion_texture() {
             Some(o) => {
-                let t = self.texture_use(
-                    o.index,
-                    o.tex_coord,
-                    &format!("material {index} occlusionTexture"),
-                )?;
+                let t = texture_use(&o.texture(), o.tex_coord());
                 Some((self.light_map(t.image, index)?, t.tex_coord))
             }
             None => None,
         };
         // a facade texture that fails falls back to the factor, with a warning
-        let colour = match &pbr.base_color_texture {
+        let colour = match pbr.base_color_texture() {
             Some(b) => {
-                let t = self.texture_use(
-                    b.index,
-                    b.tex_coord,
-                    &format!("material {index} baseColorTexture"),
-                )?;
+                let t = texture_use(&b.texture(), b.tex_coord());
                 self.colour_texture(&t, index).map(|i| (i, t.tex_coord))
             }
             None => None,
         };
         Ok(MaterialLook {
             base,
-            kind,
             colour,
             light_map,
         })
     }
 
-    /// Texture `index` → its image, wrap mode and coordinate set.
-    fn texture_use(
-        &self,
-        index: u32,
-        tex_coord: u32,
-        what: &str,
-    ) -> Result<TextureUse, RenderError> {
-        let texture = self
-            .root
-            .textures
-            .get(index as usize)
-            .ok_or_else(|| self.err(format!("{what}: texture {index} does not exist")))?;
-        let image = texture
-            .source
-            .ok_or_else(|| self.err(format!("{what}: texture {index} has no image")))?;
-        let wrap = match texture.sampler {
-            None => Wrap::Repeat,
-            Some(s) => {
-                let sampler = self
-                    .root
-                    .samplers
-                    .get(s as usize)
-                    .ok_or_else(|| self.err(format!("{what}: sampler {s} does not exist")))?;
-                // skylit writes one mode for both directions; wrapS decides
-                match sampler.wrap_s.unwrap_or(gj::REPEAT) {
-                    gj::CLAMP_TO_EDGE => Wrap::ClampToEdge,
-                    gj::MIRRORED_REPEAT => Wrap::MirroredRepeat,
-                    _ => Wrap::Repeat,
-                }
-            }
-        };
-        Ok(TextureUse {
-            image,
-            wrap,
-            tex_coord,
-        })
-    }
-
-    /// The bytes of image `index` (embedded in a buffer view).
-    fn image_bytes(&self, index: u32) -> Result<&'a [u8], String> {
+    /// The bytes of image `index` (embedded in a buffer view). Read from the
+    /// JSON: the crate's `Image::source` unwraps a missing MIME type.
+    fn image_bytes(&self, index: usize) -> Result<&'a [u8], String> {
         let image = self
-            .root
+            .doc
+            .as_json()
             .images
-            .get(index as usize)
+            .get(index)
             .ok_or_else(|| format!("image {index} does not exist"))?;
-        match (image.buffer_view, &image.uri) {
-            (Some(v), _) => self.view(v).map(|(b, _)| b).map_err(|e| e.to_string()),
+        match (&image.buffer_view, &image.uri) {
+            (Some(v), _) => self.view_by_index(v.value()),
             (None, Some(uri)) => Err(format!(
                 "image {index}: external image {uri:?} (only embedded images are read)"
             )),
@@ -531,7 +678,7 @@ impl<'a> Reader<'a> {
     }
 
     /// Image `image` as a light map (decoded once).
-    fn light_map(&mut self, image: u32, material: u32) -> Result<u32, RenderError> {
+    fn light_map(&mut self, image: usize, material: usize) -> Result<u32, RenderError> {
         if let Some(&i) = self.light_maps.get(&image) {
             return Ok(i);
         }
@@ -549,7 +696,7 @@ impl<'a> Reader<'a> {
 
     /// Image `t.image` as a colour texture (decoded once per wrap mode);
     /// `None`, with a warning, when it cannot be decoded.
-    fn colour_texture(&mut self, t: &TextureUse, material: u32) -> Option<u32> {
+    fn colour_texture(&mut self, t: &TextureUse, material: usize) -> Option<u32> {
         let key = (t.image, t.wrap as u8);
         if let Some(&i) = self.textures.get(&key) {
             return i;
@@ -575,188 +722,59 @@ impl<'a> Reader<'a> {
         self.textures.insert(key, index);
         index
     }
+}
 
-    /// The bytes of buffer view `index` and its stride; it must lie in the
-    /// BIN chunk.
-    fn view(&self, index: u32) -> Result<(&'a [u8], Option<u32>), RenderError> {
-        let view = self
-            .root
-            .buffer_views
-            .get(index as usize)
-            .ok_or_else(|| self.err(format!("buffer view {index} does not exist")))?;
-        let buffer = self.root.buffers.get(view.buffer as usize);
-        if view.buffer != 0 || buffer.is_none_or(|b| b.uri.is_some()) {
-            return Err(self.err(format!(
-                "buffer view {index}: buffer {} is not the GLB's BIN chunk (external buffers are not read)",
-                view.buffer
-            )));
-        }
-        let start = view.byte_offset.unwrap_or(0);
-        let end = start.checked_add(view.byte_length);
-        let bin = self.bin;
-        match end {
-            Some(end) if end <= bin.len() as u64 => {
-                Ok((&bin[start as usize..end as usize], view.byte_stride))
-            }
-            _ => Err(self.err(format!(
-                "buffer view {index}: bytes {start}..{} run past the BIN chunk ({} bytes)",
-                start.saturating_add(view.byte_length),
-                bin.len()
-            ))),
-        }
-    }
-
-    /// Accessor `index` as up to 4 floats per element (integers normalised
-    /// when the accessor says so); its type must be one of `types`.
-    fn floats(&self, index: u32, types: &[&str], what: &str) -> Result<Vec<[f32; 4]>, RenderError> {
-        let a = self.accessor(index, what)?;
-        if !types.contains(&a.type_.as_str()) {
-            return Err(self.err(format!(
-                "{what}: accessor {index} is {}, expected {}",
-                a.type_,
-                types.join(" or ")
-            )));
-        }
-        let components = components(&a.type_);
-        let size = component_size(a.component_type).ok_or_else(|| {
-            self.err(format!(
-                "{what}: accessor {index}: component type {}",
-                a.component_type
-            ))
-        })?;
-        let normalized = a.normalized.unwrap_or(false);
-        let elements = self.elements(index, &a, components * size, what)?;
-        let mut out = Vec::with_capacity(elements.len());
-        for e in elements {
-            let mut v = [0.0f32; 4];
-            for (k, slot) in v.iter_mut().enumerate().take(components) {
-                let b = &e[k * size..(k + 1) * size];
-                *slot = component(a.component_type, b, normalized);
-            }
-            if !v.iter().all(|c| c.is_finite()) {
-                return Err(self.err(format!(
-                    "{what}: accessor {index} holds a value that is not finite"
-                )));
-            }
-            out.push(v);
-        }
-        Ok(out)
-    }
-
-    /// Accessor `index` as triangle corner indices, each below `vertices`.
-    fn indices(&self, index: u32, vertices: usize, what: &str) -> Result<Vec<u32>, RenderError> {
-        let a = self.accessor(index, what)?;
-        let size = match (a.type_.as_str(), a.component_type) {
-            ("SCALAR", gj::UNSIGNED_BYTE) => 1,
-            ("SCALAR", gj::UNSIGNED_SHORT) => 2,
-            ("SCALAR", gj::UNSIGNED_INT) => 4,
-            (t, c) => {
-                return Err(self.err(format!(
-                    "{what}: accessor {index} is {t} of component type {c}, indices must be unsigned integer scalars"
-                )))
-            }
-        };
-        let elements = self.elements(index, &a, size, what)?;
-        let mut out = Vec::with_capacity(elements.len());
-        for e in elements {
-            let i = match size {
-                1 => u32::from(e[0]),
-                2 => u32::from(u16::from_le_bytes([e[0], e[1]])),
-                _ => u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
-            };
-            if i as usize >= vertices {
-                return Err(self.err(format!("{what}: index {i} with {vertices} vertices")));
-            }
-            out.push(i);
-        }
-        Ok(out)
-    }
-
-    fn accessor(&self, index: u32, what: &str) -> Result<gj::Accessor, RenderError> {
-        self.root
-            .accessors
-            .get(index as usize)
-            .cloned()
-            .ok_or_else(|| self.err(format!("{what}: accessor {index} does not exist")))
-    }
-
-    /// The `count` elements of accessor `a` (`element` bytes each), with
-    /// the view's stride; every byte checked to lie in the view.
-    fn elements(
-        &self,
-        index: u32,
-        a: &gj::Accessor,
-        element: usize,
-        what: &str,
-    ) -> Result<Vec<&'a [u8]>, RenderError> {
-        let count = usize::try_from(a.count).unwrap_or(usize::MAX);
-        let Some(view_index) = a.buffer_view else {
-            // no buffer view: all zeros (glTF 2.0, 3.6.2.1)
-            return Ok(vec![&ZEROS[..element.min(ZEROS.len())]; count.min(1 << 26)]);
-        };
-        let (bytes, stride) = self.view(view_index)?;
-        let stride = stride.map_or(element, |s| s as usize);
-        if stride < element {
-            return Err(self.err(format!(
-                "{what}: accessor {index}: byteStride {stride} is smaller than an element ({element} bytes)"
-            )));
-        }
-        let offset = usize::try_from(a.byte_offset.unwrap_or(0)).unwrap_or(usize::MAX);
-        let needed = count
-            .checked_sub(1)
-            .map(|c| {
-                c.checked_mul(stride)
-                    .and_then(|x| x.checked_add(element))
-                    .and_then(|x| x.checked_add(offset))
-            })
-            .unwrap_or(Some(0));
-        match needed {
-            Some(n) if n <= bytes.len() => {}
-            _ => {
-                return Err(self.err(format!(
-                    "{what}: accessor {index}: {count} elements of {element} bytes (stride {stride}, offset {offset}) run past buffer view {view_index} ({} bytes)",
-                    bytes.len()
-                )))
-            }
-        }
-        Ok((0..count)
-            .map(|i| &bytes[offset + i * stride..offset + i * stride + element])
-            .collect())
+/// A texture's image, wrap mode (skylit writes one mode for both
+/// directions; wrapS decides) and coordinate set.
+fn texture_use(texture: &gltf::Texture<'_>, tex_coord: u32) -> TextureUse {
+    let wrap = match texture.sampler().wrap_s() {
+        WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        WrappingMode::Repeat => Wrap::Repeat,
+    };
+    TextureUse {
+        image: texture.source().index(),
+        wrap,
+        tex_coord,
     }
 }
 
-/// What the typed reading would silently get wrong: required extensions
-/// (compression, texture transforms), sparse accessors, node transforms.
-fn unsupported(raw: &serde_json::Value) -> Result<(), String> {
-    if let Some(required) = raw["extensionsRequired"]
-        .as_array()
-        .filter(|r| !r.is_empty())
-    {
-        let names: Vec<&str> = required.iter().filter_map(|v| v.as_str()).collect();
+/// What the reading would silently get wrong (required extensions:
+/// compression, texture transforms; sparse accessors; node transforms) and
+/// what the `gltf` validation itself would trip over (a POSITION attribute
+/// naming an accessor that does not exist): checked before validation.
+fn unsupported(root: &gltf::json::Root) -> Result<(), String> {
+    if !root.extensions_required.is_empty() {
         return Err(format!(
             "requires the extensions {}, which are not read",
-            names.join(", ")
+            root.extensions_required.join(", ")
         ));
     }
-    let list = |key: &str| raw[key].as_array().cloned().unwrap_or_default();
-    if let Some(i) = list("accessors")
-        .iter()
-        .position(|a| a.get("sparse").is_some())
-    {
+    if let Some(i) = root.accessors.iter().position(|a| a.sparse.is_some()) {
         return Err(format!("accessor {i} is sparse, which is not read"));
     }
-    for (i, node) in list("nodes").iter().enumerate() {
-        let identity = match node.get("matrix").and_then(|m| m.as_array()) {
-            None => true,
-            Some(m) => m
-                .iter()
-                .enumerate()
-                .all(|(k, v)| v.as_f64() == Some(if k % 5 == 0 { 1.0 } else { 0.0 })),
-        };
-        let moved = ["translation", "rotation", "scale"]
-            .iter()
-            .any(|k| node.get(*k).is_some());
-        if !identity || moved {
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, p) in mesh.primitives.iter().enumerate() {
+            let position = gltf::json::validation::Checked::Valid(Semantic::Positions);
+            if let Some(a) = p.attributes.get(&position) {
+                if a.value() >= root.accessors.len() {
+                    return Err(format!(
+                        "mesh {mi} primitive {pi}: POSITION names accessor {}, which does not exist",
+                        a.value()
+                    ));
+                }
+            }
+        }
+    }
+    const IDENTITY: [f32; 16] = [
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    ];
+    for (i, node) in root.nodes.iter().enumerate() {
+        let moved = node.matrix.is_some_and(|m| m != IDENTITY)
+            || node.translation.is_some_and(|t| t != [0.0; 3])
+            || node.rotation.is_some_and(|r| r.0 != [0.0, 0.0, 0.0, 1.0])
+            || node.scale.is_some_and(|s| s != [1.0; 3]);
+        if moved {
             return Err(format!(
                 "node {i} has a transform; skylit writes meshes in the local frame and reads only those"
             ));
@@ -765,70 +783,13 @@ fn unsupported(raw: &serde_json::Value) -> Result<(), String> {
     Ok(())
 }
 
-/// Enough zero bytes for any element of an accessor without a buffer view.
-const ZEROS: [u8; 64] = [0; 64];
-
-fn components(type_: &str) -> usize {
-    match type_ {
-        "SCALAR" => 1,
-        "VEC2" => 2,
-        "VEC3" => 3,
-        _ => 4,
-    }
-}
-
-fn component_size(component_type: u32) -> Option<usize> {
-    match component_type {
-        BYTE | gj::UNSIGNED_BYTE => Some(1),
-        SHORT | gj::UNSIGNED_SHORT => Some(2),
-        gj::UNSIGNED_INT | gj::FLOAT => Some(4),
-        _ => None,
-    }
-}
-
-/// One component as f32; normalised integers as glTF 2.0 (3.11) defines.
-fn component(component_type: u32, b: &[u8], normalized: bool) -> f32 {
-    let (value, max) = match component_type {
-        gj::FLOAT => return f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
-        BYTE => (f32::from(b[0] as i8), 127.0),
-        gj::UNSIGNED_BYTE => (f32::from(b[0]), 255.0),
-        SHORT => (f32::from(i16::from_le_bytes([b[0], b[1]])), 32767.0),
-        gj::UNSIGNED_SHORT => (f32::from(u16::from_le_bytes([b[0], b[1]])), 65535.0),
-        _ => (
-            u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32,
-            4_294_967_295.0,
-        ),
-    };
-    if normalized {
-        (value / max).max(-1.0)
-    } else {
-        value
-    }
-}
-
-/// The surface type in a material name as skylit writes it
-/// (`RoofSurface_page_0`, `WallSurface`); `Unclassified` otherwise.
-fn surface_kind(material_name: &str) -> SurfaceType {
-    const KINDS: [SurfaceType; 14] = [
-        SurfaceType::Roof,
-        SurfaceType::Wall,
-        SurfaceType::Ground,
-        SurfaceType::Closure,
-        SurfaceType::OuterCeiling,
-        SurfaceType::OuterFloor,
-        SurfaceType::Door,
-        SurfaceType::Window,
-        SurfaceType::Interior,
-        SurfaceType::Terrain,
-        SurfaceType::Traffic,
-        SurfaceType::Water,
-        SurfaceType::Vegetation,
-        SurfaceType::Unclassified,
-    ];
-    let stem = material_name.split("_page_").next().unwrap_or("");
-    KINDS
-        .into_iter()
-        .find(|k| k.name() == stem)
+/// The surface type skylit writes into a primitive's extras
+/// (`{"skylit": {"surface": "RoofSurface"}}`); `Unclassified` otherwise.
+fn surface_kind(extras: &gltf::json::Extras) -> SurfaceType {
+    extras
+        .as_ref()
+        .and_then(|raw| serde_json::from_str::<PrimitiveExtras>(raw.get()).ok())
+        .and_then(|e| SurfaceType::from_name(&e.skylit.surface))
         .unwrap_or(SurfaceType::Unclassified)
 }
 
@@ -836,43 +797,91 @@ fn surface_kind(material_name: &str) -> SurfaceType {
 mod tests {
     use super::*;
 
-    #[test]
-    fn normalised_components_follow_the_spec() {
-        assert_eq!(component(gj::UNSIGNED_BYTE, &[255], true), 1.0);
-        assert_eq!(component(BYTE, &[0x80], true), -1.0);
-        assert_eq!(component(gj::UNSIGNED_SHORT, &[0xFF, 0xFF], true), 1.0);
-        assert_eq!(component(gj::UNSIGNED_SHORT, &[7, 0], false), 7.0);
-        assert_eq!(component(gj::FLOAT, &1.5f32.to_le_bytes(), false), 1.5);
+    /// A GLB of `json` (with `{extras}` standing for skylit's asset extras)
+    /// and `bin`.
+    fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+        let extras = r#""extras":{"skylit":{"origin":[0,0,0],"crs":"","axes":""}}"#;
+        let json = json.replace("{extras}", extras);
+        skylit_export::glb_from_parts(json.as_bytes(), bin).unwrap()
+    }
+
+    fn err(bytes: &[u8]) -> String {
+        read_glb_bytes(bytes, "x.glb").unwrap_err().to_string()
+    }
+
+    /// One triangle: positions interleaved with a pad (stride 16), u8
+    /// indices, normalised u16 texture coordinates, float feature ids.
+    fn interleaved() -> (String, Vec<u8>) {
+        let mut bin = Vec::new();
+        for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]] {
+            for c in p {
+                bin.extend(c.to_le_bytes());
+            }
+            bin.extend([0xAB; 4]);
+        }
+        for uv in [[0u16, 0], [65535, 0], [0, 32768]] {
+            for c in uv {
+                bin.extend(c.to_le_bytes());
+            }
+        }
+        bin.extend([2u8, 1, 0, 0]);
+        for _ in 0..3 {
+            bin.extend(0.0f32.to_le_bytes());
+        }
+        let json = r#"{"asset":{"version":"2.0",{extras}},
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1,"_FEATURE_ID_0":3},"indices":2,
+                "extras":{"skylit":{"surface":"RoofSurface"}}}]}],
+            "accessors":[
+              {"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,-1],"max":[1,0,0]},
+              {"bufferView":1,"componentType":5123,"normalized":true,"count":3,"type":"VEC2"},
+              {"bufferView":2,"componentType":5121,"count":3,"type":"SCALAR"},
+              {"bufferView":3,"componentType":5126,"count":3,"type":"SCALAR"}],
+            "bufferViews":[{"buffer":0,"byteLength":48,"byteStride":16},{"buffer":0,"byteOffset":48,"byteLength":12},
+              {"buffer":0,"byteOffset":60,"byteLength":3},{"buffer":0,"byteOffset":64,"byteLength":12}],
+            "buffers":[{"byteLength":76}]}"#;
+        (json.to_string(), bin)
     }
 
     #[test]
-    fn surface_kind_comes_from_skylit_material_names() {
-        assert_eq!(surface_kind("RoofSurface_page_3"), SurfaceType::Roof);
-        assert_eq!(surface_kind("WallSurface"), SurfaceType::Wall);
-        assert_eq!(surface_kind("material_2_page_0"), SurfaceType::Unclassified);
+    fn strides_normalised_coordinates_and_the_surface_type_are_read() {
+        let (json, bin) = interleaved();
+        let m = read_glb_bytes(&glb(&json, &bin), "x.glb").unwrap();
+        assert_eq!(m.scene.triangles.len(), 1);
+        // indices 2, 1, 0; glTF (x, y, z) = (east, up, -north)
+        let p = m.scene.triangles[0].p;
+        assert_eq!(p, [Vec3::new(0.0, 1.0, 0.0), Vec3::X, Vec3::ZERO]);
+        assert_eq!(m.scene.surfaces[0].kind, SurfaceType::Roof);
+        // u16 65535 is 1, 32768 is 0.50001; no texture, so the scene keeps zeros
+        assert_eq!(m.scene.uvs[0], [[0.0; 2]; 3]);
+    }
+
+    #[test]
+    fn surface_kind_comes_from_the_primitive_extras() {
+        let raw = |s: &str| Some(serde_json::value::RawValue::from_string(s.into()).unwrap());
+        assert_eq!(
+            surface_kind(&raw(r#"{"skylit":{"surface":"WallSurface"}}"#)),
+            SurfaceType::Wall
+        );
+        assert_eq!(
+            surface_kind(&raw(r#"{"other":1}"#)),
+            SurfaceType::Unclassified
+        );
+        assert_eq!(surface_kind(&None), SurfaceType::Unclassified);
     }
 
     #[test]
     fn broken_glbs_are_errors_that_name_the_problem() {
-        let err = |bytes: &[u8]| read_glb_bytes(bytes, "x.glb").unwrap_err().to_string();
         assert!(err(b"not a glb at all, just text").starts_with("x.glb: "));
-        let glb =
-            |json: &str, bin: &[u8]| skylit_export::glb_from_parts(json.as_bytes(), bin).unwrap();
-        let e = err(&glb(r#"{"asset":{"version":"2.0"}}"#, &[]));
+        let e =
+            err(&skylit_export::glb_from_parts(br#"{"asset":{"version":"2.0"}}"#, &[]).unwrap());
         assert!(e.contains("asset.extras.skylit"), "{e}");
-        let extras = r#""extras":{"skylit":{"origin":[0,0,0],"crs":"","axes":""}}"#;
-        let e = err(&glb(
-            &format!(r#"{{"asset":{{"version":"2.0",{extras}}}}}"#),
-            &[],
-        ));
+        let e = err(&glb(r#"{"asset":{"version":"2.0",{extras}}}"#, &[]));
         assert!(e.contains("no triangles"), "{e}");
         // an accessor that runs past its view
-        let json = format!(
-            r#"{{"asset":{{"version":"2.0",{extras}}},"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
-            "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}}],
-            "bufferViews":[{{"buffer":0,"byteLength":24}}],"buffers":[{{"byteLength":24}}]}}"#
-        );
-        let e = err(&glb(&json, &[0; 24]));
+        let json = r#"{"asset":{"version":"2.0",{extras}},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}],
+            "bufferViews":[{"buffer":0,"byteLength":24}],"buffers":[{"byteLength":24}]}"#;
+        let e = err(&glb(json, &[0; 24]));
         assert!(e.contains("accessor 0") && e.contains("run past"), "{e}");
         // what the typed reading would get wrong
         let moved = json.replace(
@@ -880,7 +889,10 @@ mod tests {
             r#""nodes":[{"mesh":0,"translation":[1,0,0]}],"meshes""#,
         );
         assert!(err(&glb(&moved, &[0; 24])).contains("node 0 has a transform"));
-        let sparse = json.replace(r#""type":"VEC3""#, r#""type":"VEC3","sparse":{}"#);
+        let sparse = json.replace(
+            r#""type":"VEC3""#,
+            r#""type":"VEC3","sparse":{"count":1,"indices":{"bufferView":0,"componentType":5121},"values":{"bufferView":0}}"#,
+        );
         assert!(err(&glb(&sparse, &[0; 24])).contains("accessor 0 is sparse"));
         let draco = json.replace(
             r#""meshes""#,
@@ -888,8 +900,53 @@ mod tests {
         );
         assert!(err(&glb(&draco, &[0; 24])).contains("KHR_draco_mesh_compression"));
         // a mode other than triangles
-        let json = json.replace(r#""attributes""#, r#""mode":1,"attributes""#);
-        let e = err(&glb(&json, &[0; 24]));
+        let lines = json.replace(r#""attributes""#, r#""mode":1,"attributes""#);
+        let e = err(&glb(&lines, &[0; 24]));
         assert!(e.contains("mode 1"), "{e}");
+    }
+
+    /// What the `gltf` crate would panic on is an error here.
+    #[test]
+    fn what_the_gltf_reader_trusts_is_checked_first() {
+        let (json, bin) = interleaved();
+        let cases = [
+            // POSITION naming no accessor (the crate's validation indexes it)
+            (
+                r#""POSITION":0,"TEXCOORD_0""#,
+                r#""POSITION":9,"TEXCOORD_0""#,
+                "accessor 9",
+            ),
+            // float indices (the crate's index reader: unreachable)
+            (
+                r#""componentType":5121,"count":3"#,
+                r#""componentType":5126,"count":3"#,
+                "indices",
+            ),
+            // signed texture coordinates (unreachable too)
+            (
+                r#""componentType":5123,"normalized":true"#,
+                r#""componentType":5122,"normalized":true"#,
+                "TEXCOORD_0",
+            ),
+            // a stride below the element size (a short slice)
+            (r#""byteStride":16"#, r#""byteStride":8"#, "byteStride 8"),
+            // no elements (count - 1 underflows)
+            (
+                r#""count":3,"type":"VEC2""#,
+                r#""count":0,"type":"VEC2""#,
+                "no elements",
+            ),
+            // a view past the BIN chunk
+            (
+                r#""byteOffset":64,"byteLength":12"#,
+                r#""byteOffset":64,"byteLength":120"#,
+                "run past the BIN chunk",
+            ),
+        ];
+        for (from, to, expected) in cases {
+            assert!(json.contains(from), "{from}");
+            let e = err(&glb(&json.replace(from, to), &bin));
+            assert!(e.contains(expected), "{to}: {e}");
+        }
     }
 }

@@ -1,6 +1,6 @@
-//! The export model of a bake: one primitive per atlas page and look
+//! The export model of a bake: one primitive per atlas page, look
 //! (facade texture, material, semantic colour, or the baked base-colour
-//! atlas), materials with the light map as `occlusionTexture` (ADR 0004),
+//! atlas) and surface type (`extras.skylit.surface`), materials with the light map as `occlusionTexture` (ADR 0004),
 //! feature ids per vertex and one property-table row per baked city object
 //! with its area-weighted mean light.
 
@@ -50,7 +50,8 @@ enum Look {
     Semantic(SurfaceType),
 }
 
-/// The export model of a texel bake: one primitive per (page, look).
+/// The export model of a texel bake: one primitive per (page, look,
+/// surface type).
 pub(super) fn texel_model(
     scene: &Scene,
     atlas: &Atlas,
@@ -86,9 +87,9 @@ pub(super) fn texel_model(
         LookChoice::Baked => colour_atlas(scene, atlas, maps, &texture_image, beside, &mut images)?,
     };
 
-    // group baked triangles by page and look
+    // group baked triangles by page, look and surface type
     let features = FeatureTable::new(scene);
-    let mut groups: BTreeMap<(u32, Look), Primitive> = BTreeMap::new();
+    let mut groups: BTreeMap<(u32, Look, SurfaceType), Primitive> = BTreeMap::new();
     for (ti, tri) in scene.triangles.iter().enumerate() {
         let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
             continue;
@@ -98,7 +99,8 @@ pub(super) fn texel_model(
             _ if options.look == LookChoice::Baked => Look::BakedPage,
             other => other,
         };
-        let prim = groups.entry((page, look)).or_default();
+        let kind = scene.surface_of(tri).kind;
+        let prim = groups.entry((page, look, kind)).or_default();
         let corners = std::array::from_fn(|k| Corner {
             p: tri.p[k],
             uv_texture: scene.uvs[ti][k],
@@ -109,7 +111,7 @@ pub(super) fn texel_model(
     }
     let groups = groups
         .into_iter()
-        .map(|((page, look), prim)| (look, Some(page), prim));
+        .map(|((page, look, kind), prim)| (look, Some(page), kind, prim));
     let sky_view = texel_sky_view(scene, atlas, maps, &features);
     let parts = Parts {
         groups,
@@ -178,7 +180,8 @@ fn colour_atlas(
     Ok(indices)
 }
 
-/// The export model of a vertex bake: one primitive per look, AO as vertex colour.
+/// The export model of a vertex bake: one primitive per look and surface
+/// type, AO as vertex colour.
 pub(super) fn vertex_model(
     scene: &Scene,
     triangles: &[VertexTriangle],
@@ -189,11 +192,13 @@ pub(super) fn vertex_model(
     let texture_image = facade_images(scene, &mut images, summary);
     let features = FeatureTable::new(scene);
     let mut sky_view = SkyViewSums::new(&features);
-    let mut groups: BTreeMap<Look, Primitive> = BTreeMap::new();
+    let mut groups: BTreeMap<(Look, SurfaceType), Primitive> = BTreeMap::new();
     for vt in triangles {
         let tri = &scene.triangles[vt.source as usize];
         let look = look_of(scene, tri.polygon, &texture_image);
-        let prim = groups.entry(look).or_default();
+        let prim = groups
+            .entry((look, scene.surface_of(tri).kind))
+            .or_default();
         // texture coordinates of subdivided corners by barycentric interpolation
         let uv_src = scene.uvs[vt.source as usize];
         let corners = std::array::from_fn(|k| {
@@ -215,7 +220,9 @@ pub(super) fn vertex_model(
             vt.ao.iter().sum::<f32>() / 3.0,
         );
     }
-    let groups = groups.into_iter().map(|(look, prim)| (look, None, prim));
+    let groups = groups
+        .into_iter()
+        .map(|((look, kind), prim)| (look, None, kind, prim));
     let sky_view = sky_view.means();
     let parts = Parts {
         groups,
@@ -349,8 +356,9 @@ struct Looks<'a> {
     colour_pages: &'a [u32],
 }
 
-/// What a model is assembled from: the primitives grouped by look (with
-/// their light-map page), the images, and the rows of the property table.
+/// What a model is assembled from: the primitives grouped by look and
+/// surface type (with their light-map page), the images, and the rows of
+/// the property table.
 struct Parts<'a, G> {
     groups: G,
     images: Vec<ImageDef>,
@@ -368,7 +376,7 @@ fn finish_model<G>(
     summary: &BakeSummary,
 ) -> ExportModel
 where
-    G: Iterator<Item = (Look, Option<u32>, Primitive)>,
+    G: Iterator<Item = (Look, Option<u32>, SurfaceType, Primitive)>,
 {
     let Parts {
         groups,
@@ -379,8 +387,16 @@ where
     } = parts;
     let looks = &looks;
     let mut materials = Vec::new();
+    let mut material_of: BTreeMap<(Look, Option<u32>), u32> = BTreeMap::new();
     let mut primitives = Vec::new();
-    for (look, light, mut prim) in groups {
+    for (look, light, kind, mut prim) in groups {
+        // the surface type goes into the data; groups that differ only by it share a material
+        prim.surface = Some(kind.name().to_string());
+        if let Some(&m) = material_of.get(&(look, light)) {
+            prim.material = m;
+            primitives.push(prim);
+            continue;
+        }
         let page = light.map_or(String::new(), |p| format!("_page_{p}"));
         let material = match look {
             // light in the base colour: no occlusion, or viewers darken twice
@@ -407,6 +423,7 @@ where
             ),
         };
         prim.material = materials.len() as u32;
+        material_of.insert((look, light), prim.material);
         materials.push(material);
         primitives.push(prim);
     }
