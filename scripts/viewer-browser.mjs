@@ -1,7 +1,8 @@
 // Opens the skylit viewer in Debian's headless Chromium through
 // playwright-core (never a browser download): WebGL2 through SwiftShader,
 // a fresh profile folder per run, removed again on close. Shared by
-// viewer-test.mjs, viewer-screenshot.mjs and viewer-bench.mjs.
+// viewer-test.mjs, viewer-screenshot.mjs, viewer-bench.mjs and the CesiumJS
+// scripts (cesium-test.mjs, cesium-screenshot.mjs).
 
 import { existsSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -28,11 +29,13 @@ export function chromiumPath() {
 }
 
 /**
- * Opens `url` and waits until the viewer is ready.
+ * Opens `url` in a fresh headless Chromium and waits until `hook` (the
+ * name of a global the page sets, with a `ready` promise) is ready.
  * @returns {Promise<{page, stats, problems: string[], close: () => Promise<void>}>}
- *   `problems` collects console errors, page errors and failed requests.
+ *   `stats` is what `ready` resolved with; `problems` collects console
+ *   errors, page errors and failed requests.
  */
-export async function openViewer(url, { width = 1200, height = 750, timeoutMs = 60000 } = {}) {
+export async function openPage(url, { width = 1200, height = 750, timeoutMs = 60000, hook = 'skylit' } = {}) {
   const profile = mkdtempSync(path.join(tmpdir(), 'skylit-chromium-'));
   const context = await chromium.launchPersistentContext(profile, {
     executablePath: chromiumPath(),
@@ -59,14 +62,19 @@ export async function openViewer(url, { width = 1200, height = 750, timeoutMs = 
     });
     const t0 = Date.now();
     await page.goto(url, { waitUntil: 'load' });
-    await page.waitForFunction(() => window.skylit?.ready);
-    const stats = await page.evaluate(() => window.skylit.ready);
+    await page.waitForFunction((name) => window[name]?.ready, hook);
+    const stats = await page.evaluate((name) => window[name].ready, hook);
     stats.untilReadyMs = Date.now() - t0;
     return { page, stats, problems, close };
   } catch (e) {
     await close();
     throw e;
   }
+}
+
+/** Opens the skylit viewer at `url` and waits until it is ready (see openPage). */
+export function openViewer(url, options = {}) {
+  return openPage(url, { ...options, hook: 'skylit' });
 }
 
 /** Fetches a frame from the page: {width, height, data: Uint8Array RGBA, rows bottom-up}. */

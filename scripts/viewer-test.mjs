@@ -1,21 +1,29 @@
 #!/usr/bin/env node
-// Headless checks of `skylit view` on the example city (run by
-// crates/cli/tests/view.rs, which starts the server):
+// Headless checks of `skylit view` on the example city, one GLB or its
+// tileset from `skylit tiles` (run by crates/cli/tests/view.rs, which
+// starts the server):
 //   - the page loads the model without console errors and draws it;
 //   - pixels change measurably between AO on and off, AO darkens;
 //   - the split view shows without AO on the left, with AO on the right;
 //   - AO only is grey;
 //   - clicking the tower's roof shows gml:id "tower", the sky shows nothing;
-//   - zooming changes the view and R resets it; F, W, E walk and climb.
+//   - zooming changes the view and R resets it; F, W, E walk and climb;
+//   - with --tileset: tiles load and are drawn, the pick names its tile and
+//     the object's mean light from the property table, a view away from
+//     the city culls the tiles, a larger screen-space error threshold draws
+//     fewer, a budget of 0 bytes drops the tiles out of view and keeps the
+//     drawn ones, and the full view comes back.
 //
-// Usage: node scripts/viewer-test.mjs URL
+// Usage: node scripts/viewer-test.mjs URL [--tileset]
 // Prints one line per check and a JSON summary; exit status 1 on failure.
 
+import { difference, luminance } from './pixels.mjs';
 import { frame, openViewer } from './viewer-browser.mjs';
 
 const url = process.argv[2];
+const tileset = process.argv.includes('--tileset');
 if (!url) {
-  console.error('usage: node scripts/viewer-test.mjs URL');
+  console.error('usage: node scripts/viewer-test.mjs URL [--tileset]');
   process.exit(2);
 }
 
@@ -29,24 +37,6 @@ function check(ok, what, detail = '') {
 const BACKGROUND = [0.52, 0.62, 0.78].map((c) => Math.round(255 * (c <= 0.0031308 ? c * 12.92 : 1.055 * c ** (1 / 2.4) - 0.055)));
 
 const isBackground = (d, i) => Math.abs(d[i] - BACKGROUND[0]) <= 2 && Math.abs(d[i + 1] - BACKGROUND[1]) <= 2 && Math.abs(d[i + 2] - BACKGROUND[2]) <= 2;
-const luminance = (d, i) => 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
-
-/** Mean |a − b| over RGB of the pixels with x in [x0, x1), and the share that differ by more than 2. */
-function difference(a, b, x0 = 0, x1 = a.width) {
-  let sum = 0;
-  let changed = 0;
-  let n = 0;
-  for (let y = 0; y < a.height; y++) {
-    for (let x = x0; x < x1; x++) {
-      const i = 4 * (y * a.width + x);
-      const d = Math.abs(a.data[i] - b.data[i]) + Math.abs(a.data[i + 1] - b.data[i + 1]) + Math.abs(a.data[i + 2] - b.data[i + 2]);
-      sum += d / 3;
-      if (d > 6) changed++;
-      n++;
-    }
-  }
-  return { mean: sum / n, changed: changed / n };
-}
 
 const { page, stats, problems, close } = await openViewer(url);
 const summary = { stats };
@@ -60,6 +50,14 @@ try {
   }
   const share = drawn / (ao.width * ao.height);
   summary.drawnShare = share;
+  if (tileset) {
+    const t = stats.tileset;
+    check(
+      t && t.loaded > 1 && t.drawn === t.loaded && t.failed === 0 && t.gpuBytes > 0,
+      'tiles load and are drawn',
+      JSON.stringify(t),
+    );
+  }
   check(stats.triangles > 0 && stats.features > 0, 'model read', `${stats.triangles} triangles, ${stats.features} objects, ${stats.drawCalls} draw calls`);
   check(share > 0.1, 'the city is drawn (non-background pixels)', `${(100 * share).toFixed(1)} % of the canvas`);
 
@@ -123,8 +121,13 @@ try {
       id: document.querySelector('#pick [data-field="gml:id"]')?.textContent,
       type: document.querySelector('#pick [data-field="type"]')?.textContent,
       light: Number(document.querySelector('#pick [data-field="light A"]')?.textContent),
+      mean: Number(document.querySelector('#pick [data-field="mean A"]')?.textContent),
+      tile: document.querySelector('#pick [data-field="tile"]')?.textContent,
     }));
     summary.pick = shown;
+    // the property table's area-weighted mean over the tower's walls and roof
+    check(shown.mean > 0.3 && shown.mean < 1, "the pick shows the object's mean light from the property table", String(shown.mean));
+    if (tileset) check(/^content\/.*\.glb$/.test(shown.tile ?? ''), 'the pick names its tile', String(shown.tile));
     check(shown.id === 'tower' && shown.type === 'Building', 'click on the tower roof shows gml:id tower', JSON.stringify(shown));
     // an open flat roof, the highest in the city, sees the whole sky
     check(shown.light > 0.9 && shown.light <= 1, 'light under the cursor on the open roof is about 1', String(shown.light));
@@ -170,6 +173,8 @@ try {
   await page.keyboard.press('f');
   await page.keyboard.press('r');
 
+  if (tileset) await tileChecks();
+
   check(problems.length === 0, 'no console errors, failed requests or HTTP errors', problems.join('; '));
 } finally {
   await close();
@@ -180,3 +185,52 @@ if (failed) {
   process.exit(1);
 }
 console.log('viewer-test: all checks passed');
+
+/** Streaming: culling, the screen-space error threshold, the memory budget. */
+async function tileChecks() {
+  const tiles = () => page.evaluate(() => window.skylit.tiles());
+  const settle = () => page.evaluate(() => window.skylit.idle());
+  await page.evaluate(() => window.skylit.resetView());
+  await settle();
+  const home = await tiles();
+
+  // looking up into the sky: every tile is outside the frustum
+  await page.evaluate(() => {
+    const c = window.skylit.viewer.camera;
+    c.look(0, -c.pitch - 1.2);
+  });
+  await frame(page);
+  const up = await tiles();
+  check(up.drawn < home.drawn, 'tiles outside the view are culled', `${up.drawn} drawn looking up, ${home.drawn} at home`);
+  await page.evaluate(() => window.skylit.resetView());
+
+  // a huge error threshold: the root is not refined (and has no content)
+  await page.evaluate(() => window.skylit.setMaxScreenSpaceError(1e9));
+  await frame(page);
+  const coarse = await tiles();
+  check(coarse.drawn < home.drawn, 'a larger screen-space error threshold draws fewer tiles', `${coarse.drawn} drawn at 1e9 px, ${home.drawn} at 16 px`);
+  await page.evaluate(() => window.skylit.setMaxScreenSpaceError(16));
+
+  // budget 0: zoomed in on part of the city, only the drawn tiles stay
+  await page.evaluate(() => {
+    window.skylit.setBudget(0);
+    window.skylit.viewer.camera.zoom(0.15);
+  });
+  await settle();
+  const tight = await tiles();
+  check(
+    tight.evicted > 0 && tight.loaded === tight.drawn && tight.drawn > 0 && tight.drawn < home.drawn,
+    'past the budget the tiles out of view are dropped, the drawn ones kept',
+    `${tight.evicted} dropped, ${tight.loaded} loaded, ${tight.drawn} drawn`,
+  );
+
+  // the default budget and the home view again: everything comes back
+  await page.evaluate(() => {
+    window.skylit.setBudget(512 * 2 ** 20);
+    window.skylit.resetView();
+  });
+  await settle();
+  const back = await tiles();
+  check(back.drawn === home.drawn && back.loaded === home.drawn, 'the dropped tiles are loaded again', `${back.drawn} drawn, ${back.requests} requests in all`);
+  summary.tiles = { home, up, coarse, tight, back };
+}

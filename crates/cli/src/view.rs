@@ -1,5 +1,6 @@
 //! `skylit view`: the flags, the in-memory bake of a city model (or a GLB
-//! read as it is), then the viewer's server until Ctrl-C.
+//! read as it is, or a tileset served from its folder), then the viewer's
+//! server until Ctrl-C.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -14,8 +15,10 @@ use skylit_viewer::{Server, ServerOptions, Site};
 /// Flags of `skylit view`.
 #[derive(clap::Args)]
 pub(crate) struct ViewArgs {
-    /// A GLB from `skylit bake` (served as it is), or model files that form
-    /// one scene (baked first, in memory, with the bake's defaults).
+    /// A GLB from `skylit bake` (served as it is), a 3D Tiles tileset
+    /// (`DIR/tileset.json` or `DIR`, streamed from its folder), or model
+    /// files that form one scene (baked first, in memory, with the bake's
+    /// defaults).
     #[arg(required = true)]
     files: Vec<PathBuf>,
     /// Address to listen on; anything but loopback exposes the model to
@@ -47,12 +50,33 @@ pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
     let handler = interrupt.clone();
     ctrlc::set_handler(move || handler.fire()).context("installing the Ctrl-C handler")?;
 
-    // the model: a GLB as it is, or a bake of the inputs
-    let (name, glb) = match args.files.as_slice() {
+    // what is shown: a tileset from its folder, a GLB as it is, or a bake of the inputs
+    let (name, site) = match args.files.as_slice() {
+        [one] if tileset_file(one).is_some() => {
+            let file = tileset_file(one).expect("checked");
+            let facts = skylit_viewer::check_tileset(&file)?;
+            let dir = file.parent().unwrap_or(Path::new("."));
+            let dir = if dir.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                dir
+            };
+            let entry = file
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or_default();
+            let shown = file.display().to_string();
+            let site = Site::tileset(skylit_viewer::Folder::new(dir)?, entry, &shown)?;
+            let name = format!(
+                "{shown} (3D Tiles {}, {} tiles, {} with content)",
+                facts.version, facts.tiles, facts.contents
+            );
+            (name, site)
+        }
         [one] if is_glb(one) => {
             let bytes = std::fs::read(one).with_context(|| format!("reading {}", one.display()))?;
             skylit_viewer::check_glb(&one.display().to_string(), &bytes)?;
-            (one.display().to_string(), bytes)
+            (one.display().to_string(), Site::new(bytes))
         }
         files => {
             if let Some(glb) = files.iter().find(|f| is_glb(f)) {
@@ -61,17 +85,22 @@ pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
                     glb.display()
                 );
             }
+            if let Some(tileset) = files.iter().find(|f| tileset_file(f).is_some()) {
+                anyhow::bail!(
+                    "{}: a tileset is viewed alone, not together with other files",
+                    tileset.display()
+                );
+            }
             let joined = files
                 .iter()
                 .map(|f| f.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ");
-            (joined, bake_in_memory(&args, &interrupt)?)
+            (joined, Site::new(bake_in_memory(&args, &interrupt)?))
         }
     };
 
     // the server
-    let site = Site::new(glb);
     let server = Server::bind(&args.host, args.port, site, ServerOptions::default())?;
     // from here Ctrl-C only stops the server (set before the URL line, which
     // scripts wait for and may answer with a signal at once)
@@ -127,6 +156,18 @@ impl Interrupt {
         eprintln!("skylit view: interrupted");
         std::process::exit(130);
     }
+}
+
+/// The tileset document `path` names: a folder's `tileset.json`, or a file
+/// whose name ends in `tileset.json` (`tileset.json`, `city.tileset.json`);
+/// other `.json` files are city models (CityJSON).
+fn tileset_file(path: &Path) -> Option<PathBuf> {
+    if path.is_dir() {
+        let file = path.join("tileset.json");
+        return file.is_file().then_some(file);
+    }
+    let name = path.file_name()?.to_str()?.to_ascii_lowercase();
+    name.ends_with("tileset.json").then(|| path.to_path_buf())
 }
 
 fn is_glb(path: &Path) -> bool {

@@ -1,18 +1,19 @@
 //! `skylit view` end to end: the binary bakes the example city in memory
-//! (or reads a GLB), serves it, answers only its own files, stops on
-//! Ctrl-C, and — in headless Chromium, driven by `scripts/viewer-test.mjs`
-//! through playwright-core — draws the city with and without AO, splits,
-//! and picks the tower by its gml:id.
+//! (or reads a GLB, or serves a tileset's folder), serves it, answers only
+//! its own files, stops on Ctrl-C, and — in headless Chromium, driven by
+//! `scripts/viewer-test.mjs` through playwright-core — draws the city with
+//! and without AO, splits, and picks the tower by its gml:id, from one GLB
+//! and streamed from the example city's tileset.
 //!
-//! The browser test needs Debian's chromium (`scripts/test` installs it)
-//! and `npm ci` in the repository root; it is skipped with a note when
+//! The browser tests need Debian's chromium (`scripts/test` installs it)
+//! and `npm ci` in the repository root; they are skipped with a note when
 //! `SKYLIT_SKIP_NODE=1` or when no chromium is installed.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::sync::{mpsc, OnceLock};
 use std::time::{Duration, Instant};
 
 use skylit_testkit::{repo, temp_dir};
@@ -210,6 +211,121 @@ fn view_serves_a_glb_as_it_is_and_refuses_other_files() {
     assert!(err.contains("not a GLB"), "{err}");
 }
 
+/// The example city as 3D Tiles, baked once for the tests that need it:
+/// 64 m tiles (a tree of several levels) and few rays, in cargo's
+/// temporary folder for tests (replaced on every run).
+fn example_tileset() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-example-tiles");
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = Command::new(env!("CARGO_BIN_EXE_skylit"))
+            .current_dir(repo())
+            .args([
+                "tiles",
+                "examples/district.gml",
+                "--quiet",
+                "--tile-size",
+                "64",
+            ])
+            .args(QUICK_BAKE)
+            .arg("-o")
+            .arg(dir.join("tiles"))
+            .output()
+            .expect("run skylit tiles");
+        assert!(out.status.success(), "skylit tiles: {out:?}");
+        dir.join("tiles")
+    })
+}
+
+#[test]
+fn view_serves_a_tileset_from_its_folder_and_nothing_else() {
+    // a folder with a tileset, a hidden record, links out and a file beside it
+    let dir = temp_dir("view_tileset_folder");
+    let tiles = dir.join("tiles");
+    std::fs::create_dir_all(tiles.join("content/0/0")).unwrap();
+    std::fs::create_dir_all(tiles.join(".skylit/done")).unwrap();
+    let tileset = r#"{"asset":{"version":"1.1"},"geometricError":1,"root":{"geometricError":0,
+        "boundingVolume":{"region":[0.2,0.9,0.2001,0.9001,0,10]},"content":{"uri":"content/0/0/0.glb"}}}"#;
+    std::fs::write(tiles.join("tileset.json"), tileset).unwrap();
+    let glb = b"glTF\x02\x00\x00\x00tile bytes";
+    std::fs::write(tiles.join("content/0/0/0.glb"), glb).unwrap();
+    std::fs::write(tiles.join(".skylit/done/0-0-0.json"), "record").unwrap();
+    std::fs::write(dir.join("outside.json"), "outside").unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(dir.join("outside.json"), tiles.join("leak.json")).unwrap();
+        std::os::unix::fs::symlink(&dir, tiles.join("up")).unwrap();
+        std::os::unix::fs::symlink(repo().join("Cargo.toml"), tiles.join("cargo.json")).unwrap();
+    }
+    let view = View::start(&[tiles.join("tileset.json").to_str().unwrap()]);
+
+    // what the page is told, the tileset and its content, byte for byte
+    let (head, body) = view.get("GET", "/view.json");
+    assert_eq!(status(&head), 200, "{head}");
+    let body = String::from_utf8_lossy(&body);
+    assert!(
+        body.contains(r#""kind":"tileset","url":"/tileset/tileset.json""#),
+        "{body}"
+    );
+    let (head, body) = view.get("GET", "/tileset/tileset.json");
+    assert_eq!(status(&head), 200, "{head}");
+    assert!(head.contains("Content-Type: application/json"), "{head}");
+    assert_eq!(body, tileset.as_bytes());
+    let (head, body) = view.get("GET", "/tileset/content/0/0/0.glb");
+    assert!(head.contains("Content-Type: model/gltf-binary"), "{head}");
+    assert_eq!(body, glb);
+    let (head, body) = view.get("HEAD", "/tileset/content/0/0/0.glb");
+    assert!(body.is_empty());
+    assert!(
+        head.contains(&format!("Content-Length: {}\r\n", glb.len())),
+        "{head}"
+    );
+
+    // nothing outside the folder, nothing hidden, no other file types, no model
+    for target in [
+        "/tileset/../outside.json",
+        "/tileset/../../../Cargo.toml",
+        "/tileset/%2e%2e/outside.json",
+        "/tileset/%2E%2E%2Foutside.json",
+        "/tileset/..%2Foutside.json",
+        "/tileset/..\\outside.json",
+        "/tileset//etc/passwd",
+        "/tileset/.skylit/done/0-0-0.json",
+        "/tileset/leak.json",
+        "/tileset/up/outside.json",
+        "/tileset/cargo.json",
+        "/tileset/content",
+        "/tileset/",
+        "/outside.json",
+        "/model.glb",
+        "/Cargo.toml",
+        "http://127.0.0.1/tileset/../outside.json",
+    ] {
+        let (head, body) = view.get("GET", target);
+        assert_eq!(status(&head), 404, "{target}: {head}");
+        let body = String::from_utf8_lossy(&body);
+        assert!(
+            !body.contains("outside") && !body.contains("record") && !body.contains("[workspace]"),
+            "{target}: {body}"
+        );
+    }
+    drop(view);
+
+    // a tileset.json that is not one
+    let fake = dir.join("fake");
+    std::fs::create_dir_all(&fake).unwrap();
+    std::fs::write(fake.join("tileset.json"), r#"{"type":"CityJSON"}"#).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_skylit"))
+        .args(["view", "--no-open"])
+        .arg(&fake)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not a 3D Tiles tileset"), "{err}");
+}
+
 /// Debian's chromium, or `None` with a note (and with SKYLIT_SKIP_NODE=1).
 fn chromium() -> Option<PathBuf> {
     if std::env::var("SKYLIT_SKIP_NODE").as_deref() == Ok("1") {
@@ -235,6 +351,28 @@ fn view_in_headless_chromium_draws_splits_and_picks() {
     let Some(chromium) = chromium() else {
         return;
     };
+    let view = View::start(&[&["examples/district.gml"][..], &QUICK_BAKE].concat());
+    let out = node(&chromium, &["scripts/viewer-test.mjs", &view.url]);
+    assert!(out.contains("viewer-test: all checks passed"), "{out}");
+}
+
+#[test]
+fn view_of_a_tileset_in_headless_chromium_streams_draws_and_picks() {
+    let Some(chromium) = chromium() else {
+        return;
+    };
+    let tiles = example_tileset();
+    let view = View::start(&[tiles.join("tileset.json").to_str().unwrap()]);
+    let out = node(
+        &chromium,
+        &["scripts/viewer-test.mjs", &view.url, "--tileset"],
+    );
+    assert!(out.contains("viewer-test: all checks passed"), "{out}");
+}
+
+/// Runs a node script from the repository root with chromium, its output
+/// printed; fails the test if it exits non-zero or runs over 240 s.
+fn node(chromium: &Path, args: &[&str]) -> String {
     let hint = "run `npm ci` in the repository root (or set SKYLIT_SKIP_NODE=1 to skip)";
     assert!(
         repo()
@@ -242,12 +380,10 @@ fn view_in_headless_chromium_draws_splits_and_picks() {
             .is_file(),
         "playwright-core is not installed: {hint}"
     );
-    let view = View::start(&[&["examples/district.gml"][..], &QUICK_BAKE].concat());
     let mut node = Command::new("node")
         .current_dir(repo())
-        .arg("scripts/viewer-test.mjs")
-        .arg(&view.url)
-        .env("SKYLIT_CHROMIUM", &chromium)
+        .args(args)
+        .env("SKYLIT_CHROMIUM", chromium)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -265,7 +401,7 @@ fn view_in_headless_chromium_draws_splits_and_picks() {
         let _ = err_pipe.read_to_string(&mut s);
         s
     });
-    let deadline = Instant::now() + Duration::from_secs(180);
+    let deadline = Instant::now() + Duration::from_secs(240);
     let exit = loop {
         if let Some(s) = node.try_wait().expect("wait for node") {
             break Some(s);
@@ -279,7 +415,7 @@ fn view_in_headless_chromium_draws_splits_and_picks() {
     };
     let (out, err) = (out.join().unwrap(), err.join().unwrap());
     println!("{out}{err}");
-    let exit = exit.expect("scripts/viewer-test.mjs ran over 180 s");
-    assert!(exit.success(), "viewer checks failed:\n{out}{err}");
-    assert!(out.contains("viewer-test: all checks passed"), "{out}");
+    let exit = exit.unwrap_or_else(|| panic!("{} ran over 240 s", args[0]));
+    assert!(exit.success(), "{} failed:\n{out}{err}", args[0]);
+    out
 }

@@ -1,7 +1,9 @@
 //! The slice of HTTP/1.1 (RFC 9112) the viewer speaks: request heads of
 //! GET and HEAD, read with a size limit, and complete responses with a
 //! `Content-Length` and `Connection: close` (one request per connection,
-//! which keeps the server simple; the page makes a handful of requests).
+//! which keeps the server simple; the page makes a handful of requests,
+//! and one per tile of a tileset). Bodies come from memory or, for a
+//! tileset's files, from an open file, streamed.
 //! Requests with a body, chunked requests and other methods are refused.
 
 use std::io::{self, Read, Write};
@@ -189,7 +191,7 @@ pub struct Response {
     pub body: Body,
 }
 
-/// A body: embedded bytes or the shared model.
+/// A body: embedded bytes, the shared model, or a file streamed from disk.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Body {
     /// Bytes compiled into the binary.
@@ -198,15 +200,67 @@ pub enum Body {
     Shared(std::sync::Arc<[u8]>),
     /// A short generated text.
     Owned(Vec<u8>),
+    /// A file of a tileset's folder, read as it is written out.
+    File(std::sync::Arc<FileBody>),
 }
 
+/// An open file and the length it had when it was opened, which the
+/// `Content-Length` promises; equal only to itself.
+#[derive(Debug)]
+pub struct FileBody {
+    /// The open file.
+    pub file: std::fs::File,
+    /// Bytes to send.
+    pub len: u64,
+}
+
+impl PartialEq for FileBody {
+    fn eq(&self, other: &FileBody) -> bool {
+        std::ptr::eq(self, other)
+    }
+}
+
+impl Eq for FileBody {}
+
 impl Body {
-    /// The bytes.
+    /// The bytes held in memory; empty for a file, which is streamed.
     pub fn bytes(&self) -> &[u8] {
         match self {
             Body::Static(b) => b,
             Body::Shared(b) => b,
             Body::Owned(b) => b,
+            Body::File(_) => &[],
+        }
+    }
+
+    /// The length of the body, bytes.
+    pub fn len(&self) -> u64 {
+        match self {
+            Body::File(f) => f.len,
+            b => b.bytes().len() as u64,
+        }
+    }
+
+    /// Whether the body is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Writes the body; a file in pieces, failing if it has shrunk since
+    /// it was opened (the client then sees the connection close early).
+    fn write_to(&self, out: &mut impl Write) -> io::Result<()> {
+        match self {
+            Body::File(f) => {
+                let sent = io::copy(&mut (&f.file).take(f.len), out)?;
+                if sent < f.len {
+                    return Err(io::Error::new(
+                        io::ErrorKind::UnexpectedEof,
+                        "the file shrank while it was sent",
+                    ));
+                }
+                Ok(())
+            }
+            b => out.write_all(b.bytes()),
         }
     }
 }
@@ -237,18 +291,17 @@ impl Response {
 
     /// Writes the response; the body only when `with_body` (not for HEAD).
     pub fn write_to(&self, out: &mut impl Write, with_body: bool) -> io::Result<()> {
-        let body = self.body.bytes();
         let mut head = format!("HTTP/1.1 {} {}\r\n", self.status, self.reason);
         for (name, value) in &self.headers {
             head.push_str(&format!("{name}: {value}\r\n"));
         }
         head.push_str(&format!(
             "Content-Length: {}\r\nConnection: close\r\n\r\n",
-            body.len()
+            self.body.len()
         ));
         out.write_all(head.as_bytes())?;
         if with_body {
-            out.write_all(body)?;
+            self.body.write_to(out)?;
         }
         out.flush()
     }

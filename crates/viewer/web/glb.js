@@ -118,23 +118,39 @@ function stringColumn(doc, bin, property, count) {
   return out;
 }
 
+/** Numbers of one FLOAT32 property-table column. */
+function floatColumn(doc, bin, property, count) {
+  const raw = viewBytes(doc, bin, property.values).bytes;
+  if (raw.byteLength < 4 * count) throw new GlbError('a FLOAT32 column is shorter than its table');
+  return Array.from(new Float32Array(raw.slice(0, 4 * count).buffer));
+}
+
 /**
  * The city objects of EXT_structural_metadata's first property table:
- * `{ids, types}`, indexed by feature id; empty when the model has none.
+ * `{ids, types, skyViews}` (the object's mean sky light, null where the
+ * table has none or its no-data value), indexed by feature id; empty when
+ * the model has none.
  */
 function readFeatures(doc, bin) {
-  const table = doc.extensions?.EXT_structural_metadata?.propertyTables?.[0];
-  if (!table) return { ids: [], types: [] };
+  const ext = doc.extensions?.EXT_structural_metadata;
+  const table = ext?.propertyTables?.[0];
+  if (!table) return { ids: [], types: [], skyViews: [] };
   const column = (name) =>
     table.properties?.[name] ? stringColumn(doc, bin, table.properties[name], table.count) : [];
-  return { ids: column('gml_id'), types: column('type') };
+  const skyView = table.properties?.sky_view;
+  const schema = ext.schema?.classes?.[table.class]?.properties?.sky_view;
+  let skyViews = [];
+  if (skyView && schema?.type === 'SCALAR' && schema.componentType === 'FLOAT32') {
+    skyViews = floatColumn(doc, bin, skyView, table.count).map((v) => (v === schema.noData ? null : v));
+  }
+  return { ids: column('gml_id'), types: column('type'), skyViews };
 }
 
 /**
  * Reads a GLB into what the renderer draws.
  * @param {ArrayBuffer} buffer
  * @returns {{primitives: object[], materials: object[], textures: object[],
- *   images: Blob[], features: {ids: string[], types: string[]},
+ *   images: Blob[], features: {ids: string[], types: string[], skyViews: (number|null)[]},
  *   bounds: {min: number[], max: number[]}, extras: object, triangles: number}}
  */
 export function readGlb(buffer) {

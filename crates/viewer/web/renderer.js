@@ -1,6 +1,9 @@
-// WebGL2 renderer of a model read by glb.js. One draw call per glTF
-// primitive (skylit writes one per atlas page and material), every image
-// decoded and uploaded once with mipmaps, light maps as single-channel R8.
+// WebGL2 renderer of models read by glb.js. Each model becomes a mesh (its
+// GL buffers and textures, a model matrix into the page's frame, its
+// objects); a frame draws a list of meshes: one for a GLB, the selected
+// tiles for a tileset. One draw call per glTF primitive (skylit writes one
+// per atlas page and material), every image decoded and uploaded once with
+// mipmaps, light maps as single-channel R8.
 //
 // Shading, as `skylit render` does it, in linear RGB:
 //   with AO     base × (ambient × A + sun × max(0, n·s))
@@ -9,12 +12,13 @@
 // then × exposure (not for AO only) and sRGB-encoded. A is the occlusion
 // texture (R channel) or, for per-vertex bakes, COLOR_0's R. The sun term
 // is shadowed, as in the renderer, by a shadow map (an orthographic depth
-// image along the sun over the model's bounding sphere, redrawn only when
-// the sun moves; 4-tap PCF). Left of the split line the look is
-// "without AO".
+// image along the sun over the bounding sphere of what is drawn, redrawn
+// only when the sun or the set of meshes changes; 4-tap PCF). Left of the
+// split line the look is "without AO".
 //
-// Picking draws the pixel under the cursor once more into an offscreen
-// RGBA8 target: feature id + 1 in RGB (24 bits), A in alpha.
+// Picking draws the pixel under the cursor twice more into an offscreen
+// RGBA8 target: first every mesh with its index + 1 in RGB (24 bits) and A
+// in alpha, then the mesh found there alone with feature id + 1.
 
 import { lookAlong, multiply, ortho } from './mat.js';
 
@@ -31,6 +35,7 @@ layout(location = 3) in vec2 aUv1;
 layout(location = 4) in vec4 aColor;
 layout(location = 5) in uint aFeature;
 uniform mat4 uViewProjection;
+uniform mat4 uModel;        // rigid: the mesh's frame into the page's
 uniform mat4 uShadowMatrix;
 out vec3 vNormal;
 out vec3 vShadow;
@@ -39,20 +44,22 @@ out vec2 vUv1;
 out float vVertexAo;
 flat out uint vFeature;
 void main() {
-  vNormal = aNormal;
+  vec4 world = uModel * vec4(aPosition, 1.0);
+  vNormal = mat3(uModel) * aNormal;
   vUv0 = aUv0;
   vUv1 = aUv1;
   vVertexAo = aColor.r;
   vFeature = aFeature;
-  vShadow = (uShadowMatrix * vec4(aPosition, 1.0)).xyz;
-  gl_Position = uViewProjection * vec4(aPosition, 1.0);
+  vShadow = (uShadowMatrix * world).xyz;
+  gl_Position = uViewProjection * world;
 }`;
 
 const SHADOW_VERTEX = `#version 300 es
 layout(location = 0) in vec3 aPosition;
 uniform mat4 uLightViewProjection;
+uniform mat4 uModel;
 void main() {
-  gl_Position = uLightViewProjection * vec4(aPosition, 1.0);
+  gl_Position = uLightViewProjection * uModel * vec4(aPosition, 1.0);
 }`;
 
 const SHADOW_FRAGMENT = `#version 300 es
@@ -82,7 +89,8 @@ uniform float uSunStrength;
 uniform float uExposure;
 uniform int uLook;
 uniform float uSplitX;      // device pixels; left of it: without AO
-uniform bool uPick;
+uniform int uPick;          // 0: colour, 1: mesh id + 1 and A, 2: feature id + 1
+uniform uint uPickId;       // the mesh's index
 out vec4 outColor;
 
 vec3 srgb(vec3 c) {
@@ -109,8 +117,8 @@ void main() {
   float ao = 1.0;
   if (uOcclusionSet == -2) ao = vVertexAo;
   else if (uOcclusionSet >= 0) ao = texture(uOcclusionTexture, uOcclusionSet == 0 ? vUv0 : vUv1).r;
-  if (uPick) {
-    uint id = vFeature + 1u;
+  if (uPick != 0) {
+    uint id = (uPick == 1 ? uPickId : vFeature) + 1u;
     outColor = vec4(float(id & 255u), float((id >> 8) & 255u), float((id >> 16) & 255u), 0.0) / 255.0;
     outColor.a = ao;
     return;
@@ -163,57 +171,80 @@ export class Renderer {
     this.shadowUniforms = uniforms(gl, this.shadowProgram);
     this.shadow = null; // {texture, fbo, size, key, matrix}
     this.anisotropy = gl.getExtension('EXT_texture_filter_anisotropic');
-    this.draws = [];
-    this.textures = [];
     this.pickTarget = null;
   }
 
   /**
    * Uploads a model from glb.js: buffers and VAOs per primitive, then the
-   * images (decoded in parallel, uploaded once each).
+   * images (decoded in parallel, uploaded once each). Returns the mesh:
+   * `{draws, textures, bytes, matrix, features, triangles}`, drawn with
+   * the identity matrix until its owner sets `matrix` (f32, column-major,
+   * into the page's frame).
    */
   async upload(model) {
     const gl = this.gl;
+    const mesh = {
+      draws: [],
+      textures: [],
+      buffers: [],
+      bytes: 0,
+      matrix: new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]),
+      features: model.features,
+      triangles: model.triangles,
+    };
+    const buffer = (target, data) => {
+      const b = gl.createBuffer();
+      gl.bindBuffer(target, b);
+      gl.bufferData(target, data, gl.STATIC_DRAW);
+      mesh.buffers.push(b);
+      mesh.bytes += data.byteLength;
+      return b;
+    };
     // geometry
     for (const p of model.primitives) {
       const vao = gl.createVertexArray();
       gl.bindVertexArray(vao);
       const attribute = (loc, acc) => {
-        if (!acc) return false;
-        const buffer = gl.createBuffer();
-        gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
-        gl.bufferData(gl.ARRAY_BUFFER, acc.array, gl.STATIC_DRAW);
+        if (!acc) return null;
+        const b = buffer(gl.ARRAY_BUFFER, acc.array);
         gl.enableVertexAttribArray(loc);
         gl.vertexAttribPointer(loc, acc.size, glType(gl, acc.array), acc.normalized, 0, 0);
-        return true;
+        return b;
       };
-      attribute(LOC.position, p.positions);
+      const positions = attribute(LOC.position, p.positions);
       const has = {
-        normal: attribute(LOC.normal, p.normals),
-        uv0: attribute(LOC.uv0, p.uv0),
-        uv1: attribute(LOC.uv1, p.uv1),
-        color: attribute(LOC.color, p.colors),
+        normal: !!attribute(LOC.normal, p.normals),
+        uv0: !!attribute(LOC.uv0, p.uv0),
+        uv1: !!attribute(LOC.uv1, p.uv1),
+        color: !!attribute(LOC.color, p.colors),
         feature: !!p.featureIds,
       };
+      let features = null;
       if (p.featureIds) {
-        const buffer = gl.createBuffer();
-        gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
-        gl.bufferData(gl.ARRAY_BUFFER, p.featureIds, gl.STATIC_DRAW);
+        features = buffer(gl.ARRAY_BUFFER, p.featureIds);
         gl.enableVertexAttribArray(LOC.feature);
         gl.vertexAttribIPointer(LOC.feature, 1, gl.UNSIGNED_INT, 0, 0);
       }
       let indexType = null;
       let count = p.vertices;
       if (p.indices) {
-        const buffer = gl.createBuffer();
-        gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, buffer);
         const indices = p.indices instanceof Uint8Array ? new Uint16Array(p.indices) : p.indices;
-        gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
+        buffer(gl.ELEMENT_ARRAY_BUFFER, indices);
         indexType = indices instanceof Uint32Array ? gl.UNSIGNED_INT : gl.UNSIGNED_SHORT;
         count = indices.length;
       }
       gl.bindVertexArray(null);
-      this.draws.push({ vao, count, indexType, has, material: model.materials[p.material] ?? {} });
+      mesh.draws.push({
+        vao,
+        count,
+        indexType,
+        has,
+        material: model.materials[p.material] ?? {},
+        // for readBack; float positions only
+        positions: p.positions.array instanceof Float32Array && !p.positions.normalized ? positions : null,
+        features,
+        vertices: p.vertices,
+      });
     }
 
     // textures: decode every image once, make one GL texture per glTF texture
@@ -223,24 +254,60 @@ export class Renderer {
         createImageBitmap(blob, { colorSpaceConversion: 'none', premultiplyAlpha: 'none' }),
       ),
     );
-    this.textures = model.textures.map((t, i) =>
-      t.source === undefined || !bitmaps[t.source]
-        ? null
-        : this.texture(bitmaps[t.source], model.samplers[t.sampler] ?? {}, usage[i] ?? 'color'),
-    );
+    mesh.textures = model.textures.map((t, i) => {
+      const bitmap = t.source === undefined ? null : bitmaps[t.source];
+      if (!bitmap) return null;
+      const kind = usage[i] ?? 'color';
+      // the mip chain adds a third
+      mesh.bytes += Math.ceil((bitmap.width * bitmap.height * (kind === 'occlusion' ? 1 : 4) * 4) / 3);
+      return this.texture(bitmap, model.samplers[t.sampler] ?? {}, kind);
+    });
     for (const b of bitmaps) b.close();
-    for (const d of this.draws) {
+    for (const d of mesh.draws) {
       const pbr = d.material.pbrMetallicRoughness ?? {};
       d.baseColor = pbr.baseColorFactor ?? [1, 1, 1, 1];
-      d.base = pbr.baseColorTexture ? this.textures[pbr.baseColorTexture.index] : null;
+      d.base = pbr.baseColorTexture ? mesh.textures[pbr.baseColorTexture.index] : null;
       d.baseSet = d.base ? (pbr.baseColorTexture.texCoord ?? 0) : -1;
       const occ = d.material.occlusionTexture;
-      d.occlusion = occ ? this.textures[occ.index] : null;
+      d.occlusion = occ ? mesh.textures[occ.index] : null;
       d.occlusionSet = d.occlusion ? (occ.texCoord ?? 0) : d.has.color ? -2 : -1;
       if ((d.baseSet === 1 && !d.has.uv1) || (d.baseSet === 0 && !d.has.uv0)) d.baseSet = -1;
       if ((d.occlusionSet === 1 && !d.has.uv1) || (d.occlusionSet === 0 && !d.has.uv0)) d.occlusionSet = -1;
     }
-    gl.finish();
+    return mesh;
+  }
+
+  /**
+   * A mesh's float positions and feature ids, read back from the GPU (for
+   * tests and scripts: the page keeps no copy of the geometry):
+   * `[{positions: Float32Array, featureIds: Uint32Array, vertices}]`.
+   */
+  readBack(mesh) {
+    const gl = this.gl;
+    const out = [];
+    for (const d of mesh.draws) {
+      if (!d.positions || !d.features) continue;
+      const positions = new Float32Array(3 * d.vertices);
+      gl.bindBuffer(gl.ARRAY_BUFFER, d.positions);
+      gl.getBufferSubData(gl.ARRAY_BUFFER, 0, positions);
+      const featureIds = new Uint32Array(d.vertices);
+      gl.bindBuffer(gl.ARRAY_BUFFER, d.features);
+      gl.getBufferSubData(gl.ARRAY_BUFFER, 0, featureIds);
+      out.push({ positions, featureIds, vertices: d.vertices });
+    }
+    gl.bindBuffer(gl.ARRAY_BUFFER, null);
+    return out;
+  }
+
+  /** Frees a mesh's GL buffers, vertex arrays and textures. */
+  dispose(mesh) {
+    const gl = this.gl;
+    for (const d of mesh.draws) gl.deleteVertexArray(d.vao);
+    for (const b of mesh.buffers) gl.deleteBuffer(b);
+    for (const t of mesh.textures) if (t) gl.deleteTexture(t);
+    mesh.draws = [];
+    mesh.buffers = [];
+    mesh.textures = [];
   }
 
   /** One GL texture: sRGB RGBA for colour, R8 for light maps; mipmapped. */
@@ -282,11 +349,12 @@ export class Renderer {
 
   /**
    * The shadow map for the current sun: depth along the sun over the
-   * model's bounding sphere; redrawn only when the sun changes.
+   * bounding sphere of `bounds` (page frame); redrawn only when the sun or
+   * `meshKey` (names the set of meshes) changes.
    */
-  updateShadow(bounds, settings) {
+  updateShadow(bounds, settings, meshes, meshKey) {
     const gl = this.gl;
-    const key = `${settings.sunAzimuthDeg},${settings.sunElevationDeg}`;
+    const key = `${settings.sunAzimuthDeg},${settings.sunElevationDeg},${meshKey}`;
     if (!settings.shadows || this.shadow?.key === key) return;
     if (!this.shadow) {
       const size = Math.min(4096, gl.getParameter(gl.MAX_TEXTURE_SIZE));
@@ -325,19 +393,25 @@ export class Renderer {
     gl.disable(gl.CULL_FACE);
     gl.useProgram(this.shadowProgram);
     gl.uniformMatrix4fv(this.shadowUniforms.uLightViewProjection, false, lightViewProjection);
-    for (const d of this.draws) {
-      gl.bindVertexArray(d.vao);
-      if (d.indexType) gl.drawElements(gl.TRIANGLES, d.count, d.indexType, 0);
-      else gl.drawArrays(gl.TRIANGLES, 0, d.count);
+    for (const mesh of meshes) {
+      gl.uniformMatrix4fv(this.shadowUniforms.uModel, false, mesh.matrix);
+      for (const d of mesh.draws) {
+        gl.bindVertexArray(d.vao);
+        if (d.indexType) gl.drawElements(gl.TRIANGLES, d.count, d.indexType, 0);
+        else gl.drawArrays(gl.TRIANGLES, 0, d.count);
+      }
     }
     gl.bindVertexArray(null);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
   }
 
-  /** Draws one frame. */
-  draw(camera, settings) {
+  /**
+   * Draws one frame of `meshes`; `scene` is `{bounds, key}`: the page-frame
+   * box the shadow map covers and a name for the set of meshes.
+   */
+  draw(camera, settings, meshes, scene) {
     const gl = this.gl;
-    this.updateShadow(camera.bounds, settings);
+    this.updateShadow(scene.bounds, settings, meshes, scene.key);
     const { w, h } = this.resize();
     camera.aspect = w / h;
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
@@ -346,10 +420,10 @@ export class Renderer {
     gl.clearColor(bg[0], bg[1], bg[2], 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     const splitX = settings.split === null ? -1 : settings.split * w;
-    this.drawAll(camera, settings, { pick: false, splitX });
+    this.drawAll(camera, settings, meshes, { pick: 0, splitX });
   }
 
-  drawAll(camera, settings, { pick, splitX }) {
+  drawAll(camera, settings, meshes, { pick, splitX }) {
     const gl = this.gl;
     const u = this.uniforms;
     gl.enable(gl.DEPTH_TEST);
@@ -363,7 +437,7 @@ export class Renderer {
     gl.uniform1f(u.uExposure, settings.exposure);
     gl.uniform1i(u.uLook, settings.look);
     gl.uniform1f(u.uSplitX, splitX);
-    gl.uniform1i(u.uPick, pick ? 1 : 0);
+    gl.uniform1i(u.uPick, pick);
     gl.uniform1i(u.uBaseTexture, 0);
     gl.uniform1i(u.uOcclusionTexture, 1);
     gl.uniform1i(u.uShadowMap, 2);
@@ -377,7 +451,18 @@ export class Renderer {
     } else {
       gl.uniformMatrix4fv(u.uShadowMatrix, false, new Float32Array(16));
     }
-    for (const d of this.draws) {
+    meshes.forEach((mesh, index) => {
+      gl.uniformMatrix4fv(u.uModel, false, mesh.matrix);
+      gl.uniform1ui(u.uPickId, index);
+      this.drawMesh(mesh);
+    });
+    gl.bindVertexArray(null);
+  }
+
+  drawMesh(mesh) {
+    const gl = this.gl;
+    const u = this.uniforms;
+    for (const d of mesh.draws) {
       gl.bindVertexArray(d.vao);
       // constant values for attributes a primitive does not have
       if (!d.has.normal) gl.vertexAttrib3f(LOC.normal, 0, 1, 0);
@@ -395,14 +480,14 @@ export class Renderer {
       if (d.indexType) gl.drawElements(gl.TRIANGLES, d.count, d.indexType, 0);
       else gl.drawArrays(gl.TRIANGLES, 0, d.count);
     }
-    gl.bindVertexArray(null);
   }
 
   /**
-   * What is under device pixel (x, y) (origin top left): `{feature, light}`
-   * with feature −1 for the background or an object-less surface.
+   * What is under device pixel (x, y) (origin top left) among `meshes`:
+   * `{mesh, feature, light}` with the mesh's index, or −1 for the
+   * background, and feature −1 for an object-less surface.
    */
-  pick(camera, settings, x, y) {
+  pick(camera, settings, x, y, meshes) {
     const gl = this.gl;
     const { w, h } = this.resize();
     camera.aspect = w / h;
@@ -413,15 +498,22 @@ export class Renderer {
     gl.viewport(0, 0, w, h);
     gl.enable(gl.SCISSOR_TEST);
     gl.scissor(px, py, 1, 1);
-    gl.clearColor(0, 0, 0, 0);
-    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-    this.drawAll(camera, settings, { pick: true, splitX: -1 });
-    const out = new Uint8Array(4);
-    gl.readPixels(px, py, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, out);
+    const pass = (mode, list) => {
+      gl.clearColor(0, 0, 0, 0);
+      gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+      this.drawAll(camera, settings, list, { pick: mode, splitX: -1 });
+      const out = new Uint8Array(4);
+      gl.readPixels(px, py, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, out);
+      return { id: (out[0] | (out[1] << 8) | (out[2] << 16)) - 1, alpha: out[3] };
+    };
+    // which mesh is in front there, then which of its objects: that mesh's
+    // nearest fragment is the one that was in front of all
+    const first = pass(1, meshes);
+    const hit = { mesh: first.id, feature: -1, light: first.alpha / 255 };
+    if (first.id >= 0 && first.id < meshes.length) hit.feature = pass(2, [meshes[first.id]]).id;
     gl.disable(gl.SCISSOR_TEST);
     gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-    const id = out[0] | (out[1] << 8) | (out[2] << 16);
-    return { feature: id - 1, light: out[3] / 255 };
+    return hit;
   }
 
   makePickTarget(w, h) {
