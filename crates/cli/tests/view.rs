@@ -3,7 +3,9 @@
 //! its own files, stops on Ctrl-C, and — in headless Chromium, driven by
 //! `scripts/viewer-test.mjs` through playwright-core — draws the city with
 //! and without AO, splits, and picks the tower by its gml:id, from one GLB
-//! and streamed from the example city's tileset.
+//! and streamed from the example city's tileset. The same tileset is
+//! loaded into CesiumJS (`scripts/cesium-test.mjs`): drawn, and changed by
+//! skylit's occlusion shader.
 //!
 //! The browser tests need Debian's chromium (`scripts/test` installs it)
 //! and `npm ci` in the repository root; they are skipped with a note when
@@ -368,6 +370,126 @@ fn view_of_a_tileset_in_headless_chromium_streams_draws_and_picks() {
         &["scripts/viewer-test.mjs", &view.url, "--tileset"],
     );
     assert!(out.contains("viewer-test: all checks passed"), "{out}");
+}
+
+#[test]
+fn cesium_draws_the_tileset_and_the_snippet_shows_its_light() {
+    let Some(chromium) = chromium() else {
+        return;
+    };
+    let hint = "run `npm ci` in the repository root (or set SKYLIT_SKIP_NODE=1 to skip)";
+    assert!(
+        repo()
+            .join("node_modules/cesium/Build/Cesium/Cesium.js")
+            .is_file(),
+        "cesium is not installed: {hint}"
+    );
+    let tiles = example_tileset();
+    // where the example city is, from PROJ (its heights are DHHN2016, taken
+    // as ellipsoidal without --geoid): the envelope's corners, an open roof
+    // and a street canyon's floor (scripts/make_example_city.py: origin
+    // 391000 E, 5820000 N; the tower's 20 m square at (250, 180) with its
+    // roof 60 m over the ground at 35.65 m; the canyon's street 12 m wide
+    // along y = 150, the terrain a plane of 34.2 m + 0.004 x + 0.0025 y)
+    let (x0, y0) = (391_000.0, 5_820_000.0);
+    let terrain = |x: f64, y: f64| 34.2 + 0.004 * x + 0.0025 * y;
+    let corners = [
+        (-20.0, -10.0),
+        (320.0, -10.0),
+        (-20.0, 270.0),
+        (320.0, 270.0),
+    ];
+    let mut points: Vec<[f64; 3]> = corners
+        .iter()
+        .map(|&(x, y)| [x0 + x, y0 + y, 0.0])
+        .collect();
+    points.push([x0 + 260.0, y0 + 190.0, 95.65]);
+    points.push([x0 + 101.0, y0 + 150.0, terrain(101.0, 150.0)]);
+    let geo = lon_lat(&points);
+    let lon = |k: usize| geo[k][0];
+    let lat = |k: usize| geo[k][1];
+    let expect = format!(
+        "{:.9},{:.9},{:.9},{:.9},{},{}",
+        (0..4).map(lon).fold(f64::INFINITY, f64::min),
+        (0..4).map(lat).fold(f64::INFINITY, f64::min),
+        (0..4).map(lon).fold(f64::NEG_INFINITY, f64::max),
+        (0..4).map(lat).fold(f64::NEG_INFINITY, f64::max),
+        34.095,
+        95.65
+    );
+    let roof = format!("roof=tower,{:.9},{:.9},{:.3}", lon(4), lat(4), geo[4][2]);
+    let canyon = format!(
+        "canyon=terrain_tin,{:.9},{:.9},{:.3}",
+        lon(5),
+        lat(5),
+        geo[5][2]
+    );
+    let out = node(
+        &chromium,
+        &[
+            "scripts/cesium-test.mjs",
+            tiles.to_str().unwrap(),
+            "--expect",
+            &expect,
+            "--point",
+            &roof,
+            "--point",
+            &canyon,
+        ],
+    );
+    assert!(out.contains("cesium-test: all checks passed"), "{out}");
+    // the README shows the calls and the shader that were tested
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let page = std::fs::read_to_string(repo().join("scripts/cesium/page.js")).unwrap();
+    let module =
+        std::fs::read_to_string(repo().join("scripts/cesium/skylit-occlusion.js")).unwrap();
+    for line in [
+        "baseLayer: false,",
+        "terrainProvider: new Cesium.EllipsoidTerrainProvider(),",
+        "Cesium.Cesium3DTileset.fromUrl(",
+    ] {
+        assert!(readme.contains(line) && page.contains(line), "{line}");
+    }
+    for line in [
+        "material.diffuse *= material.occlusion;",
+        "material.occlusion = 1.0;",
+    ] {
+        assert!(readme.contains(line) && module.contains(line), "{line}");
+    }
+}
+
+/// Longitude, latitude (degrees) and height of UTM 33N points (EPSG:25833)
+/// through PROJ's `cs2cs` (Debian proj-bin, installed by scripts/test).
+fn lon_lat(points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let mut child = Command::new("cs2cs")
+        .args(["-f", "%.9f", "EPSG:25833", "EPSG:4326"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("cs2cs (Debian package proj-bin, installed by scripts/test)");
+    let input: String = points
+        .iter()
+        .map(|p| format!("{:.3} {:.3} {:.3}\n", p[0], p[1], p[2]))
+        .collect();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "cs2cs: {out:?}");
+    let geo: Vec<[f64; 3]> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            // EPSG:4326 is latitude first
+            let v: Vec<f64> = l.split_whitespace().map(|t| t.parse().unwrap()).collect();
+            [v[1], v[0], v[2]]
+        })
+        .collect();
+    assert_eq!(geo.len(), points.len());
+    geo
 }
 
 /// Runs a node script from the repository root with chromium, its output
