@@ -1,10 +1,11 @@
 //! Polygon → triangles: checks and repairs, Newell normal, projection,
-//! ear clipping, verification, fallback.
+//! ear clipping or the sweep, verification, fallback.
 
 use glam::{DVec2, DVec3};
 
 use crate::earcut::earcut;
 use crate::fallback::fallback;
+use crate::monotone::triangulate_monotone;
 use crate::plane::{newell, PlaneBasis};
 
 /// Relative tolerance of the area check that decides whether ear clipping
@@ -12,6 +13,14 @@ use crate::plane::{newell, PlaneBasis};
 /// projected area to this fraction. Rounding in the 2D projection stays
 /// near 1e-15; anything above 1e-9 means a piece was lost or doubled.
 const AREA_CHECK_REL: f64 = 1e-9;
+
+/// Polygons with more vertices than this go to the sweep
+/// ([`triangulate_monotone`], O(n log n) whatever the shape) before ear
+/// clipping; smaller ones to ear clipping first, whose triangles are less
+/// thin. Ear clipping on a clean 10 000-vertex ring takes tens of
+/// milliseconds but grows quadratically on jagged ones (see
+/// docs/bench/2026-12-21-triangulation.md).
+pub const SWEEP_FIRST_ABOVE: usize = 10_000;
 
 /// A polygon counts as having zero area when its area is below this
 /// fraction of its bounding-box diagonal squared (a 100 m long sliver
@@ -58,8 +67,9 @@ pub enum Repair {
         /// Ring number.
         ring: u32,
     },
-    /// Ear clipping failed (self-intersection, hole outside, …); the simple
-    /// fallback triangulated the polygon, possibly with overlaps.
+    /// Neither ear clipping nor the sweep gave triangles that cover the
+    /// polygon once (self-intersection, hole outside, …); the simple
+    /// fallback triangulated it, possibly with overlaps.
     FallbackUsed,
 }
 
@@ -78,7 +88,10 @@ impl std::fmt::Display for Repair {
             Repair::DegenerateHoleDropped { ring } => {
                 write!(f, "ring {ring}: degenerate hole left out")
             }
-            Repair::FallbackUsed => write!(f, "ear clipping failed; fallback triangulation used"),
+            Repair::FallbackUsed => write!(
+                f,
+                "not a simple polygon (crossing or touching rings); fallback triangulation used"
+            ),
         }
     }
 }
@@ -220,14 +233,21 @@ pub fn triangulate(exterior: &[DVec3], holes: &[&[DVec3]]) -> Result<Triangulati
         .collect();
     let expected2d = area_vector.dot(normal) * 2.0;
 
-    // ear clipping, checked; the fallback when it fails
-    let mut triangles = match earcut(&rings2d) {
-        Some(t) if area_matches(&t, &|i| basis.project(point(i)), expected2d, diagonal) => t,
-        _ => {
-            repairs.push(Repair::FallbackUsed);
-            fallback(&rings2d)
-        }
+    // ear clipping and the sweep, each checked; the fallback when both fail
+    let total: usize = rings2d.iter().map(Vec::len).sum();
+    let covers =
+        |t: &Vec<[u32; 3]>| area_matches(t, &|i| basis.project(point(i)), expected2d, diagonal);
+    let ears = || earcut(&rings2d).filter(covers);
+    let sweep = || triangulate_monotone(&rings2d).filter(covers);
+    let found = if total > SWEEP_FIRST_ABOVE {
+        sweep().or_else(ears)
+    } else {
+        ears().or_else(sweep)
     };
+    let mut triangles = found.unwrap_or_else(|| {
+        repairs.push(Repair::FallbackUsed);
+        fallback(&rings2d)
+    });
     triangles.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
     reinsert_collinear(&mut triangles, &rings2d);
     Ok(Triangulation {
@@ -787,20 +807,38 @@ mod tests {
     }
 
     #[test]
-    fn issue_14_4_a_huge_star_ends_within_its_step_budget() {
-        // 200 000 spikes: quadratic ear clipping took minutes; the budget
-        // (about 8 n log2 n steps) hands it to the fallback
-        let n = 200_000;
-        let ring: Vec<DVec3> = (0..n)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / n as f64;
-                let r = if k % 2 == 0 { 1000.0 } else { 500.0 };
-                DVec3::new(r * a.cos(), r * a.sin(), 0.0)
-            })
-            .collect();
-        let t = triangulate(&ring, &[]).unwrap();
-        assert_eq!(t.triangles.len(), n - 2);
-        assert!(t.repairs.contains(&Repair::FallbackUsed), "{:?}", t.repairs);
+    fn issue_14_4_huge_stars_and_spiky_rings_get_the_sweep_not_the_fan() {
+        // 200 000 spikes: quadratic ear clipping took minutes, then the
+        // step budget handed it to a fan that overlapped; the sweep covers
+        // it once. A regular 10 000-spike star (ear clipping first, over
+        // its budget) and a jagged 30 000-vertex ring too.
+        let regular = |n: usize| -> Vec<DVec3> {
+            (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = if k % 2 == 0 { 1000.0 } else { 500.0 };
+                    DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+                })
+                .collect()
+        };
+        let mut rng = Rng(3);
+        let jagged = star(
+            &mut rng,
+            DVec3::new(390_000.0, 5_819_000.0, 0.0),
+            900.0,
+            1000.0,
+            30_000,
+            false,
+        );
+        for ring in [regular(200_000), regular(10_000), jagged] {
+            let t = check(&ring, &[]);
+            assert_eq!(t.triangles.len(), ring.len() - 2);
+            assert!(
+                !t.repairs.contains(&Repair::FallbackUsed),
+                "{:?}",
+                t.repairs
+            );
+        }
         assert!(crate::earcut::step_budget(1_000_000) < 200_000_000);
     }
 }
