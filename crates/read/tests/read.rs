@@ -613,6 +613,50 @@ mod geometry {
     }
 
     #[test]
+    fn issue_14_11_a_target_reached_on_two_branches_is_no_cycle() {
+        // a -> b -> d and a -> c -> d: d is shared, nothing leads around
+        let body = format!(
+            r##"<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface><gml:surfaceMember xlink:href="#a"/></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>
+<bldg:lod2MultiSurface><gml:MultiSurface gml:id="a"><gml:surfaceMember xlink:href="#b"/><gml:surfaceMember xlink:href="#c"/></gml:MultiSurface></bldg:lod2MultiSurface>
+<bldg:lod3MultiSurface><gml:MultiSurface gml:id="b"><gml:surfaceMember xlink:href="#d"/></gml:MultiSurface></bldg:lod3MultiSurface>
+<bldg:lod4MultiSurface><gml:MultiSurface gml:id="c"><gml:surfaceMember xlink:href="#d"/></gml:MultiSurface></bldg:lod4MultiSurface>
+<bldg:boundedBy><bldg:RoofSurface gml:id="rs"><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>"##,
+            square("d", 3.0)
+        );
+        let (m, report) = read_text("diamond", "d.gml", &citygml2(&building("b", &body)));
+        assert_eq!(m.objects.len(), 1);
+        assert_eq!(
+            report.diagnostics.count_of("xlink-cycle"),
+            0,
+            "{:?}",
+            report.diagnostics
+        );
+    }
+
+    #[test]
+    fn issue_14_11_a_cycle_named_many_times_is_one_warning() {
+        // the cycle a -> c -> a, and 500 more references into it
+        let many = r##"<gml:surfaceMember xlink:href="#a"/>"##.repeat(500);
+        let body = format!(
+            r##"<bldg:lod2MultiSurface><gml:MultiSurface gml:id="a"><gml:surfaceMember xlink:href="#c"/></gml:MultiSurface></bldg:lod2MultiSurface>
+<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface gml:id="c"><gml:surfaceMember xlink:href="#a"/></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>
+<bldg:lod3MultiSurface><gml:MultiSurface>{many}</gml:MultiSurface></bldg:lod3MultiSurface>"##
+        );
+        let (_, report) = read_text("cycle-many", "c.gml", &citygml2(&building("b", &body)));
+        assert_eq!(
+            report.diagnostics.count_of("xlink-cycle"),
+            1,
+            "{:?}",
+            report.diagnostics
+        );
+        let text = format!("{:?}", report.diagnostics);
+        assert!(
+            text.contains("(502 references of this object in all)"),
+            "{text}"
+        );
+    }
+
+    #[test]
     fn implicit_geometry_is_moved_to_world_coordinates() {
         let tree = |id: &str, x: f64, inline: bool| {
             let geometry = if inline {

@@ -310,12 +310,19 @@ impl Parser<'_> {
             }
         }
 
-        // follow every reference
+        // follow every reference: a target met again on the way down is a
+        // cycle, one met again on another branch is only shared (not
+        // reported), and chains deeper than MAX_XLINK_DEPTH are cut
         struct Followed {
             entry: usize,
             targets: Vec<usize>,
             missing: Vec<String>,
             cycle: bool,
+            too_deep: bool,
+        }
+        enum Step<'a> {
+            Enter(&'a str, u32),
+            Leave(&'a str),
         }
         let mut followed = Vec::new();
         for (i, e) in obj.entries.iter().enumerate() {
@@ -327,14 +334,32 @@ impl Parser<'_> {
                 targets: Vec::new(),
                 missing: Vec::new(),
                 cycle: false,
+                too_deep: false,
             };
-            let mut stack: Vec<(&str, u32)> = vec![(target.as_str(), 0)];
+            let mut stack = vec![Step::Enter(target.as_str(), 0)];
+            let mut on_path: HashSet<&str> = HashSet::new();
             let mut visited: HashSet<&str> = HashSet::new();
-            while let Some((t, depth)) = stack.pop() {
-                if depth > MAX_XLINK_DEPTH || !visited.insert(t) {
+            while let Some(step) = stack.pop() {
+                let (t, depth) = match step {
+                    Step::Leave(t) => {
+                        on_path.remove(t);
+                        continue;
+                    }
+                    Step::Enter(t, depth) => (t, depth),
+                };
+                if on_path.contains(t) {
                     f.cycle = true;
                     continue;
                 }
+                if depth > MAX_XLINK_DEPTH {
+                    f.too_deep = true;
+                    continue;
+                }
+                if !visited.insert(t) {
+                    continue;
+                }
+                on_path.insert(t);
+                stack.push(Step::Leave(t));
                 match local.get(t) {
                     Some(Local::Poly(j)) => f.targets.push(*j),
                     Some(Local::Range(s, end)) => {
@@ -342,7 +367,7 @@ impl Parser<'_> {
                             match &obj.entries[k] {
                                 Entry::Poly { .. } => f.targets.push(k),
                                 Entry::Ref { target, .. } => {
-                                    stack.push((target.as_str(), depth + 1))
+                                    stack.push(Step::Enter(target.as_str(), depth + 1))
                                 }
                             }
                         }
@@ -372,8 +397,14 @@ impl Parser<'_> {
             }
         }
 
-        // thematic surfaces take over the polygons they share with solids
+        // thematic surfaces take over the polygons they share with solids;
+        // geometry of other objects comes in once however often this
+        // object names it (a thematic surface's reference wins, as above)
         let mut problems: Vec<(&'static str, u32, String)> = Vec::new();
+        // (first line, first target, how many) of cycles and of deep chains
+        let mut cycles: Option<(u32, String, u32)> = None;
+        let mut deep: Option<(u32, String, u32)> = None;
+        let mut brought: HashMap<String, (std::ops::Range<usize>, bool)> = HashMap::new();
         for f in &followed {
             let Entry::Ref {
                 slot,
@@ -392,19 +423,34 @@ impl Parser<'_> {
                     flip[t] ^= *reversed;
                 }
             }
-            if f.cycle {
-                problems.push((
-                    "xlink-cycle",
-                    *line,
-                    format!("xlink:href #{target} leads around in a cycle; followed once"),
-                ));
+            for (flag, seen) in [(f.cycle, &mut cycles), (f.too_deep, &mut deep)] {
+                if flag {
+                    seen.get_or_insert((*line, target.clone(), 0)).2 += 1;
+                }
             }
             if f.missing.is_empty() || local.contains_key(target.as_str()) {
                 self.cross.consume(target);
             }
             for id in &f.missing {
+                if let Some((range, was_reversed)) = brought.get_mut(id) {
+                    let had_thematic = extra[range.clone()]
+                        .first()
+                        .is_some_and(|(s, _)| obj.slots[*s as usize].thematic.is_some());
+                    if thematic && !had_thematic {
+                        for (s, p) in &mut extra[range.clone()] {
+                            *s = *slot;
+                            if *was_reversed != *reversed {
+                                reverse_polygon(p);
+                            }
+                        }
+                        *was_reversed = *reversed;
+                    }
+                    self.cross.consume(id);
+                    continue;
+                }
                 match self.cross.store.get(id) {
                     Some(polys) => {
+                        let start = extra.len();
                         for p in polys {
                             let mut p = p.clone();
                             if *reversed {
@@ -412,6 +458,7 @@ impl Parser<'_> {
                             }
                             extra.push((*slot, p));
                         }
+                        brought.insert(id.clone(), (start..extra.len(), *reversed));
                         self.cross.consume(id);
                     }
                     None => problems.push((
@@ -421,6 +468,31 @@ impl Parser<'_> {
                     )),
                 }
             }
+        }
+        let others = |n: u32| match n {
+            1 => String::new(),
+            n => format!(" ({} references of this object in all)", n),
+        };
+        if let Some((line, target, n)) = cycles {
+            problems.push((
+                "xlink-cycle",
+                line,
+                format!(
+                    "xlink:href #{target} leads around in a cycle; followed once{}",
+                    others(n)
+                ),
+            ));
+        }
+        if let Some((line, target, n)) = deep {
+            problems.push((
+                "xlink-chain-too-long",
+                line,
+                format!(
+                    "xlink:href #{target} starts a chain of more than {MAX_XLINK_DEPTH} links; \
+                     followed {MAX_XLINK_DEPTH}{}",
+                    others(n)
+                ),
+            ));
         }
         for (kind, line, message) in problems {
             self.diag_at(
