@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Writes the hostile-input corpus into a folder: files small on disk
-(gzip, PNG) that are large when expanded, each aimed at one memory cap.
+(gzip, PNG) that are large when expanded, each aimed at one memory cap
+or at a step that must not grow quadratically.
 
     python3 scripts/hostile_corpus.py OUT_DIR [--scale S]
 
 Python 3, standard library only, deterministic. The memory tests
-(crates/skylit/tests/hostile.rs) run it and read every file with the caps
+(crates/skylit/tests/hostile_memory.rs) run it and read every file with the caps
 in force, asserting the error and the peak memory. `--scale` shrinks the
 expanded sizes (1.0: each file is 160 MiB or more when expanded, past the
 default 128 MiB text cap).
@@ -122,6 +123,49 @@ def main():
                     b'"boundaries":[[[0,1,2,3]]]}]}},"vertices":[[0,0,10],[10,0,10],[10,10,10],[0,10,10]]}\n')
     write_gz(os.path.join(out, "line.city.jsonl.gz"),
              [seq_head, feature, (mib_letters, big), feature_tail])
+
+    # geometry that is small as text and large as a scene: one polygon named
+    # 100 000 times by xlink (in its own object and from another one), one
+    # polygon shared by 100 000 objects, 10 000 copies of one polygon in a
+    # building
+    refs = max(10, int(100_000 * min(1.0, scale)))
+    copies = max(10, int(10_000 * min(1.0, scale)))
+    member = b'<gml:surfaceMember xlink:href="#P1"/>\n'
+    solid_open = b"<bldg:lod2MultiSurface><gml:MultiSurface>"
+    solid_close = b"</gml:MultiSurface></bldg:lod2MultiSurface>"
+    write_gz(
+        os.path.join(out, "xlink-local.gml.gz"),
+        [GML_HEAD, building, roof(b"P1"), solid_open, (member, refs), solid_close,
+         b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
+    )
+    write_gz(
+        os.path.join(out, "xlink-other-object.gml.gz"),
+        [GML_HEAD, building, roof(b"P1"), b"</bldg:Building></core:cityObjectMember>\n",
+         b'<core:cityObjectMember><bldg:Building gml:id="B2">', solid_open, (member, refs),
+         solid_close, b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
+    )
+    write_gz(
+        os.path.join(out, "xlink-shared.gml.gz"),
+        [GML_HEAD, building, roof(b"P1"), b"</bldg:Building></core:cityObjectMember>\n"]
+        + [b'<core:cityObjectMember><bldg:Building gml:id="S%d">' % k + solid_open + member
+           + solid_close + b"</bldg:Building></core:cityObjectMember>\n" for k in range(refs)]
+        + [GML_TAIL],
+    )
+    write_gz(
+        os.path.join(out, "identical-polygons.gml.gz"),
+        [GML_HEAD, building]
+        + [roof(b"C%d" % k) for k in range(copies)]
+        + [b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
+    )
+    one = roof(b"D")
+    cut = one.index(b"<gml:surfaceMember>")
+    end = one.index(b"</gml:MultiSurface>")
+    write_gz(
+        os.path.join(out, "identical-polygons-one-surface.gml.gz"),
+        [GML_HEAD, building, one[:cut]]
+        + [one[cut:end].replace(b'"D', b'"D%d' % k) for k in range(copies)]
+        + [one[end:], b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
+    )
 
     # a texture of 16384 x 16384 pixels (800 kB as PNG, 256 MiB as grey,
     # 1 GiB as RGBA) on a small model

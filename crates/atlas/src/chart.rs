@@ -194,9 +194,24 @@ pub(crate) fn build_charts(
     crate::strip::build_strips(scene, charts, max_extent_m)
 }
 
+/// Pair tests that [`split_overlaps`] may spend on a chart of `n`
+/// triangles, for the search and again for the split: a clean chart needs a
+/// few per triangle; thousands of stacked copies of one face would need n².
+fn overlap_work(n: usize) -> u64 {
+    64 * n as u64 + 65_536
+}
+
 /// Pushes `chart`, or, when two of its triangles overlap in the plane (a
 /// folded or self-overlapping polygon, duplicated faces), several charts
 /// whose triangles do not overlap, with a warning.
+///
+/// Most charts have no overlap, and the sweep that shows it looks at a few
+/// pairs a triangle. A chart with overlaps is split greedily (each triangle
+/// joins the first part it does not overlap). Both steps have a work cap
+/// ([`overlap_work`]): past it (stacked copies of one face, thousands of
+/// polygons over each other) the chart is split by polygon instead, and a
+/// polygon whose own triangles overlap (a fallback triangulation) by
+/// triangle. That costs more charts but stays linear.
 fn split_overlaps(
     scene: &Scene,
     chart: Chart,
@@ -216,7 +231,14 @@ fn split_overlaps(
         .iter()
         .map(|t| (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
         .collect();
+    let work = std::cell::Cell::new(overlap_work(q.len()));
+    // false also once the work is spent (checked by the callers)
     let hit = |i: usize, j: usize| {
+        let left = work.get();
+        if left == 0 {
+            return false;
+        }
+        work.set(left - 1);
         let (a, b) = (boxes[i], boxes[j]);
         a.0.cmplt(b.1).all() && b.0.cmplt(a.1).all() && triangles_overlap(&q[i], &q[j])
     };
@@ -232,21 +254,34 @@ fn split_overlaps(
                 any = true;
                 break 'sweep;
             }
+            if work.get() == 0 {
+                break 'sweep;
+            }
         }
         open.push(i);
     }
-    if !any {
+    if !any && work.get() > 0 {
         out.push(chart);
         return;
     }
     // greedy: each triangle joins the first part it does not overlap
+    work.set(overlap_work(q.len()));
     let mut parts: Vec<Vec<usize>> = Vec::new();
     for i in 0..q.len() {
         match parts.iter_mut().find(|p| p.iter().all(|&j| !hit(i, j))) {
-            Some(p) => p.push(i),
-            None => parts.push(vec![i]),
+            Some(p) if work.get() > 0 => p.push(i),
+            _ if work.get() > 0 => parts.push(vec![i]),
+            _ => break,
         }
     }
+    let tri_sets: Vec<Vec<u32>> = if work.get() > 0 {
+        parts
+            .iter()
+            .map(|p| p.iter().map(|&i| chart.triangles[i]).collect())
+            .collect()
+    } else {
+        split_by_polygon(scene, &chart, &q)
+    };
     warnings.push(AtlasWarning::OverlappingTriangles {
         object: scene
             .objects
@@ -254,12 +289,39 @@ fn split_overlaps(
             .map(|o| o.id.clone())
             .unwrap_or_default(),
         triangles: chart.triangles.len() as u32,
-        charts: parts.len() as u32,
+        charts: tri_sets.len() as u32,
     });
-    for p in parts {
-        let tris: Vec<u32> = p.iter().map(|&i| chart.triangles[i]).collect();
+    for tris in tri_sets {
         out.push(frame_chart(scene, tris, chart.normal, chart.surface));
     }
+}
+
+/// The chart's triangles by polygon (the triangles of one polygon cover it
+/// once when its triangulation passed the area check); a polygon whose
+/// triangles overlap each other (some face backwards: the fallback's fan)
+/// by triangle. `q`: the triangles in the chart's plane.
+fn split_by_polygon(scene: &Scene, chart: &Chart, q: &[[Vec2; 3]]) -> Vec<Vec<u32>> {
+    let mut by_poly: Vec<(u32, usize)> = chart
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(k, &t)| (scene.triangles[t as usize].polygon, k))
+        .collect();
+    by_poly.sort_unstable();
+    let mut sets = Vec::new();
+    for run in by_poly.chunk_by(|a, b| a.0 == b.0) {
+        let (signed, absolute) = run.iter().fold((0.0f64, 0.0f64), |(s, a), &(_, k)| {
+            let x = f64::from(crate::geom2::cross2(q[k][0], q[k][1], q[k][2]));
+            (s + x, a + x.abs())
+        });
+        let tris = run.iter().map(|&(_, k)| chart.triangles[k]);
+        if absolute <= signed.abs() * (1.0 + 1e-4) {
+            sets.push(tris.collect());
+        } else {
+            sets.extend(tris.map(|t| vec![t]));
+        }
+    }
+    sets
 }
 
 /// Collect facets: whole polygons of building surfaces, single triangles of relief.
@@ -326,6 +388,11 @@ fn vkey(p: Vec3) -> [i64; 3] {
     [p.x, p.y, p.z].map(|c| (c as f64 * 1000.0).round() as i64)
 }
 
+/// An edge shared by more facets than this (bad data: a fan of faces on
+/// one edge, stacked copies of a face) links them in a chain and to its
+/// first facet instead of each to each, so k copies cost O(k) links, not k².
+const EDGE_LINKS_ALL_MAX: usize = 8;
+
 /// Facets sharing an edge (in either direction), deduplicated, ascending.
 fn facet_adjacency(scene: &Scene, facets: &[Facet]) -> Vec<Vec<u32>> {
     let mut edges: Vec<([i64; 3], [i64; 3], u32)> = Vec::new();
@@ -341,22 +408,28 @@ fn facet_adjacency(scene: &Scene, facets: &[Facet]) -> Vec<Vec<u32>> {
         }
     }
     edges.sort_unstable();
+    edges.dedup();
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); facets.len()];
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
-            j += 1;
-        }
-        // an edge shared by many facets (a fan, bad data) links them all
-        for a in i..j {
-            for b in i..j {
-                if edges[a].2 != edges[b].2 {
-                    adj[edges[a].2 as usize].push(edges[b].2);
+    let mut link = |a: u32, b: u32| {
+        adj[a as usize].push(b);
+        adj[b as usize].push(a);
+    };
+    for run in edges.chunk_by(|x, y| x.0 == y.0 && x.1 == y.1) {
+        // facets ascending, each once (the sort and dedup above)
+        if run.len() <= EDGE_LINKS_ALL_MAX {
+            for (k, a) in run.iter().enumerate() {
+                for b in &run[k + 1..] {
+                    link(a.2, b.2);
+                }
+            }
+        } else {
+            for k in 1..run.len() {
+                link(run[0].2, run[k].2);
+                if k > 1 {
+                    link(run[k - 1].2, run[k].2);
                 }
             }
         }
-        i = j;
     }
     for a in &mut adj {
         a.sort_unstable();

@@ -10,6 +10,9 @@ use crate::chart::{Chart, MIN_FILL};
 #[cfg(doc)]
 use crate::Piece;
 
+/// Free walls at a corner that a strip looks at for its next wall.
+const NEXT_WALLS_LOOKED_AT: usize = 16;
+
 /// Walls (|n.z| below this) may join a wall strip.
 pub const STRIP_MAX_NZ: f32 = 1e-3;
 
@@ -43,19 +46,21 @@ pub(crate) fn build_strips(scene: &Scene, charts: Vec<Chart>, max_extent_m: f32)
     };
     let is_wall = |c: &Chart| c.pieces.len() == 1 && c.normal.z.abs() < STRIP_MAX_NZ;
     let mut by_left: std::collections::HashMap<(u32, i64, i64), Vec<usize>> = Default::default();
-    let mut has_pred = vec![false; charts.len()];
+    let mut rights: std::collections::HashMap<(u32, i64, i64), usize> = Default::default();
     for (i, c) in charts.iter().enumerate() {
         if is_wall(c) {
             by_left.entry(end_key(c, false)).or_default().push(i);
+            *rights.entry(end_key(c, true)).or_default() += 1;
         }
     }
-    for (i, c) in charts.iter().enumerate() {
-        if is_wall(c) {
-            for &j in by_left.get(&end_key(c, true)).into_iter().flatten() {
-                if j != i {
-                    has_pred[j] = true;
-                }
-            }
+    // a wall has a predecessor when another wall's right end is its left
+    // end (counted, not paired: stacked copies of a wall would be k²)
+    let mut has_pred = vec![false; charts.len()];
+    for (key, walls) in &by_left {
+        let n_right = rights.get(key).copied().unwrap_or(0);
+        for &j in walls {
+            let own = usize::from(end_key(&charts[j], true) == *key);
+            has_pred[j] = n_right > own;
         }
     }
     // chains: heads first (walls nobody precedes), then what is left (rings)
@@ -75,11 +80,15 @@ pub(crate) fn build_strips(scene: &Scene, charts: Vec<Chart>, max_extent_m: f32)
                 let cur = *chain.last().expect("chain has a start");
                 // the next wall, if the strip stays short enough and its box
                 // stays filled (walls of very different heights stay apart)
+                // the first few free walls at the corner (stacked copies
+                // of one wall would make this scan quadratic)
                 let next = by_left
                     .get(&end_key(&charts[cur], true))
                     .into_iter()
                     .flatten()
                     .copied()
+                    .filter(|&j| !used[j])
+                    .take(NEXT_WALLS_LOOKED_AT)
                     .find(|&j| {
                         let c = &charts[j];
                         let z = z_range(c);

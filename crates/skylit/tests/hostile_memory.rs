@@ -16,7 +16,8 @@ use std::process::{Command, ExitCode};
 
 use skylit::bake::{bake, BakeOptions};
 use skylit::progress::Quiet;
-use skylit_atlas::AtlasOptions;
+use skylit::render::{render, CameraChoice, RenderOptions, RenderSettings};
+use skylit_atlas::{Atlas, AtlasOptions};
 use skylit_bake::ao::AoSettings;
 use skylit_read::{read_path, CollectedModel, ReadLimits, ReadOptions, MIB};
 
@@ -85,11 +86,78 @@ fn bake_error(ao: AoSettings, atlas: AtlasOptions) -> String {
     }
 }
 
-/// One case: what it runs, the text its error must hold, its memory bound.
+/// Reads `path` into a scene, builds its BVH and its atlas at 1 m texels,
+/// and says what came out: "N triangles, M charts" and the atlas warnings.
+fn scene_and_atlas(path: &Path) -> String {
+    let mut loaded =
+        match skylit::pipeline::load(&[path.to_path_buf()], &ReadOptions::default(), &Quiet) {
+            Ok(l) => l,
+            Err(e) => return e.to_string(),
+        };
+    let bvh = skylit::pipeline::occluders(&mut loaded, &Quiet);
+    let options = AtlasOptions {
+        texel_size_m: Some(1.0),
+        ..AtlasOptions::default()
+    };
+    match Atlas::build(&loaded.scene, &options) {
+        Ok(atlas) => {
+            atlas.assert_no_overlap(&loaded.scene);
+            let mut text = format!(
+                "{} triangles ({} in the BVH), {} charts",
+                loaded.scene.triangles.len(),
+                bvh.triangle_count(),
+                atlas.charts.len()
+            );
+            let atlas_warnings = atlas.warnings.iter().map(|w| w.to_string());
+            for w in loaded.warnings.iter().cloned().chain(atlas_warnings) {
+                text.push_str("; ");
+                text.push_str(&w);
+            }
+            text
+        }
+        Err(e) => e.to_string(),
+    }
+}
+
+/// Renders `path` (baked on the fly at 2 m texels, 16 rays) into a small PNG.
+fn render_text(path: &Path) -> String {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hostile-render/view.png");
+    let _ = std::fs::create_dir_all(out.parent().unwrap());
+    let options = RenderOptions {
+        inputs: vec![path.to_path_buf()],
+        output: out,
+        read: ReadOptions::default(),
+        atlas: AtlasOptions {
+            texel_size_m: Some(2.0),
+            ..AtlasOptions::default()
+        },
+        ao: AoSettings {
+            rays: 16,
+            ..AoSettings::default()
+        },
+        camera: CameraChoice::Oblique,
+        fov_deg: 40.0,
+        width: 160,
+        height: 100,
+        settings: RenderSettings::default(),
+        compare: false,
+    };
+    match render(&options, &Quiet) {
+        Ok(s) => format!(
+            "rendered {} textures; {}",
+            s.textures,
+            s.warnings.join("; ")
+        ),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// One case: what it runs, the text its answer (the error, or what came
+/// out) must hold, its memory bound.
 struct Case {
     name: &'static str,
     run: Box<dyn Fn() -> String>,
-    error_holds: &'static str,
+    holds: &'static str,
     bound_mib: f64,
 }
 
@@ -109,7 +177,7 @@ fn main() -> ExitCode {
                 let p = file("poslist-whitespace.gml.gz");
                 move || read_error(&p, default)
             }),
-            error_holds: "raise the cap with --limit text-mib=N",
+            holds: "raise the cap with --limit text-mib=N",
             bound_mib: 300.0,
         },
         Case {
@@ -118,7 +186,7 @@ fn main() -> ExitCode {
                 let p = file("attribute-value.gml.gz");
                 move || read_error(&p, default)
             }),
-            error_holds: "raise the cap with --limit text-mib=N",
+            holds: "raise the cap with --limit text-mib=N",
             bound_mib: 300.0,
         },
         Case {
@@ -127,7 +195,7 @@ fn main() -> ExitCode {
                 let p = file("string-attribute.gml.gz");
                 move || read_error(&p, default)
             }),
-            error_holds: "raise the cap with --limit text-mib=N",
+            holds: "raise the cap with --limit text-mib=N",
             bound_mib: 300.0,
         },
         Case {
@@ -136,7 +204,7 @@ fn main() -> ExitCode {
                 let p = file("attribute.city.json.gz");
                 move || read_error(&p, small_document)
             }),
-            error_holds: "raise the cap with --limit document-mib=N",
+            holds: "raise the cap with --limit document-mib=N",
             bound_mib: 160.0,
         },
         Case {
@@ -145,7 +213,7 @@ fn main() -> ExitCode {
                 let p = file("line.city.jsonl.gz");
                 move || read_error(&p, default)
             }),
-            error_holds: "raise the cap with --limit text-mib=N",
+            holds: "raise the cap with --limit text-mib=N",
             bound_mib: 300.0,
         },
         Case {
@@ -162,7 +230,7 @@ fn main() -> ExitCode {
                     },
                 )
             }),
-            error_holds: "raise the cap with --limit texels=N",
+            holds: "raise the cap with --limit texels=N",
             bound_mib: 200.0,
         },
         Case {
@@ -176,8 +244,62 @@ fn main() -> ExitCode {
                     AtlasOptions::default(),
                 )
             }),
-            error_holds: "rays is more than 65536",
+            holds: "rays is more than 65536",
             bound_mib: 100.0,
+        },
+        Case {
+            name: "issue_14_3_one_polygon_named_100_000_times_in_its_object_is_one_polygon",
+            run: Box::new({
+                let p = file("xlink-local.gml.gz");
+                move || scene_and_atlas(&p)
+            }),
+            holds: "2 triangles (2 in the BVH), 1 charts",
+            bound_mib: 150.0,
+        },
+        Case {
+            name: "issue_14_3_one_polygon_named_100_000_times_by_another_object_comes_in_once",
+            run: Box::new({
+                let p = file("xlink-other-object.gml.gz");
+                move || scene_and_atlas(&p)
+            }),
+            holds: "4 triangles (4 in the BVH), 2 charts",
+            bound_mib: 150.0,
+        },
+        Case {
+            name: "issue_14_3_one_polygon_shared_by_100_000_objects_has_no_quadratic_atlas",
+            run: Box::new({
+                let p = file("xlink-shared.gml.gz");
+                move || scene_and_atlas(&p)
+            }),
+            holds: "200002 triangles (200002 in the BVH), 100001 charts",
+            bound_mib: 600.0,
+        },
+        Case {
+            name: "issue_14_3_ten_thousand_copies_of_a_polygon_in_one_building_stay_linear",
+            run: Box::new({
+                let p = file("identical-polygons.gml.gz");
+                move || scene_and_atlas(&p)
+            }),
+            holds: "20000 triangles (20000 in the BVH), 10000 charts",
+            bound_mib: 200.0,
+        },
+        Case {
+            name: "issue_14_3_ten_thousand_copies_in_one_surface_are_split_by_polygon",
+            run: Box::new({
+                let p = file("identical-polygons-one-surface.gml.gz");
+                move || scene_and_atlas(&p)
+            }),
+            holds: "20000 triangles overlap in their plane; split into 10000 charts",
+            bound_mib: 200.0,
+        },
+        Case {
+            name: "issue_14_3_render_of_a_16384_pixel_texture_decodes_it_downsampled",
+            run: Box::new({
+                let p = file("huge-texture.gml");
+                move || render_text(&p)
+            }),
+            holds: "rendered 1 textures",
+            bound_mib: 400.0,
         },
     ];
 
@@ -192,7 +314,7 @@ fn main() -> ExitCode {
         reset_peak();
         let error = (case.run)();
         let peak = peak_mib();
-        let ok = error.contains(case.error_holds) && peak < case.bound_mib;
+        let ok = error.contains(case.holds) && peak < case.bound_mib;
         if ok {
             passed += 1;
             println!("test {} ... ok (peak {peak:.0} MiB)", case.name);
