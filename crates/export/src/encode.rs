@@ -142,11 +142,17 @@ pub(crate) fn build(
     });
     root.scene = Some(0);
 
-    // images (after the geometry so that vertex data comes first)
-    for image in &model.images {
-        root.images.push(image_json(image, placement, &mut bin)?);
+    // images (after the geometry so that vertex data comes first); those no
+    // material uses stay out of the document, which a validator would flag
+    // (UNUSED_OBJECT), and are only written beside if they have a place there
+    let mut new_index = vec![None; model.images.len()];
+    for (i, image) in model.images.iter().enumerate() {
+        if textures.uses(i as u32) {
+            new_index[i] = Some(root.images.len() as u32);
+            root.images.push(image_json(image, placement, &mut bin)?);
+        }
     }
-    (root.textures, root.samplers) = textures.finish();
+    (root.textures, root.samplers) = textures.finish(&new_index);
 
     // city objects: EXT_structural_metadata property table
     if !model.features.is_empty() {
@@ -523,7 +529,14 @@ impl TextureTable {
         }
     }
 
-    fn finish(self) -> (Vec<gj::Texture>, Vec<gj::Sampler>) {
+    /// Whether a texture shows image `image`.
+    fn uses(&self, image: u32) -> bool {
+        self.textures.iter().any(|&(i, _)| i == image)
+    }
+
+    /// The textures and samplers; `new_index` maps a model image to its
+    /// index in the document.
+    fn finish(self, new_index: &[Option<u32>]) -> (Vec<gj::Texture>, Vec<gj::Sampler>) {
         let sampler_of = |wrap: Wrap| {
             self.samplers
                 .iter()
@@ -535,7 +548,7 @@ impl TextureTable {
             .iter()
             .map(|&(image, wrap)| gj::Texture {
                 sampler: sampler_of(wrap),
-                source: Some(image),
+                source: new_index.get(image as usize).copied().flatten(),
                 name: None,
             })
             .collect();

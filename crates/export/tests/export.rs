@@ -389,6 +389,50 @@ mod validator {
     }
 
     #[test]
+    fn issue_14_11_an_image_no_material_uses_stays_out_of_the_glb() {
+        // the light map of a page whose triangles all carry the light in
+        // their base colour (`--look baked`): written beside, not embedded
+        let dir = temp_dir("validator_unused_image");
+        let mut model = city_block();
+        model.images.insert(
+            1,
+            light_map("unused light map", 8, PngDepth::Eight, "unused_lm.png"),
+        );
+        for m in &mut model.materials {
+            for t in [&mut m.base_color_texture, &mut m.occlusion_texture]
+                .into_iter()
+                .flatten()
+            {
+                if t.image >= 1 {
+                    t.image += 1;
+                }
+            }
+        }
+        let written = write_glb(&dir, "unused.glb", &model).unwrap();
+        assert!(written.files.iter().any(|f| f.ends_with("unused_lm.png")));
+        let glb = std::fs::read(dir.join("unused.glb")).unwrap();
+        let root = split_glb(&glb).unwrap().root().unwrap();
+        assert_eq!(root.images.len(), 3, "{:?}", root.images);
+        assert!(root
+            .images
+            .iter()
+            .all(|i| i.name.as_deref() != Some("unused light map")));
+        if let Some(report) = validate(&dir.join("unused.glb")) {
+            assert_clean(&report);
+            let messages = report["issues"]["messages"].as_array().unwrap();
+            // (the property table's buffer views stay "unused" to a
+            // validator that does not know EXT_structural_metadata)
+            assert!(
+                !messages.iter().any(|m| m["code"] == "UNUSED_OBJECT"
+                    && m["pointer"]
+                        .as_str()
+                        .is_some_and(|p| p.starts_with("/images") || p.starts_with("/textures"))),
+                "{messages:#?}"
+            );
+        }
+    }
+
+    #[test]
     fn model_without_triangles_is_valid_gltf() {
         let dir = temp_dir("validator_empty");
         let mut model = one_triangle([0.0, 1.0, 0.0]);
