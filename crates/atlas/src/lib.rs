@@ -217,9 +217,9 @@ impl std::fmt::Display for AtlasWarning {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AtlasError {
     /// An option is out of range.
-    #[error("atlas option {option} = {value}: {reason}")]
+    #[error("{option} {value}: {reason}")]
     InvalidOption {
-        /// The option's name.
+        /// The option in words, as a user knows it ("texel size").
         option: &'static str,
         /// The value given.
         value: String,
@@ -383,7 +383,7 @@ impl Atlas {
 fn check_options(o: &AtlasOptions) -> Result<(), AtlasError> {
     if o.page_size < 64 || !o.page_size.is_multiple_of(BLOCK_TEXELS) || o.page_size > 1 << 15 {
         return Err(AtlasError::InvalidOption {
-            option: "page_size",
+            option: "page size",
             value: o.page_size.to_string(),
             reason: "must be a multiple of 4 between 64 and 32768",
         });
@@ -391,7 +391,7 @@ fn check_options(o: &AtlasOptions) -> Result<(), AtlasError> {
     if let Some(t) = o.texel_size_m {
         if !(t.is_finite() && t > 0.0) {
             return Err(AtlasError::InvalidOption {
-                option: "texel_size_m",
+                option: "texel size",
                 value: t.to_string(),
                 reason: "must be a positive number of metres",
             });
@@ -399,21 +399,21 @@ fn check_options(o: &AtlasOptions) -> Result<(), AtlasError> {
     }
     if o.texel_budget == 0 {
         return Err(AtlasError::InvalidOption {
-            option: "texel_budget",
+            option: "texel budget",
             value: "0".into(),
             reason: "must be positive",
         });
     }
     if o.gutter_texels > o.page_size / 8 {
         return Err(AtlasError::InvalidOption {
-            option: "gutter_texels",
+            option: "gutter",
             value: o.gutter_texels.to_string(),
             reason: "must be at most an eighth of the page size",
         });
     }
     if o.samples_per_texel == 0 || o.samples_per_texel > 64 {
         return Err(AtlasError::InvalidOption {
-            option: "samples_per_texel",
+            option: "samples per texel",
             value: o.samples_per_texel.to_string(),
             reason: "must be between 1 and 64",
         });

@@ -51,7 +51,8 @@ pub struct InfoReport {
     pub materials: u64,
     /// Texture images by status.
     pub textures: TextureCounts,
-    /// Polygons with a texture.
+    /// Polygons of the scene with a facade texture (appearances given after
+    /// the objects, as PLATEAU's are, count too).
     pub textured_polygons: u64,
     /// Bytes of model text read.
     pub bytes: u64,
@@ -156,9 +157,6 @@ impl ModelSink for CountingSink<'_> {
                 if !polygon.interiors.is_empty() {
                     self.report.polygons_with_holes += 1;
                 }
-                if polygon.texture.is_some() {
-                    self.report.textured_polygons += 1;
-                }
                 for p in &polygon.exterior.points {
                     self.bbox.extend(*p);
                 }
@@ -220,6 +218,12 @@ pub fn info_file(path: &Path, options: &ReadOptions) -> Result<InfoReport, Error
     report.lods_used = lods_used.iter().map(|l| l.to_string()).collect();
     report.bbox = (!bbox.is_empty()).then(|| bbox.into());
     report.triangles = scene.triangles.len() as u64;
+    // counted in the scene: late appearances are applied there
+    report.textured_polygons = scene
+        .polygons
+        .iter()
+        .filter(|p| p.texture.is_some())
+        .count() as u64;
     report.themes = read.themes;
     report.bytes = read.bytes;
     let mut diagnostics = read.diagnostics;
@@ -253,9 +257,11 @@ pub fn total(reports: &[InfoReport]) -> InfoReport {
         t.textured_polygons += r.textured_polygons;
         t.bytes += r.bytes;
         t.seconds += r.seconds;
-        for l in r.lods.iter().chain(&r.lods_used) {
-            if !t.lods.contains(l) {
-                t.lods.push(l.clone());
+        for (all, of) in [(&mut t.lods, &r.lods), (&mut t.lods_used, &r.lods_used)] {
+            for l in of {
+                if !all.contains(l) {
+                    all.push(l.clone());
+                }
             }
         }
         for th in &r.themes {
@@ -287,6 +293,7 @@ pub fn total(reports: &[InfoReport]) -> InfoReport {
         }
     }
     t.lods.sort();
+    t.lods_used.sort();
     t.bbox = bbox;
     t
 }

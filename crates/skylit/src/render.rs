@@ -326,9 +326,19 @@ fn facade_textures(
         }
     }
     if let Some(first) = unavailable.first() {
+        // counted as the reader counts them: every texture the inputs name
+        let named = scene
+            .textures
+            .iter()
+            .filter(|t| t.status != TextureStatus::Found)
+            .count();
+        let drawn = if named == unavailable.len() {
+            String::new()
+        } else {
+            format!(", {} of them on surfaces drawn", unavailable.len())
+        };
         warnings.push(format!(
-            "{} textures missing or refused (first: {first}); their surfaces are drawn in their material or semantic colour",
-            unavailable.len()
+            "{named} textures missing or refused (first: {first}{drawn}); their surfaces are drawn in their material or semantic colour"
         ));
     }
     (textures, index)
@@ -493,7 +503,12 @@ pub fn render_summary(s: &RenderSummary) -> String {
         secs("write")
     );
     for w in &s.warnings {
-        let _ = writeln!(out, "  warning      {w}");
+        // diagnostic lines say their own level (info, warning, error)
+        let (level, text) = match w.split_once(' ') {
+            Some((l, rest)) if matches!(l, "info" | "warning" | "error") => (l, rest),
+            _ => ("warning", w.as_str()),
+        };
+        let _ = writeln!(out, "  {level:<12} {text}");
     }
     for o in &s.outputs {
         let _ = writeln!(out, "  wrote        {o}");

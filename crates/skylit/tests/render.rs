@@ -602,6 +602,20 @@ mod textures {
                 "{:?}",
                 p.warnings
             );
+            // issue 14, finding 11: the render's count is the reader's count
+            let reader = p
+                .warnings
+                .iter()
+                .find_map(|w| w.split("texture-missing ×").nth(1))
+                .and_then(|n| n.split(':').next())
+                .expect("the reader's texture-missing line");
+            assert!(
+                p.warnings
+                    .iter()
+                    .any(|w| w.starts_with(&format!("{reader} textures missing"))),
+                "{:?}",
+                p.warnings
+            );
         }
     }
 }
@@ -648,5 +662,29 @@ mod sun {
             facing > side && side >= behind,
             "{facing}, {side}, {behind}"
         );
+    }
+}
+
+mod summary {
+    use skylit::render::{render_summary, RenderSummary};
+
+    #[test]
+    fn issue_14_11_each_diagnostic_keeps_its_own_level() {
+        let s = RenderSummary {
+            warnings: vec![
+                "info dtd-entities-ignored ×1: a.gml:1: the DOCTYPE declares entities".into(),
+                "error truncated ×1: a.gml:9: the file ends inside an object".into(),
+                "texture t.png: not a PNG; its surfaces are drawn in their material colour".into(),
+            ],
+            ..RenderSummary::default()
+        };
+        let text = render_summary(&s);
+        assert!(
+            text.contains("\n  info         dtd-entities-ignored ×1"),
+            "{text}"
+        );
+        assert!(text.contains("\n  error        truncated ×1"), "{text}");
+        assert!(text.contains("\n  warning      texture t.png"), "{text}");
+        assert!(!text.contains("warning      info"), "{text}");
     }
 }

@@ -513,6 +513,41 @@ mod info {
     }
 
     #[test]
+    fn issue_14_11_plateau_textures_given_after_the_objects_are_counted() {
+        let Some(bldg) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let Some(dem) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
+        else {
+            return;
+        };
+        let options = skylit::ReadOptions::default();
+        let b = skylit::info::info_file(&bldg, &options).unwrap();
+        assert!(b.textures.found > 0, "{:?}", b.textures);
+        assert!(
+            b.textured_polygons > 100,
+            "{} textured polygons",
+            b.textured_polygons
+        );
+        let d = skylit::info::info_file(&dem, &options).unwrap();
+        // the total names the LoDs used, as each file does
+        let total = skylit::info::total(&[b.clone(), d.clone()]);
+        assert!(!total.lods_used.is_empty());
+        for l in b.lods_used.iter().chain(&d.lods_used) {
+            assert!(total.lods_used.contains(l), "{:?}", total.lods_used);
+        }
+        let text = skylit::info::render_text(&total);
+        assert!(!text.contains("(used: )"), "{text}");
+        assert_eq!(
+            total.textured_polygons,
+            b.textured_polygons + d.textured_polygons
+        );
+    }
+
+    #[test]
     fn info_fails_on_a_file_that_is_no_city_model() {
         let dir = temp_dir("not-a-model");
         let f = dir.join("x.gml");
@@ -681,5 +716,49 @@ mod fuzz_replay {
                 }
             }
         }
+    }
+}
+
+/// Flags that do not apply to the bake's mode are named, not silently
+/// dropped (issue 14, finding 11).
+mod ignored_options {
+    use skylit::bake::{ignored_options, LookChoice, Mode};
+
+    use super::common::*;
+
+    #[test]
+    fn issue_14_11_flags_of_the_other_mode_are_noted() {
+        let dir = temp_dir("ignored-options");
+        let mut texels = quick_bake(vec![example_gml()], dir.join("t.glb"), 2.0, 8);
+        texels.max_edge_m = Some(1.0);
+        assert_eq!(
+            ignored_options(&texels),
+            ["--max-edge applies to --mode vertices only; ignored"]
+        );
+        let mut vertices = texels.clone();
+        vertices.mode = Mode::Vertices;
+        vertices.look = LookChoice::Baked;
+        vertices.png16 = true;
+        let notes = ignored_options(&vertices);
+        for flag in ["--texel-size", "--look baked", "--png16"] {
+            assert!(
+                notes
+                    .iter()
+                    .any(|n| n.starts_with(flag) && n.ends_with("ignored")),
+                "{flag}: {notes:?}"
+            );
+        }
+        assert!(!notes.iter().any(|n| n.contains("--max-edge")));
+        // and the bake's summary carries them
+        vertices.output = Some(dir.join("v.glb"));
+        let summary = run_bake(&vertices);
+        let text = skylit::bake::render_summary(&summary);
+        assert!(
+            text.contains("--look baked applies to light maps"),
+            "{text}"
+        );
+        let mut plain = quick_bake(vec![example_gml()], dir.join("p.glb"), 2.0, 8);
+        plain.png16 = false;
+        assert!(ignored_options(&plain).is_empty());
     }
 }

@@ -143,6 +143,7 @@ pub fn bake_in_memory(options: &BakeOptions, progress: &dyn Progress) -> Result<
     let loaded = crate::pipeline::load(&options.inputs, &options.read, progress)?;
     let stem = file_stem(&output);
     let mut out = bake_scene(loaded, options, Some(&stem), progress)?;
+    out.summary.warnings.extend(ignored_options(options));
     out.summary.inputs = options
         .inputs
         .iter()
@@ -248,6 +249,35 @@ pub fn bake_scene(
     };
     summary.seconds.append(&mut loaded.seconds);
     Ok(BakeOutput { model, summary })
+}
+
+/// Notes on options that do not apply to the bake's mode and are ignored
+/// (one line each, naming the flag), so that a user is not left thinking
+/// they took effect.
+pub fn ignored_options(options: &BakeOptions) -> Vec<String> {
+    let mut notes = Vec::new();
+    let mut ignored = |flag: &str, applies: &str| {
+        notes.push(format!("{flag} applies to {applies} only; ignored"));
+    };
+    match options.mode {
+        Mode::Texels => {
+            if options.max_edge_m.is_some() {
+                ignored("--max-edge", "--mode vertices");
+            }
+        }
+        Mode::Vertices => {
+            if options.atlas.texel_size_m.is_some() {
+                ignored("--texel-size", "light maps (--mode texels)");
+            }
+            if options.look == LookChoice::Baked {
+                ignored("--look baked", "light maps (--mode texels)");
+            }
+            if options.png16 {
+                ignored("--png16", "light maps (--mode texels)");
+            }
+        }
+    }
+    notes
 }
 
 /// Runs a bake and writes the GLB and the images beside it.

@@ -275,7 +275,10 @@ pub fn tiles(options: &TilesOptions, progress: &dyn Progress) -> Result<TilesSum
         texel_size_m,
         halo_m,
         heights: georef.height_note(),
-        warnings: crate::diagnostic_lines(&plan.diagnostics),
+        warnings: crate::diagnostic_lines(&plan.diagnostics)
+            .into_iter()
+            .chain(crate::bake::ignored_options(&bake))
+            .collect(),
         ..TilesSummary::default()
     };
     summary
