@@ -12,11 +12,14 @@
 //! - [`bake`]: light maps and GLB (`skylit bake`).
 //! - [`render`]: PNG views with and without the light (`skylit render`).
 //! - [`points`]: the probe points file.
+//! - [`plausible`]: warnings about input that reads but is probably not
+//!   what was meant (coordinates outside the CRS, inputs far apart).
 //! - [`progress`]: how long work reports progress.
 
 pub mod bake;
 pub mod info;
 pub mod pipeline;
+pub mod plausible;
 pub mod points;
 pub mod probe;
 pub mod progress;

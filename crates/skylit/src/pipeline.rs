@@ -69,7 +69,8 @@ pub fn load(
                 .join(", "),
         });
     }
-    let warnings = crate::diagnostic_lines(&scene.diagnostics);
+    let mut warnings = crate::diagnostic_lines(&scene.diagnostics);
+    warnings.extend(crate::plausible::scene_warnings(&scene));
     Ok(Loaded {
         scene,
         baked_triangles,

@@ -82,18 +82,22 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
             line: p.line,
             message,
         };
+        let [x, y, z] = p.p_source;
         if !p_local.is_finite() {
             return Err(refuse(format!(
-                "point {:?} lies too far from the model to be placed in its local frame",
-                p.p_source
+                "point ({x}, {y}, {z}) lies too far from the model to be placed in its local frame"
             ))
             .into());
         }
         if !(n_local.is_finite() && n_local.length() > 0.5) {
-            return Err(refuse(format!("normal {:?} has no direction", p.n_enu)).into());
+            let [nx, ny, nz] = p.n_enu;
+            return Err(refuse(format!("normal ({nx}, {ny}, {nz}) has no direction")).into());
         }
         local.push((p_local, n_local));
     }
+    let mut warnings = crate::diagnostic_lines(&scene.diagnostics);
+    warnings.extend(crate::plausible::scene_warnings(&scene));
+    warnings.extend(far_points_warning(&scene, &points, &local, &options.points));
 
     // trace
     progress.stage("probing", 0);
@@ -107,8 +111,36 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
         triangles: scene.triangles.len(),
         rays,
         seconds: start.elapsed().as_secs_f64(),
-        warnings: crate::diagnostic_lines(&scene.diagnostics),
+        warnings,
     })
+}
+
+/// One line when points lie far outside the model: nothing of it can
+/// shade them, which usually means another CRS or axis order.
+fn far_points_warning(
+    scene: &skylit_scene::Scene,
+    points: &PointsFile,
+    local: &[(Vec3, Vec3)],
+    file: &std::path::Path,
+) -> Option<String> {
+    let far: Vec<(usize, f64)> = local
+        .iter()
+        .enumerate()
+        .map(|(i, (p, _))| (i, crate::plausible::outside_m(scene, p.as_dvec3())))
+        .filter(|&(_, d)| d > crate::plausible::FAR_OUTSIDE_M)
+        .collect();
+    let &(first, distance) = far.first()?;
+    Some(format!(
+        "warning probe-far-outside: {} of {} points lie more than {:.0} km outside the model \
+         (first: {}:{}, {:.1} km away), where nothing of it can shade them; are they in the \
+         model's reference system and axis order?",
+        far.len(),
+        points.points.len(),
+        crate::plausible::FAR_OUTSIDE_M / 1000.0,
+        file.display(),
+        points.points[first].line,
+        distance / 1000.0
+    ))
 }
 
 /// The output CSV: input columns as written, then `ao,std_error`.

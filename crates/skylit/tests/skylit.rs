@@ -762,3 +762,151 @@ mod ignored_options {
         assert!(ignored_options(&plain).is_empty());
     }
 }
+
+/// Input that reads but is probably not what was meant gets a warning
+/// (issue 14, finding 12).
+mod plausible {
+    use std::path::{Path, PathBuf};
+
+    use super::common::*;
+
+    /// Three boxes at `offset`, declared in `srs` (none when empty).
+    fn model(dir: &Path, name: &str, srs: &str, offset: [f64; 3]) -> PathBuf {
+        let boxes = [[0.0, 0.0, 20.0, 10.0, 12.0], [0.0, 16.0, 20.0, 10.0, 18.0]];
+        let mut text = boxes_gml(offset, &boxes);
+        if !srs.is_empty() {
+            let at = text.find("\">\n").expect("the CityModel tag") + 3;
+            text.insert_str(
+                at,
+                &format!(
+                    "<gml:boundedBy><gml:Envelope srsName=\"{srs}\" srsDimension=\"3\">\
+                     <gml:lowerCorner>{} {} {}</gml:lowerCorner>\
+                     <gml:upperCorner>{} {} {}</gml:upperCorner></gml:Envelope></gml:boundedBy>\n",
+                    offset[0],
+                    offset[1],
+                    offset[2],
+                    offset[0] + 20.0,
+                    offset[1] + 26.0,
+                    offset[2] + 18.0
+                ),
+            );
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn warnings(inputs: &[PathBuf]) -> Vec<String> {
+        skylit::pipeline::load(
+            inputs,
+            &skylit::ReadOptions::default(),
+            &skylit::progress::Quiet,
+        )
+        .unwrap()
+        .warnings
+    }
+
+    fn has(warnings: &[String], kind: &str, holds: &str) -> bool {
+        warnings
+            .iter()
+            .any(|w| w.starts_with(&format!("warning {kind}")) && w.contains(holds))
+    }
+
+    const UTM: [f64; 3] = [390_000.0, 5_819_000.0, 34.0];
+
+    #[test]
+    fn issue_14_12_plain_utm_models_get_no_warning() {
+        let dir = temp_dir("plausible-clean");
+        let utm = model(&dir, "utm.gml", "EPSG:25833", UTM);
+        let near = model(
+            &dir,
+            "utm_near.gml",
+            "EPSG:25833",
+            [390_100.0, 5_819_000.0, 34.0],
+        );
+        let local = model(&dir, "local.gml", "", [0.0; 3]);
+        // a file without a reference system: the reader's one note only
+        let w = warnings(&[local]);
+        assert!(
+            w.len() == 1 && w[0].starts_with("warning crs-unknown ×1"),
+            "{w:?}"
+        );
+        for inputs in [vec![utm.clone()], vec![utm, near]] {
+            // (the two UTM files use the same object ids)
+            let w: Vec<String> = warnings(&inputs)
+                .into_iter()
+                .filter(|w| !w.contains("duplicate-object-id"))
+                .collect();
+            assert!(w.is_empty(), "{inputs:?}: {w:?}");
+        }
+    }
+
+    #[test]
+    fn issue_14_12_utm_coordinates_declared_as_latitude_and_longitude_are_doubted() {
+        let dir = temp_dir("plausible-4326");
+        let p = model(&dir, "m.gml", "EPSG:4326", UTM);
+        let w = warnings(&[p]);
+        assert!(has(&w, "crs-domain", "cannot be in EPSG:4326"), "{w:?}");
+    }
+
+    #[test]
+    fn issue_14_12_an_epsg_code_skylit_does_not_know_is_named() {
+        let dir = temp_dir("plausible-unknown");
+        let p = model(&dir, "m.gml", "EPSG:99999", UTM);
+        let w = warnings(&[p]);
+        assert!(has(&w, "crs-unknown", "EPSG:99999"), "{w:?}");
+        // a name the reader cannot read: its own warning, once
+        let q = model(&dir, "n.gml", "my-own-grid", UTM);
+        let w = warnings(&[q]);
+        assert_eq!(
+            w.iter().filter(|l| l.contains("crs-unknown")).count(),
+            1,
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn issue_14_12_inputs_6_km_apart_are_named() {
+        let dir = temp_dir("plausible-apart");
+        let a = model(&dir, "a.gml", "EPSG:25833", UTM);
+        let b = model(&dir, "b.gml", "EPSG:25833", [396_000.0, 5_819_000.0, 34.0]);
+        let w = warnings(&[a, b.clone()]);
+        assert!(
+            has(&w, "inputs-apart", &format!("{} lies 6.0 km", b.display())),
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn issue_14_12_probe_points_far_outside_the_model_are_counted() {
+        let dir = temp_dir("plausible-probe");
+        let m = model(&dir, "m.gml", "EPSG:25833", UTM);
+        let points = dir.join("points.csv");
+        std::fs::write(
+            &points,
+            "x,y,z\n390010,5819005,34.5\n390010,5829005,34.5\n391010,5819005,34.5\n",
+        )
+        .unwrap();
+        let result = skylit::probe::probe(
+            &skylit::probe::ProbeOptions {
+                models: vec![m],
+                points: points.clone(),
+                read: skylit::ReadOptions::default(),
+                ao: skylit_bake::ao::AoSettings {
+                    rays: 16,
+                    ..Default::default()
+                },
+                visibility: Default::default(),
+            },
+            &skylit::progress::Quiet,
+        )
+        .unwrap();
+        let line = format!("first: {}:3, 10.0 km away", points.display());
+        assert!(
+            has(&result.warnings, "probe-far-outside", "1 of 3 points")
+                && has(&result.warnings, "probe-far-outside", &line),
+            "{:?}",
+            result.warnings
+        );
+    }
+}
