@@ -109,6 +109,12 @@ pub fn read_head(stream: &mut impl Read) -> io::Result<Option<Result<Vec<u8>, Re
     }
 }
 
+/// Whether `bytes` hold a whole request head (or lines ended by LF alone,
+/// which [`read_head`] answers at once).
+pub fn head_complete(bytes: &[u8]) -> bool {
+    find(bytes, b"\r\n\r\n").is_some() || find(bytes, b"\n\n").is_some()
+}
+
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     hay.windows(needle.len()).position(|w| w == needle)
 }

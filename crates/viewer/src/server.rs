@@ -4,13 +4,17 @@
 //! request head must arrive within [`ServerOptions::head_timeout`] and
 //! within [`crate::http::MAX_HEAD_BYTES`], and the whole response within
 //! [`ServerOptions::write_timeout`] (one deadline per connection that a
-//! slow reader cannot stretch); far more connections than a page needs are
-//! allowed, so idle or stalled ones cannot take every slot.
+//! slow reader cannot stretch). Far more connections than a page needs are
+//! allowed, and when they are all taken a new one drops the oldest that is
+//! still waiting for its request head (`Waiting`): idle or trickling
+//! sockets cannot keep a real request out, and a stalled reader holds one
+//! slot for at most the write deadline.
 
+use std::collections::BTreeMap;
 use std::io::{self, Read};
-use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
+use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -29,7 +33,9 @@ pub const STOP_GRACE: Duration = Duration::from_secs(2);
 /// Limits of the server.
 #[derive(Debug, Clone, Copy)]
 pub struct ServerOptions {
-    /// Connections served at once; more get 503 at once.
+    /// Connections served at once. One more drops the oldest connection
+    /// still waiting for its request head; when none is waiting (all are
+    /// being answered) it gets 503 at once.
     pub max_connections: usize,
     /// Time for the whole request head to arrive.
     pub head_timeout: Duration,
@@ -143,6 +149,7 @@ impl Server {
     /// waited for).
     pub fn serve(&self, stop: &AtomicBool) -> Result<(), ViewerError> {
         let active = Arc::new(AtomicUsize::new(0));
+        let waiting = Arc::new(Waiting::default());
         let loopback_only = self.is_loopback();
         while !stop.load(Ordering::Relaxed) {
             let stream = match self.listener.accept() {
@@ -174,25 +181,48 @@ impl Server {
                     });
                 }
             };
+            // full: the oldest idle connection makes room; its slot is free
+            // at once (its thread only has to notice and end)
             if active.load(Ordering::Acquire) >= self.options.max_connections {
-                refuse_busy(stream, self.options);
-                continue;
+                if !waiting.drop_oldest() {
+                    refuse_busy(stream, self.options);
+                    continue;
+                }
+                active.fetch_sub(1, Ordering::AcqRel);
             }
             active.fetch_add(1, Ordering::AcqRel);
+            // a request whose head has already arrived is never dropped
+            let early = early_bytes(&stream);
+            let id = if http::head_complete(&early) {
+                None
+            } else {
+                waiting.add(&stream)
+            };
             let site = self.site.clone();
             let options = self.options;
             let counter = active.clone();
+            let queue = waiting.clone();
             let spawned = thread::Builder::new()
                 .name("skylit-viewer-conn".into())
                 .spawn(move || {
                     // errors of one connection (timeouts, resets) end only it
-                    let _ = handle(stream, &site, options, loopback_only);
+                    let head = read_request_head(&stream, early, options);
+                    // dropped to make room meanwhile: the slot is already
+                    // free, and there is no answer
+                    if !queue.remove(id) {
+                        return;
+                    }
+                    if let Ok(Some(head)) = head {
+                        let _ = answer(stream, head, &site, options, loopback_only);
+                    }
                     counter.fetch_sub(1, Ordering::AcqRel);
                 });
-            if spawned.is_err() {
+            if spawned.is_err() && waiting.remove(id) {
                 active.fetch_sub(1, Ordering::AcqRel);
             }
         }
+        // idle sockets (a browser's preconnections) are not waited for
+        waiting.drop_all();
         let until = Instant::now() + STOP_GRACE;
         while active.load(Ordering::Acquire) > 0 && Instant::now() < until {
             thread::sleep(POLL);
@@ -206,6 +236,73 @@ fn is_transient(e: &io::Error) -> bool {
     matches!(e.raw_os_error(), Some(23 | 24 | 105 | 12)) || e.kind() == io::ErrorKind::OutOfMemory
 }
 
+/// What a new connection has sent by the time it is accepted, read without
+/// waiting: a browser's request is usually all there.
+fn early_bytes(stream: &TcpStream) -> Vec<u8> {
+    let mut early = Vec::new();
+    if stream.set_nonblocking(true).is_err() {
+        return early;
+    }
+    let mut buf = [0u8; 2048];
+    let mut s = stream;
+    while early.len() <= http::MAX_HEAD_BYTES && !http::head_complete(&early) {
+        match s.read(&mut buf) {
+            Ok(n) if n > 0 => early.extend_from_slice(&buf[..n]),
+            _ => break,
+        }
+    }
+    let _ = stream.set_nonblocking(false);
+    early
+}
+
+/// The connections still waiting for their request head, by age: a
+/// handle (a clone of the socket) that shuts one down from the accept loop,
+/// which ends its thread's blocking read at once.
+#[derive(Debug, Default)]
+struct Waiting {
+    streams: Mutex<(u64, BTreeMap<u64, TcpStream>)>,
+}
+
+impl Waiting {
+    /// Registers a new connection; returns its id (ids grow with age), or
+    /// `None` when the socket has no second handle (then only its head
+    /// deadline ends it).
+    fn add(&self, stream: &TcpStream) -> Option<u64> {
+        let handle = stream.try_clone().ok()?;
+        let mut guard = self.streams.lock().unwrap_or_else(|e| e.into_inner());
+        let (next, streams) = &mut *guard;
+        let id = *next;
+        *next += 1;
+        streams.insert(id, handle);
+        Some(id)
+    }
+
+    /// Takes connection `id` out once its head has arrived (or it ended);
+    /// false if it was dropped meanwhile.
+    fn remove(&self, id: Option<u64>) -> bool {
+        let Some(id) = id else { return true };
+        let mut guard = self.streams.lock().unwrap_or_else(|e| e.into_inner());
+        guard.1.remove(&id).is_some()
+    }
+
+    /// Shuts the oldest waiting connection down; false if none waits.
+    fn drop_oldest(&self) -> bool {
+        let mut guard = self.streams.lock().unwrap_or_else(|e| e.into_inner());
+        match guard.1.pop_first() {
+            Some((_, stream)) => {
+                let _ = stream.shutdown(Shutdown::Both);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Shuts every waiting connection down (the server stops).
+    fn drop_all(&self) {
+        while self.drop_oldest() {}
+    }
+}
+
 /// Answers 503 to a connection over the limit, without reading it.
 fn refuse_busy(mut stream: TcpStream, options: ServerOptions) {
     let _ = stream.set_nonblocking(false);
@@ -214,26 +311,33 @@ fn refuse_busy(mut stream: TcpStream, options: ServerOptions) {
     let _ = r.write_to(&mut stream, true);
 }
 
-/// One connection: read the head, refuse or route, answer, close.
-fn handle(
+/// A connection's request head: the bytes that came with the connection,
+/// then what arrives before the head deadline. `Ok(None)`: the client
+/// closed (or was shut down to make room) before sending anything.
+fn read_request_head(
+    stream: &TcpStream,
+    early: Vec<u8>,
+    options: ServerOptions,
+) -> io::Result<Option<Result<Vec<u8>, http::Refusal>>> {
+    stream.set_nonblocking(false)?;
+    let mut reader = early.as_slice().chain(Deadline {
+        stream,
+        until: Instant::now() + options.head_timeout,
+    });
+    http::read_head(&mut reader)
+}
+
+/// Refuses or routes a request head, answers within the write deadline,
+/// closes.
+fn answer(
     mut stream: TcpStream,
+    head: Result<Vec<u8>, http::Refusal>,
     site: &Site,
     options: ServerOptions,
     loopback_only: bool,
 ) -> io::Result<()> {
-    stream.set_nonblocking(false)?;
     stream.set_write_timeout(Some(options.write_timeout))?;
     let _ = stream.set_nodelay(true);
-    let head = {
-        let mut reader = Deadline {
-            stream: &mut stream,
-            until: Instant::now() + options.head_timeout,
-        };
-        match http::read_head(&mut reader)? {
-            Some(head) => head,
-            None => return Ok(()),
-        }
-    };
     let (response, with_body) = match head.and_then(|h| http::parse_head(&h)) {
         Err(refusal) => (refusal.response(), true),
         Ok(request) if !host_allowed(request.host.as_deref(), loopback_only) => (
@@ -253,7 +357,7 @@ fn handle(
 /// A reader that fails with `TimedOut` once `until` has passed, however
 /// slowly the bytes trickle in.
 struct Deadline<'a> {
-    stream: &'a mut TcpStream,
+    stream: &'a TcpStream,
     until: Instant,
 }
 
@@ -264,7 +368,8 @@ impl Read for Deadline<'_> {
             return Err(io::ErrorKind::TimedOut.into());
         }
         self.stream.set_read_timeout(Some(left))?;
-        self.stream.read(buf)
+        let mut s = self.stream;
+        s.read(buf)
     }
 }
 
@@ -303,7 +408,12 @@ mod tests {
 
     impl Running {
         pub fn start(options: ServerOptions) -> Running {
-            let server = Server::bind("127.0.0.1", 0, Site::new(b"glTF...".to_vec()), options)
+            Running::serving(b"glTF...".to_vec(), options)
+        }
+
+        /// A server of `model`.
+        pub fn serving(model: Vec<u8>, options: ServerOptions) -> Running {
+            let server = Server::bind("127.0.0.1", 0, Site::new(model), options)
                 .expect("bind a free loopback port");
             let addr = server.local_addr();
             let stop = Arc::new(AtomicBool::new(false));
@@ -436,5 +546,167 @@ mod tests {
         // waiting for CR LF would end at the 60 s head deadline, not in a 400
         let answer = run.exchange(b"GET / HTTP/1.1\nHost: 127.0.0.1\n\n");
         assert!(answer.starts_with("HTTP/1.1 400 "), "{answer}");
+    }
+
+    /// Whether the server closed `s` (end of file or reset), waiting at most
+    /// `wait` for it.
+    fn closed_by_server(s: &mut TcpStream, wait: Duration) -> bool {
+        // no wait at all: look without blocking
+        s.set_nonblocking(wait.is_zero()).unwrap();
+        if !wait.is_zero() {
+            s.set_read_timeout(Some(wait)).unwrap();
+        }
+        let mut b = [0u8; 64];
+        let read = s.read(&mut b);
+        s.set_nonblocking(false).unwrap();
+        match read {
+            Ok(0) => true,
+            Ok(_) => false,
+            Err(e) => !matches!(
+                e.kind(),
+                io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+            ),
+        }
+    }
+
+    #[test]
+    fn issue_14_6_when_full_the_oldest_idle_connection_makes_room() {
+        let run = Running::start(ServerOptions {
+            max_connections: 4,
+            ..ServerOptions::default()
+        });
+        let mut idle: Vec<TcpStream> = (0..4)
+            .map(|_| {
+                let s = TcpStream::connect(run.addr).unwrap();
+                // accepted in this order
+                thread::sleep(Duration::from_millis(50));
+                s
+            })
+            .collect();
+        let get = run.exchange(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+        assert!(get.starts_with("HTTP/1.1 200 OK\r\n"), "{get}");
+        // the first idle socket was dropped, the newer ones are still open
+        assert!(closed_by_server(&mut idle[0], Duration::from_secs(2)));
+        for s in &mut idle[1..] {
+            assert!(!closed_by_server(s, Duration::from_millis(100)));
+        }
+    }
+
+    #[test]
+    fn issue_14_6_when_full_of_answers_being_written_a_new_connection_gets_503() {
+        let run = Running::serving(
+            vec![7u8; 16 << 20],
+            ServerOptions {
+                max_connections: 2,
+                ..ServerOptions::default()
+            },
+        );
+        // two readers that never read: their answers are being written
+        let _stalled: Vec<TcpStream> = (0..2)
+            .map(|_| {
+                let mut s = TcpStream::connect(run.addr).unwrap();
+                s.write_all(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+                    .unwrap();
+                s
+            })
+            .collect();
+        thread::sleep(Duration::from_millis(300));
+        let busy = run.exchange(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+        assert!(busy.starts_with("HTTP/1.1 503 "), "{busy}");
+    }
+
+    #[test]
+    fn issue_14_6_a_reconnecting_slowloris_lets_normal_requests_through() {
+        let max = 16;
+        let run = Running::start(ServerOptions {
+            max_connections: max,
+            ..ServerOptions::default()
+        });
+        let addr = run.addr;
+        let stop = Arc::new(AtomicBool::new(false));
+        let reconnects = Arc::new(AtomicUsize::new(0));
+        // twice as many trickling sockets as the server has slots, each
+        // sending one byte of a head that never ends every 200 ms and
+        // reconnecting as soon as the server drops it
+        let attackers: Vec<_> = (0..4)
+            .map(|_| {
+                let (stop, reconnects) = (stop.clone(), reconnects.clone());
+                thread::spawn(move || {
+                    let open = || {
+                        let mut s = TcpStream::connect(addr).unwrap();
+                        let _ = s.write_all(b"GET / HTTP/1.1\r\n");
+                        s
+                    };
+                    let mut socks: Vec<TcpStream> = (0..max / 2).map(|_| open()).collect();
+                    while !stop.load(Ordering::Relaxed) {
+                        for s in &mut socks {
+                            if s.write_all(b"X").is_err() || closed_by_server(s, Duration::ZERO) {
+                                *s = open();
+                                reconnects.fetch_add(1, Ordering::Relaxed);
+                            }
+                        }
+                        thread::sleep(Duration::from_millis(200));
+                    }
+                })
+            })
+            .collect();
+        thread::sleep(Duration::from_millis(500));
+        let mut served = 0;
+        let mut other = Vec::new();
+        for _ in 0..25 {
+            let get = run.exchange(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+            if get.starts_with("HTTP/1.1 200 OK\r\n") {
+                served += 1;
+            } else {
+                other.push(get);
+            }
+        }
+        stop.store(true, Ordering::Relaxed);
+        for a in attackers {
+            a.join().unwrap();
+        }
+        assert!(
+            reconnects.load(Ordering::Relaxed) > 0,
+            "the attack never filled the server"
+        );
+        assert_eq!(
+            served, 25,
+            "answered among the slowloris; others: {other:?}"
+        );
+    }
+
+    #[test]
+    fn issue_14_6_forty_clients_that_never_read_a_5_mib_model_block_no_one() {
+        let model: Vec<u8> = (0..5 << 20).map(|i: u32| (i % 251) as u8).collect();
+        let run = Running::serving(model.clone(), ServerOptions::default());
+        let stalled: Vec<TcpStream> = (0..40)
+            .map(|_| {
+                let mut s = TcpStream::connect(run.addr).unwrap();
+                s.write_all(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+                    .unwrap();
+                s
+            })
+            .collect();
+        thread::sleep(Duration::from_millis(300));
+        for _ in 0..5 {
+            // exchange waits at most 10 s, a third of the write deadline
+            // that the stalled clients hold their threads for
+            let get = run.exchange(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+            assert!(
+                get.starts_with("HTTP/1.1 200 OK\r\n"),
+                "{}",
+                &get[..get.len().min(200)]
+            );
+            let page = run.exchange(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+            assert!(page.starts_with("HTTP/1.1 200 OK\r\n"), "{page}");
+        }
+        let mut s = TcpStream::connect(run.addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        s.write_all(b"GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+            .unwrap();
+        let mut out = Vec::new();
+        s.read_to_end(&mut out).unwrap();
+        assert!(out.ends_with(&model), "the whole model arrives");
+        drop(stalled);
     }
 }
