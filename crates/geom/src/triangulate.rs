@@ -19,7 +19,7 @@ const AREA_CHECK_REL: f64 = 1e-9;
 /// clipping; smaller ones to ear clipping first, whose triangles are less
 /// thin. Ear clipping on a clean 10 000-vertex ring takes tens of
 /// milliseconds but grows quadratically on jagged ones (see
-/// docs/bench/2026-12-21-triangulation.md).
+/// docs/bench/2026-12-21-sweep-triangulation.md).
 pub const SWEEP_FIRST_ABOVE: usize = 10_000;
 
 /// A polygon counts as having zero area when its area is below this
