@@ -13,6 +13,7 @@ default 128 MiB text cap).
 """
 
 import gzip
+import math
 import os
 import struct
 import sys
@@ -165,6 +166,23 @@ def main():
         [GML_HEAD, building, one[:cut]]
         + [one[cut:end].replace(b'"D', b'"D%d' % k) for k in range(copies)]
         + [one[end:], b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
+    )
+
+    # a roof that is one star-shaped polygon of 100 000 vertices (radii
+    # 1000 m and 500 m alternating): quadratic for ear clipping, and a
+    # fan of overlapping triangles when the fallback takes it
+    spikes = max(100, int(100_000 * min(1.0, scale))) // 2 * 2
+    star = []
+    for k in range(spikes + 1):
+        a = 2 * math.pi * (k % spikes) / spikes
+        r = 1000.0 if k % 2 == 0 else 500.0
+        star.append("%.3f %.3f 10" % (r * math.cos(a), r * math.sin(a)))
+    star_head = GML_HEAD.replace(b"<gml:lowerCorner>0 0 0", b"<gml:lowerCorner>-1000 -1000 0")
+    star_head = star_head.replace(b"<gml:upperCorner>10 10 10", b"<gml:upperCorner>1000 1000 10")
+    write_gz(
+        os.path.join(out, "star-roof.gml.gz"),
+        [star_head, building, roof(b"STAR", " ".join(star)),
+         b"</bldg:Building></core:cityObjectMember>", GML_TAIL],
     )
 
     # a texture of 16384 x 16384 pixels (800 kB as PNG, 256 MiB as grey,

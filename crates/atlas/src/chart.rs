@@ -282,6 +282,13 @@ fn split_overlaps(
     } else {
         split_by_polygon(scene, &chart, &q)
     };
+    // the work ran out on a chart that the split by polygon leaves whole
+    // (one large polygon whose long thin triangles' boxes overlap: a
+    // 100 000-spike star): nothing overlaps, nothing to warn about
+    if tri_sets.len() == 1 {
+        out.push(chart);
+        return;
+    }
     warnings.push(AtlasWarning::OverlappingTriangles {
         object: scene
             .objects

@@ -293,6 +293,24 @@ fn main() -> ExitCode {
             bound_mib: 200.0,
         },
         Case {
+            name: "issue_14_4_a_100_000_spike_star_roof_is_one_chart_that_nothing_overlaps",
+            run: Box::new({
+                let p = file("star-roof.gml.gz");
+                move || {
+                    // the sweep's triangles cover the star once: no
+                    // fallback note, no overlap split, no overlap warning
+                    let text = scene_and_atlas(&p);
+                    if text.contains("overlap") || text.contains("fallback") {
+                        text
+                    } else {
+                        format!("clean: {text}")
+                    }
+                }
+            }),
+            holds: "clean: 99998 triangles (99998 in the BVH), 1 charts",
+            bound_mib: 200.0,
+        },
+        Case {
             name: "issue_14_3_render_of_a_16384_pixel_texture_decodes_it_downsampled",
             run: Box::new({
                 let p = file("huge-texture.gml");
