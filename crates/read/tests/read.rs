@@ -613,6 +613,25 @@ mod geometry {
     }
 
     #[test]
+    fn issue_14_11_text_that_is_no_utf8_is_reported_on_its_line() {
+        let dir = temp_dir("not-utf8");
+        let path = dir.join("u.gml");
+        let mut text = citygml2("").into_bytes();
+        let at = text.len() - "</core:CityModel>\n".len();
+        text.splice(at..at, b"\n\n<gen:x>\xff\xfe</gen:x>\n".iter().copied());
+        let line = 1 + text[..at].iter().filter(|&&b| b == b'\n').count() + 2;
+        std::fs::write(&path, &text).unwrap();
+        let mut model = CollectedModel::default();
+        let err = read_path(&path, &ReadOptions::default(), &mut model)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(&format!("u.gml:{line}:")),
+            "line {line}: {err}"
+        );
+    }
+
+    #[test]
     fn issue_14_11_a_target_reached_on_two_branches_is_no_cycle() {
         // a -> b -> d and a -> c -> d: d is shared, nothing leads around
         let body = format!(

@@ -376,7 +376,13 @@ impl<'a> Parser<'a> {
                 Ok(Event::Eof) => break,
                 Ok(_) => {}
                 Err(err) => {
-                    let pos = reader.error_position();
+                    // errors the parser does not place itself (text that is
+                    // no UTF-8) are reported where the last event ended,
+                    // not at the file's first byte
+                    let pos = match reader.error_position() {
+                        0 => reader.buffer_position(),
+                        p => p,
+                    };
                     self.line = line_after;
                     // before the first object: the document is broken
                     if self.emitted == 0 {
