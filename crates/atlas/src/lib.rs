@@ -283,6 +283,7 @@ impl Atlas {
                 limit: options.max_texels,
             });
         }
+        let chosen_m = texel_size_m;
         let (charts, pages, chart_warnings) = loop {
             let mut chart_warnings = Vec::new();
             texel_size::apply(
@@ -312,6 +313,14 @@ impl Atlas {
             }
             texel_size_m = (texel_size_m * PACK_STEP).min(MAX_TEXEL_SIZE_M);
         };
+        if texel_size_m != chosen_m {
+            // the pages did not fit the budget at the clamped size, so the
+            // budget, not the clamp, set the size: the clamp note (a finer
+            // size "would fit the budget") is not true
+            warnings.retain(|w| {
+                !matches!(w, AtlasWarning::TexelSizeClamped { used_m, .. } if *used_m == chosen_m)
+            });
+        }
         warnings.extend(chart_warnings);
 
         // light-map UVs and coverage counts

@@ -910,3 +910,28 @@ mod plausible {
         );
     }
 }
+
+/// The texel size a default bake reports is the one it used (issue 14,
+/// finding 11: "texel 0.103 m" beside "0.097 m would fit the budget;
+/// clamped to 0.100 m").
+mod texel_size_words {
+    use skylit_atlas::{Atlas, AtlasOptions, AtlasWarning};
+
+    use super::common::*;
+
+    #[test]
+    fn issue_14_11_the_example_city_at_the_default_texel_size_names_one_size() {
+        let loaded = skylit::pipeline::load(
+            &[example_gml()],
+            &skylit::ReadOptions::default(),
+            &skylit::progress::Quiet,
+        )
+        .unwrap();
+        let atlas = Atlas::build(&loaded.scene, &AtlasOptions::default()).unwrap();
+        for w in &atlas.warnings {
+            if let AtlasWarning::TexelSizeClamped { used_m, .. } = w {
+                assert_eq!(*used_m, atlas.texel_size_m, "{w}");
+            }
+        }
+    }
+}
