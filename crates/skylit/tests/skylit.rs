@@ -935,3 +935,36 @@ mod texel_size_words {
         }
     }
 }
+
+/// The bake's summary says how many rays a texel traced, not only how many
+/// were asked for (issue 14, finding 11: "32 per texel" where about 27 were
+/// traced).
+mod rays_words {
+    use skylit::bake::{render_summary, BakeSummary};
+
+    #[test]
+    fn issue_14_11_the_summary_gives_the_rays_traced_per_texel() {
+        let texels = BakeSummary {
+            texels: 1000,
+            samples: 3700,
+            rays: 27_400,
+            rays_per_texel: 32,
+            sky: "uniform".into(),
+            ..BakeSummary::default()
+        };
+        let text = render_summary(&texels);
+        assert!(
+            text.contains("27400 rays (32 per texel asked, 27.4 traced on average, uniform sky)"),
+            "{text}"
+        );
+        let vertices = BakeSummary {
+            samples: 500,
+            rays: 16_000,
+            rays_per_texel: 32,
+            sky: "uniform".into(),
+            ..BakeSummary::default()
+        };
+        let text = render_summary(&vertices);
+        assert!(text.contains("(32 per vertex, uniform sky)"), "{text}");
+    }
+}

@@ -88,10 +88,21 @@ pub fn render_summary(s: &BakeSummary) -> String {
             s.texel_size_m
         );
     }
+    // a texel at a surface's edge traces only its samples on the surface,
+    // so the rays traced per texel average below the number asked for
+    let per = if s.texels > 0 {
+        format!(
+            "{} per texel asked, {:.1} traced on average",
+            s.rays_per_texel,
+            s.rays as f64 / s.texels as f64
+        )
+    } else {
+        format!("{} per vertex", s.rays_per_texel)
+    };
     let _ = writeln!(
         out,
-        "  bake         {} texels, {} samples, {} rays ({} per texel or vertex, {} sky)",
-        s.texels, s.samples, s.rays, s.rays_per_texel, s.sky
+        "  bake         {} texels, {} samples, {} rays ({per}, {} sky)",
+        s.texels, s.samples, s.rays, s.sky
     );
     let _ = writeln!(out, "  visibility   {}", s.visibility);
     let _ = writeln!(
