@@ -125,6 +125,11 @@ impl SceneBuilder {
         self.triangles.len()
     }
 
+    /// Objects so far (an object of a skipped file is not counted).
+    pub fn object_count(&self) -> usize {
+        self.objects.len()
+    }
+
     /// The finished scene: parents resolved, per-file state dropped.
     pub fn build(mut self) -> Scene {
         self.end_file();
