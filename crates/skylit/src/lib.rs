@@ -6,6 +6,8 @@
 //! `skylit_sky` / `skylit_visibility` → `skylit_bake` → `skylit_export`.
 //!
 //! - [`info`]: what a model file holds (`skylit info`).
+//! - [`check`]: buildings against the terrain — floating, sunk, off the
+//!   terrain, overlapping, duplicated, far away (`skylit check`).
 //! - [`probe`]: sky view factor / AO at given points (`skylit probe`).
 //! - [`pipeline`]: read → scene → BVH → atlas → light maps in memory, the
 //!   steps `bake` and `render` share.
@@ -17,6 +19,7 @@
 //! - [`progress`]: how long work reports progress.
 
 pub mod bake;
+pub mod check;
 pub mod info;
 pub mod pipeline;
 pub mod plausible;
@@ -73,6 +76,22 @@ pub enum Error {
     /// No input file was given.
     #[error("no input files")]
     NoInputs,
+    /// An option has a value the command cannot use.
+    #[error("{option}: {reason}")]
+    InvalidOption {
+        /// The option as the command line spells it.
+        option: &'static str,
+        /// What is wrong with the value.
+        reason: String,
+    },
+    /// A check report (`--highlight`) could not be read.
+    #[error("{file}: not a skylit check report: {reason}")]
+    BadReport {
+        /// The file.
+        file: String,
+        /// What the JSON reader found.
+        reason: String,
+    },
     /// `--visibility gpu` cannot run: no `gpu` feature, or no usable adapter.
     #[error("--visibility gpu: {reason}")]
     GpuUnavailable {

@@ -1,8 +1,9 @@
 //! End-to-end checks of the commands: bake (light maps against the engine,
 //! seams, placement, validator), probe (reference values, determinism,
-//! errors) and info, on the repository's example city, tiny models written
+//! errors), info and check (`check/mod.rs`), on the repository's example city, tiny models written
 //! here, and the shared datasets.
 
+mod check;
 mod common;
 
 mod bake {
