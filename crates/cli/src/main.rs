@@ -16,6 +16,7 @@ use skylit_bake::ao::AoSettings;
 use skylit_sky::{DirectionSet, Sky};
 
 mod bar;
+mod check;
 mod view;
 
 #[derive(Parser)]
@@ -77,6 +78,9 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Check buildings against the terrain: floating, sunk, off the terrain,
+    /// overlapping, duplicated or far away; a summary, a JSON report, GeoJSON.
+    Check(check::CheckArgs),
     /// View the baked city in the browser: sky light on/off, split
     /// comparison, picking (a local web page; Ctrl-C stops).
     View(view::ViewArgs),
@@ -124,6 +128,9 @@ enum Command {
         /// (more than 0, at most 90); the default is south-south-west, 45° up.
         #[arg(long, value_parser = parse_sun, default_value = "200,45")]
         sun: skylit::render::Sun,
+        /// Colour the buildings that a `skylit check` report (JSON) flags.
+        #[arg(long)]
+        highlight: Option<PathBuf>,
         #[command(flatten)]
         sky: SkyArgs,
         #[command(flatten)]
@@ -611,6 +618,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(strict_exit(read.strict, &result.warnings))
         }
+        Command::Check(args) => check::run(args),
         Command::View(args) => view::run(args),
         Command::Render {
             files,
@@ -626,6 +634,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             compare,
             samples,
             sun,
+            highlight,
             sky,
             read,
             quiet,
@@ -662,6 +671,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     ..RenderSettings::default()
                 },
                 compare,
+                highlight,
             };
             let progress = bar::Bar::new(quiet);
             let summary = skylit::render::render(&options, &progress)?;

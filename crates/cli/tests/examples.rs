@@ -1,5 +1,7 @@
-//! The example city in `examples/` is valid by the formats' own validators,
-//! and it is exactly what `scripts/make_example_city.py` writes.
+//! The examples in `examples/` are valid by the formats' own validators, and
+//! they are exactly what `scripts/make_example_city.py` (the district) and
+//! `scripts/make_check_example.py` (the town of misplaced buildings) write;
+//! `skylit check` on the town writes its files and picks its exit codes.
 //!
 //! The validators are external programs that `scripts/test` installs:
 //! `xmllint` (Debian package libxml2-utils) with the offline schemas in
@@ -147,6 +149,16 @@ mod cityjson {
         );
     }
 
+    #[test]
+    fn misplaced_city_json_is_valid_without_warnings() {
+        let (valid, warnings, report) = cjval(&example("misplaced.city.json"));
+        assert!(valid, "examples/misplaced.city.json is invalid:\n{report}");
+        assert!(
+            !warnings,
+            "examples/misplaced.city.json has warnings:\n{report}"
+        );
+    }
+
     /// Guards the check above: cjval must see a vertex index out of range.
     #[test]
     fn cjval_check_rejects_a_wrong_vertex_index() {
@@ -194,5 +206,117 @@ mod generator {
                  regenerate with `python3 scripts/make_example_city.py` and commit"
             );
         }
+    }
+
+    /// As above, for `python3 scripts/make_check_example.py`.
+    #[test]
+    fn check_example_is_what_its_generator_writes() {
+        let dir = scratch("check_example_is_what_its_generator_writes");
+        let out = run(
+            Command::new("python3")
+                .arg(repo().join("scripts/make_check_example.py"))
+                .arg("--out")
+                .arg(&dir),
+            "apt-get install python3",
+        );
+        assert!(out.status.success(), "generator failed:\n{}", text(&out));
+        let fresh = std::fs::read(dir.join("misplaced.city.json")).expect("read generated file");
+        let committed =
+            std::fs::read(example("misplaced.city.json")).expect("read committed example");
+        assert!(
+            fresh == committed,
+            "examples/misplaced.city.json differs from what scripts/make_check_example.py \
+             writes; regenerate with `python3 scripts/make_check_example.py` and commit"
+        );
+    }
+}
+
+mod check_command {
+    use super::*;
+
+    fn skylit() -> Command {
+        Command::new(env!("CARGO_BIN_EXE_skylit"))
+    }
+
+    /// 0 when the check ran, findings or not; 3 for a finding of a
+    /// `--fail-on` kind; 1 when it could not run.
+    #[test]
+    fn exit_codes_say_whether_it_ran_and_what_to_fail_on() {
+        let town = example("misplaced.city.json");
+        let status = |args: &[&str]| {
+            let out = skylit()
+                .arg("check")
+                .arg(&town)
+                .args(args)
+                .arg("-q")
+                .output()
+                .unwrap();
+            out.status.code()
+        };
+        assert_eq!(status(&[]), Some(0), "findings alone do not fail");
+        assert_eq!(status(&["--fail-on", "floating,sunk"]), Some(3));
+        assert_eq!(status(&["--fail-on", "duplicate"]), Some(3));
+        let out = skylit()
+            .args(["check", "no/such/town.json"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        assert!(text(&out).contains("no/such/town.json"), "{}", text(&out));
+        let out = skylit()
+            .arg("check")
+            .arg(&town)
+            .args(["--fail-on", "hovering"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "a usage error");
+        assert!(text(&out).contains("floating, sunk"), "{}", text(&out));
+    }
+
+    #[test]
+    fn check_writes_its_report_geojson_and_summary() {
+        let dir = scratch("check_writes_its_report_geojson_and_summary");
+        let (report, geojson) = (dir.join("report.json"), dir.join("town.geojson"));
+        let out = skylit()
+            .arg("check")
+            .arg(example("misplaced.city.json"))
+            .arg("-o")
+            .arg(&report)
+            .arg("--geojson")
+            .arg(&geojson)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", text(&out));
+        let summary = String::from_utf8_lossy(&out.stdout);
+        for line in [
+            "floating     4",
+            "sunk         1",
+            "gap +4.00 m  float-4 (Building)",
+        ] {
+            assert!(summary.contains(line), "{line:?} in:\n{summary}");
+        }
+        let doc: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(doc["counts"]["floating"], 4);
+        let features: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&geojson).unwrap()).unwrap();
+        assert_eq!(features["type"], "FeatureCollection");
+        // nothing half-written is left behind
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+
+        // --json: the report on standard output, the summary on standard error
+        let out = skylit()
+            .arg("check")
+            .arg(example("misplaced.city.json"))
+            .args(["--json", "--no-light"])
+            .output()
+            .unwrap();
+        let doc: serde_json::Value =
+            serde_json::from_slice(&out.stdout).expect("stdout is the report");
+        assert_eq!(doc["options"]["light_rays"], serde_json::Value::Null);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("skylit check"));
     }
 }

@@ -88,6 +88,9 @@ pub struct RenderOptions {
     pub settings: RenderSettings,
     /// Left half without AO, right half with AO (ignores `settings.look`).
     pub compare: bool,
+    /// A `skylit check` report whose findings colour their buildings
+    /// ([`crate::check::highlight`]).
+    pub highlight: Option<PathBuf>,
 }
 
 /// What a render did: the summary the binary prints.
@@ -121,6 +124,8 @@ pub struct RenderSummary {
     pub render_s_per_megapixel: f64,
     /// Files written.
     pub outputs: Vec<String>,
+    /// Objects coloured by `--highlight`.
+    pub highlighted: usize,
     /// Diagnostics, atlas warnings and textures drawn without, one line each.
     pub warnings: Vec<String>,
 }
@@ -420,13 +425,30 @@ pub fn render(
     options.ao.check().map_err(crate::Error::from)?;
     let mut outputs =
         crate::bake::checked_outputs(&options.inputs, &options.output, &["png"], "a PNG image")?;
-    let prepared = prepare(
+    // a report that cannot be read stops the render before the bake
+    let highlight = match &options.highlight {
+        Some(path) => Some((path, crate::check::highlight::read_report(path)?)),
+        None => None,
+    };
+    let mut prepared = prepare(
         &options.inputs,
         &options.read,
         &options.atlas,
         &options.ao,
         progress,
     )?;
+    let mut highlighted = 0;
+    if let Some((path, report)) = &highlight {
+        let (painted, missing) =
+            crate::check::highlight::apply(&prepared.scene, &mut prepared.looks, report);
+        highlighted = painted;
+        if missing > 0 {
+            prepared.warnings.push(format!(
+                "{}: {missing} findings name no object of the inputs",
+                path.display()
+            ));
+        }
+    }
     let camera = prepared.camera(
         options.camera,
         options.fov_deg,
@@ -470,6 +492,7 @@ pub fn render(
         render_s_per_megapixel: stats.seconds / megapixels.max(1e-12),
         seconds,
         outputs: vec![options.output.display().to_string()],
+        highlighted,
         warnings: prepared.warnings,
     })
 }
@@ -502,6 +525,9 @@ pub fn render_summary(s: &RenderSummary) -> String {
         secs("render"),
         secs("write")
     );
+    if s.highlighted > 0 {
+        let _ = writeln!(out, "  highlighted  {} objects", s.highlighted);
+    }
     for w in &s.warnings {
         // diagnostic lines say their own level (info, warning, error)
         let (level, text) = match w.split_once(' ') {

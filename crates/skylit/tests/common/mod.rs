@@ -89,6 +89,7 @@ pub fn small(inputs: Vec<PathBuf>, output: PathBuf, texel_m: f32, rays: u32) -> 
         height: 150,
         settings: RenderSettings::default(),
         compare: false,
+        highlight: None,
     }
 }
 
