@@ -3,6 +3,7 @@
 
     python3 scripts/make_check_example.py            # writes examples/misplaced.city.json
     python3 scripts/make_check_example.py --out DIR  # writes DIR/misplaced.city.json
+    python3 scripts/make_check_example.py --tiles 8 --out DIR  # 8 x 8 towns, for timing
 
 One CityJSON 2.0 file (transform scale 0.001, EPSG:25833, around
 x = 392000, y = 5821000), byte-identical on every run:
@@ -42,6 +43,9 @@ TERRAIN_X = (0.0, 240.0)
 TERRAIN_Y = (0.0, 160.0)
 TERRAIN_STEP = 10.0
 VALLEY_X = 120.0
+# --tiles: copies of the town this far apart (the terrain's copies meet
+# only at their corners' x; the gaps between them are off the terrain)
+TILE_STEP = 300.0
 
 
 def terrain_z(x, y):
@@ -126,8 +130,9 @@ def box_solid(v, box, base, top):
     }
 
 
-def terrain(v):
-    """The TIN: each grid cell as two triangles, counter-clockwise from above."""
+def terrain(v, dx=0.0, dy=0.0):
+    """The TIN: each grid cell as two triangles, counter-clockwise from above
+    (shifted by dx, dy: the same heights, for the copies of --tiles)."""
     tris = []
     nx = int((TERRAIN_X[1] - TERRAIN_X[0]) / TERRAIN_STEP)
     ny = int((TERRAIN_Y[1] - TERRAIN_Y[0]) / TERRAIN_STEP)
@@ -136,36 +141,52 @@ def terrain(v):
             x0 = TERRAIN_X[0] + i * TERRAIN_STEP
             y0 = TERRAIN_Y[0] + j * TERRAIN_STEP
             x1, y1 = x0 + TERRAIN_STEP, y0 + TERRAIN_STEP
-            c = [v.add(x, y, terrain_z(x, y)) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
+            corners = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+            c = [v.add(x + dx, y + dy, terrain_z(x, y)) for x, y in corners]
             tris.append([[c[0], c[1], c[2]]])
             tris.append([[c[0], c[2], c[3]]])
     return {"type": "CompositeSurface", "lod": "1", "boundaries": tris}
 
 
-def model():
+def shifted(box, dx, dy):
+    x0, y0, x1, y1 = box
+    return (x0 + dx, y0 + dy, x1 + dx, y1 + dy)
+
+
+def model(tiles=1):
+    """The town; with `tiles` > 1, tiles x tiles copies of it side by side
+    (TILE_STEP apart, ids suffixed with the copy), the terrain one TIN."""
     v = Vertices()
     objects = {}
-    objects["terrain"] = {"type": "TINRelief", "geometry": [terrain(v)]}
-    for b in BUILDINGS:
-        if "parts" in b:
-            objects[b["id"]] = {"type": "Building", "children": b["parts"]}
-            continue
-        if "base" in b:
-            base = b["base"]
-        else:
-            base = lowest_terrain(*b["box"]) + b["offset"]
-        o = {
-            "type": "BuildingPart" if "parent" in b else "Building",
-            "geometry": [box_solid(v, b["box"], base, base + b["height"])],
-        }
-        if "parent" in b:
-            o["parents"] = [b["parent"]]
-        objects[b["id"]] = o
+    copies = [(i, j) for j in range(tiles) for i in range(tiles)]
+    tin = {"type": "CompositeSurface", "lod": "1", "boundaries": []}
+    for i, j in copies:
+        tin["boundaries"] += terrain(v, i * TILE_STEP, j * TILE_STEP)["boundaries"]
+    objects["terrain"] = {"type": "TINRelief", "geometry": [tin]}
+    for i, j in copies:
+        dx, dy = i * TILE_STEP, j * TILE_STEP
+        name = (lambda id: id) if tiles == 1 else (lambda id: f"{id}@{i},{j}")
+        for b in BUILDINGS:
+            if "parts" in b:
+                objects[name(b["id"])] = {"type": "Building", "children": [name(p) for p in b["parts"]]}
+                continue
+            if "base" in b:
+                base = b["base"]
+            else:
+                base = lowest_terrain(*b["box"]) + b["offset"]
+            o = {
+                "type": "BuildingPart" if "parent" in b else "Building",
+                "geometry": [box_solid(v, shifted(b["box"], dx, dy), base, base + b["height"])],
+            }
+            if "parent" in b:
+                o["parents"] = [name(b["parent"])]
+            objects[name(b["id"])] = o
     # the declared extent: the town (not the building 20 km away)
     zs = [p[2] / 1000 for p in v.list]
+    reach = (tiles - 1) * TILE_STEP
     extent = [
         X0 + TERRAIN_X[0], Y0 + TERRAIN_Y[0], min(zs),
-        X0 + 280.0, Y0 + TERRAIN_Y[1], max(zs),
+        X0 + 280.0 + reach, Y0 + TERRAIN_Y[1] + reach, max(zs),
     ]
     return {
         "type": "CityJSON",
@@ -185,11 +206,12 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     here = os.path.dirname(os.path.abspath(__file__))
     parser.add_argument("--out", default=os.path.join(here, "..", "examples"))
+    parser.add_argument("--tiles", type=int, default=1, help="N x N copies of the town (timing)")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "misplaced.city.json")
     with open(path, "w", encoding="utf-8", newline="\n") as f:
-        json.dump(model(), f, separators=(",", ":"))
+        json.dump(model(args.tiles), f, separators=(",", ":"))
         f.write("\n")
     print(f"wrote {os.path.relpath(path)}", file=sys.stderr)
 

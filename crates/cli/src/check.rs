@@ -1,11 +1,12 @@
-//! `skylit check`: the flags, the library's check, the report files, the
-//! summary and the exit code (0: the check ran, findings or not; 1: it
-//! could not run; 3: a finding of a `--fail-on` kind).
+//! `skylit check`: the flags, the library's check (which writes the report
+//! files), the summary and the exit code (0: the check ran, findings or
+//! not; 1: it could not run; 2: `--strict` and the inputs have error-level
+//! diagnostics; 3: a finding of a `--fail-on` kind).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use skylit::check::{CheckOptions, FindingKind, DEFAULT_LIGHT_RAYS, DEFAULT_TOLERANCE_M};
 
 /// The exit status when a finding of a `--fail-on` kind was found.
@@ -25,9 +26,14 @@ pub(crate) struct CheckArgs {
     /// Write the JSON report to this file.
     #[arg(short, long)]
     output: Option<PathBuf>,
-    /// Write the flagged footprints as GeoJSON (input CRS) to this file.
+    /// Write the flagged footprints as GeoJSON to this file, in the input
+    /// CRS (named in the GeoJSON 2008 `crs` member, which GDAL and QGIS read).
     #[arg(long)]
     geojson: Option<PathBuf>,
+    /// The GeoJSON in WGS 84 longitude, latitude (RFC 7946) instead; needs
+    /// an input CRS with an EPSG code.
+    #[arg(long, requires = "geojson")]
+    wgs84: bool,
     /// Gaps within ± this many metres are well placed.
     #[arg(long, default_value_t = DEFAULT_TOLERANCE_M)]
     tolerance: f64,
@@ -63,43 +69,35 @@ pub(crate) fn run(args: CheckArgs) -> Result<ExitCode> {
         tolerance_m: args.tolerance,
         light_rays: (!args.no_light).then_some(args.light_rays),
         fail_on: args.fail_on,
+        report: args.output,
+        geojson: args.geojson,
+        wgs84: args.wgs84,
         ..CheckOptions::new(args.models)
     };
     let progress = crate::bar::Bar::new(args.quiet);
     let result = skylit::check::check(&options, &progress)?;
 
-    // the files
-    let json =
-        serde_json::to_string_pretty(&result.report).context("writing the JSON report")? + "\n";
-    if let Some(path) = &args.output {
-        skylit_export::write_atomic(path, json.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    if let Some(path) = &args.geojson {
-        let text =
-            serde_json::to_string_pretty(&result.geojson()).context("writing the GeoJSON")? + "\n";
-        skylit_export::write_atomic(path, text.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-
-    // what the terminal shows
+    // the report on standard output, or the summary
     if args.json {
-        print!("{json}");
+        crate::print_out(&result.json())?;
     }
     if !args.quiet {
         for w in &result.warnings {
-            eprintln!("skylit: {w}");
+            crate::say(&format!("skylit: {w}\n"));
         }
-        let summary = result.summary();
+        let mut summary = result.summary();
+        for o in &result.outputs {
+            summary.push_str(&format!("  wrote        {o}\n"));
+        }
         if args.json {
-            eprint!("{summary}");
+            crate::say(&summary);
         } else {
-            print!("{summary}");
+            crate::print_out(&skylit::escape_for_terminal(&summary))?;
         }
     }
     Ok(if result.failed() {
         ExitCode::from(EXIT_FINDINGS)
     } else {
-        ExitCode::SUCCESS
+        crate::strict_exit(args.read.strict, &result.warnings)
     })
 }

@@ -1,7 +1,7 @@
 //! End-to-end checks of `skylit render`: image size and content on the
 //! example city and the shared datasets, AO darkening in the courtyard and
-//! canyon, the flat look without AO, byte-identical output, and the
-//! floating building that only AO shows.
+//! canyon, the flat look without AO, byte-identical output, the
+//! floating building that only AO shows, and `--highlight` of a check report.
 
 mod common;
 
@@ -686,5 +686,88 @@ mod summary {
         assert!(text.contains("\n  error        truncated ×1"), "{text}");
         assert!(text.contains("\n  warning      texture t.png"), "{text}");
         assert!(!text.contains("warning      info"), "{text}");
+    }
+}
+
+mod highlight {
+    use super::common::*;
+    use glam::Vec3;
+    use skylit::check::{check, CheckOptions};
+    use skylit::progress::Quiet;
+    use skylit::render::CameraChoice;
+    use skylit_render::RenderSettings;
+
+    /// The roof centre of a box building of the example town, by id.
+    fn roof_centre(p: &skylit::render::Prepared, id: &str) -> Vec3 {
+        let roofs: Vec<Vec3> = p
+            .scene
+            .triangles
+            .iter()
+            .filter(|t| p.scene.object_of(t).id == id)
+            .filter(|t| p.scene.surface_of(t).kind == skylit_read::SurfaceType::Roof)
+            .flat_map(|t| t.p)
+            .collect();
+        roofs.iter().copied().sum::<Vec3>() / roofs.len() as f32
+    }
+
+    #[test]
+    fn highlight_paints_flagged_buildings_and_leaves_the_rest() {
+        let town = repo().join("examples/misplaced.city.json");
+        let report = check(&CheckOptions::new(vec![town.clone()]), &Quiet)
+            .unwrap()
+            .report;
+        let plain = prepare(std::slice::from_ref(&town), 1.0, 16);
+        let mut painted = prepare(std::slice::from_ref(&town), 1.0, 16);
+        let (objects, missing) =
+            skylit::check::highlight::apply(&painted.scene, &mut painted.looks, &report);
+        // floating 4, sunk 1, no terrain 2, overlap-b, copy-b
+        assert_eq!((objects, missing), (9, 0));
+
+        // over the town (the plan view would frame the building 20 km away too)
+        let choice = CameraChoice::LookAt {
+            eye: [392_120.0, 5_820_990.0, 330.0],
+            target: [392_120.0, 5_821_080.0, 45.0],
+        };
+        let camera = plain.camera(choice, 40.0, 400, 260).unwrap();
+        let settings = RenderSettings::default();
+        let (a, _) = plain.render(&camera, &settings, false).unwrap();
+        let (b, _) = painted.render(&camera, &settings, false).unwrap();
+        let at = |image: &skylit_render::Image, id: &str| {
+            let (x, y) = camera.project(roof_centre(&plain, id)).unwrap();
+            image.pixel(x as u32, y as u32)
+        };
+        // float-4 is red, float-0.5 yellow, sunk-1 blue; well placed unchanged
+        let [r, g, bl] = at(&b, "float-4");
+        assert!(r > 4.0 * g && r > 4.0 * bl, "float-4 {:?}", [r, g, bl]);
+        let [r, g, bl] = at(&b, "float-0.5");
+        assert!(
+            r > 0.5 * g.max(0.01) && g > 2.0 * bl,
+            "float-0.5 {:?}",
+            [r, g, bl]
+        );
+        let [r, g, bl] = at(&b, "sunk-1");
+        assert!(bl > 2.0 * r && bl > g, "sunk-1 {:?}", [r, g, bl]);
+        for id in ["slope-west", "valley", "two-parts-main"] {
+            assert_eq!(at(&a, id), at(&b, id), "{id} is well placed");
+        }
+        // the light still shows: the painted roof is as bright as AO makes it
+        assert!(at(&b, "float-4")[0] > 0.1);
+    }
+
+    #[test]
+    fn render_with_a_report_that_is_not_one_fails_before_the_bake() {
+        let dir = temp_dir("highlight-bad");
+        let bad = dir.join("report.json");
+        std::fs::write(&bad, "{\"findings\": 3}").unwrap();
+        let mut options = small(
+            vec![repo().join("examples/misplaced.city.json")],
+            dir.join("view.png"),
+            2.0,
+            4,
+        );
+        options.highlight = Some(bad);
+        let e = skylit::render::render(&options, &Quiet).unwrap_err();
+        assert!(e.to_string().contains("not a skylit check report"), "{e}");
+        assert!(!dir.join("view.png").exists());
     }
 }

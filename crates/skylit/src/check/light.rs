@@ -28,11 +28,11 @@ use super::terrain::Ground;
 /// How far outside and inside the outline the probe points lie, metres
 /// (within the 1 m where the contact shadow is darkest).
 pub const FOOT_OFFSET_M: f64 = 0.5;
-/// Probe points per building at most; closer than 1 m apart they add
-/// little.
-pub const MAX_POINTS: usize = 64;
-/// Points at least this far apart along the outline, metres.
-const MIN_SPACING_M: f64 = 1.0;
+/// Probe points per building at most (half outside, half inside): with
+/// 64 rays each the mean's standard error is about 0.01.
+pub const MAX_POINTS: usize = 32;
+/// Candidate points this far apart along the outline, metres.
+const SPACING_M: f64 = 1.0;
 
 /// The mean sky light at the foot of each building asked about.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,18 +92,10 @@ fn foot_points(
     covered: &Covered,
 ) -> Vec<(DVec2, f64, glam::DVec3)> {
     let f = &covered.footprints[fi];
-    let rings = outline(&f.triangles);
-    let perimeter: f64 = rings
-        .iter()
-        .map(|r| {
-            (0..r.len())
-                .map(|i| (r[(i + 1) % r.len()] - r[i]).length())
-                .sum::<f64>()
-        })
-        .sum();
-    let spacing = (2.0 * perimeter / MAX_POINTS as f64).max(MIN_SPACING_M);
+    // candidates every metre along the outline, then thinned evenly: a gap
+    // that shows along a few metres only still gets its points
     let mut points = Vec::new();
-    for ring in &rings {
+    for ring in outline(&f.triangles) {
         for i in 0..ring.len() {
             let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
             let len = (b - a).length();
@@ -113,7 +105,7 @@ fn foot_points(
             // the footprint lies left of its outline: outward is right
             let along = (b - a) / len;
             let outward = DVec2::new(along.y, -along.x);
-            let n = (len / spacing).floor().max(1.0) as usize;
+            let n = (len / SPACING_M).floor().max(1.0) as usize;
             for k in 0..n {
                 let on = a + along * (len * (k as f64 + 0.5) / n as f64);
                 let outer = ground.surface_at(on + outward * FOOT_OFFSET_M);
@@ -132,7 +124,7 @@ fn foot_points(
             }
         }
     }
-    // evenly thinned where many short edges gave more than enough
+    // evenly thinned to at most MAX_POINTS
     if points.len() > MAX_POINTS {
         let n = points.len();
         points = (0..MAX_POINTS)
@@ -143,7 +135,7 @@ fn foot_points(
 }
 
 /// The sky light at the foot of each footprint in `which` (with `below`,
-/// only where the ground lies below that height: see [`foot_points`]),
+/// only where the ground lies below that height, where the gap shows),
 /// traced with `rays` per-point directions under the uniform sky against
 /// every triangle of the scene. Returns the feet (parallel to `which`) and
 /// the rays traced.

@@ -3,7 +3,7 @@
 //! objects far outside their file's envelope), with a report people can
 //! act on and the light as evidence.
 //!
-//! The ground-contact rule (docs/adr/0009-ground-contact.md): a building's
+//! The ground-contact rule (docs/adr/0011-ground-contact.md): a building's
 //! or part's gap is its base minus the lowest terrain height under its
 //! footprint, the gap a viewer sees on the downhill side. Above
 //! `tolerance_m` it floats, below minus the tolerance it is sunk; a
@@ -66,6 +66,12 @@ pub const DEFAULT_LIGHT_RAYS: u32 = 64;
 pub const NEIGHBOURS: usize = 5;
 /// ... looked for within this distance of its centre, metres.
 pub const NEIGHBOUR_RADIUS_M: f64 = 250.0;
+/// The light evidence is computed for at most this many floating or sunk
+/// buildings, the largest gaps first: it is the costly part (32 probe
+/// points × 64 rays per building and neighbour), and past a few hundred a
+/// city's problem is its terrain or its heights as a whole, not one
+/// building.
+pub const LIGHT_MAX_FINDINGS: usize = 500;
 
 /// Everything a check needs, typed.
 #[derive(Debug, Clone)]
@@ -80,6 +86,13 @@ pub struct CheckOptions {
     pub light_rays: Option<u32>,
     /// Kinds that [`CheckResult::failed`] fails on.
     pub fail_on: Vec<FindingKind>,
+    /// Write the JSON report here (`.json`).
+    pub report: Option<PathBuf>,
+    /// Write the findings as GeoJSON here (`.geojson` or `.json`).
+    pub geojson: Option<PathBuf>,
+    /// The GeoJSON in WGS 84 longitude, latitude (RFC 7946) instead of the
+    /// input CRS; needs an input CRS with an EPSG code ([`skylit_crs`]).
+    pub wgs84: bool,
 }
 
 impl CheckOptions {
@@ -91,6 +104,9 @@ impl CheckOptions {
             tolerance_m: DEFAULT_TOLERANCE_M,
             light_rays: Some(DEFAULT_LIGHT_RAYS),
             fail_on: Vec::new(),
+            report: None,
+            geojson: None,
+            wgs84: false,
         }
     }
 }
@@ -103,19 +119,24 @@ pub struct CheckResult {
     /// Each finding's footprint in the input CRS (parallel to
     /// `report.findings`).
     pub shapes: Vec<Shape>,
-    /// The input's EPSG code, when known.
-    pub epsg: Option<u32>,
-    /// True when the input CRS is geographic (shapes in degrees).
-    pub geographic: bool,
+    /// The input CRS (the first file's).
+    pub crs: skylit_read::Crs,
     /// Seconds per step: read, check, light, total.
     pub seconds: Vec<(&'static str, f64)>,
     /// Rays traced for the light evidence.
     pub rays: u64,
     /// Diagnostics of reading, one line per kind.
     pub warnings: Vec<String>,
+    /// Files written.
+    pub outputs: Vec<String>,
 }
 
 impl CheckResult {
+    /// The JSON report as `--json` prints it (pretty, a final newline).
+    pub fn json(&self) -> String {
+        json_text(&self.report)
+    }
+
     /// True when a finding is of a kind in `fail_on`.
     pub fn failed(&self) -> bool {
         let fail_on = &self.report.options.fail_on;
@@ -127,8 +148,47 @@ impl CheckResult {
 
     /// The findings as GeoJSON (see [`geojson`]), in the input CRS.
     pub fn geojson(&self) -> geojson::FeatureCollection {
-        let decimals = if self.geographic { 8 } else { 3 };
-        geojson::collection(&self.report.findings, &self.shapes, self.epsg, decimals)
+        let decimals = if self.crs.is_geographic() { 8 } else { 3 };
+        geojson::collection(&self.report.findings, &self.shapes, self.crs.epsg, decimals)
+    }
+
+    /// The findings as GeoJSON in WGS 84 longitude, latitude, as RFC 7946
+    /// wants it (no `crs` member), through [`skylit_crs`].
+    pub fn geojson_wgs84(&self) -> Result<geojson::FeatureCollection, Error> {
+        let georef = georef(&self.crs)?;
+        let geographic = self.crs.is_geographic();
+        let convert = |p: DVec2| -> Result<DVec2, Error> {
+            // shapes are easting first; the source axis order for geographic
+            // CRS is latitude first
+            let source = if geographic {
+                DVec3::new(p.y, p.x, 0.0)
+            } else {
+                p.extend(0.0)
+            };
+            let g = georef.geodetic(source).map_err(|e| wgs84_error(&e))?;
+            Ok(DVec2::new(g.lon_deg, g.lat_deg))
+        };
+        let shapes = self
+            .shapes
+            .iter()
+            .map(|s| {
+                Ok(match s {
+                    Shape::Point(p) => Shape::Point(convert(*p)?),
+                    Shape::Polygons(polys) => Shape::Polygons(
+                        polys
+                            .iter()
+                            .map(|rings| {
+                                rings
+                                    .iter()
+                                    .map(|r| r.iter().map(|&p| convert(p)).collect())
+                                    .collect()
+                            })
+                            .collect::<Result<_, Error>>()?,
+                    ),
+                })
+            })
+            .collect::<Result<Vec<Shape>, Error>>()?;
+        Ok(geojson::collection(&self.report.findings, &shapes, None, 8))
     }
 
     /// The human summary.
@@ -171,12 +231,28 @@ pub fn check(options: &CheckOptions, progress: &dyn Progress) -> Result<CheckRes
         });
     }
 
+    // the outputs checked before the work: none of them an input
+    let mut outputs = skylit_export::OutputSet::new();
+    outputs.protect(&options.models)?;
+    if let Some(path) = &options.report {
+        outputs.check(path)?;
+        skylit_export::check_extension(path, &["json"], "a JSON report")?;
+    }
+    if let Some(path) = &options.geojson {
+        outputs.check(path)?;
+        skylit_export::check_extension(path, &["geojson", "json"], "GeoJSON")?;
+    }
+
     // read
     progress.stage("reading", 0);
     let t = Instant::now();
     let loaded = load::load(&options.models, &options.read)?;
     let read_s = t.elapsed().as_secs_f64();
     let scene = &loaded.scene;
+    if options.wgs84 {
+        // fail before the work when the CRS cannot be placed
+        georef(&scene.frame.crs)?;
+    }
 
     // ground contact, overlaps, far objects
     progress.stage("checking", 0);
@@ -214,7 +290,7 @@ pub fn check(options: &CheckOptions, progress: &dyn Progress) -> Result<CheckRes
         Contact::NoTerrain => Some(FindingKind::NoTerrain),
         _ => None,
     };
-    let flagged: Vec<usize> = (0..fps.len())
+    let mut flagged: Vec<usize> = (0..fps.len())
         .filter(|&i| {
             matches!(
                 kind_of(&contacts[i]),
@@ -222,6 +298,13 @@ pub fn check(options: &CheckOptions, progress: &dyn Progress) -> Result<CheckRes
             )
         })
         .collect();
+    // the largest gaps first, at most LIGHT_MAX_FINDINGS of them
+    let gap_of = |i: usize| match contacts[i] {
+        Contact::Gap { gap_m, .. } => gap_m.abs(),
+        _ => 0.0,
+    };
+    flagged.sort_by(|&a, &b| gap_of(b).total_cmp(&gap_of(a)).then(a.cmp(&b)));
+    flagged.truncate(LIGHT_MAX_FINDINGS);
     let well_placed: Vec<usize> = (0..fps.len())
         .filter(|&i| matches!(contacts[i], Contact::Gap { .. }) && kind_of(&contacts[i]).is_none())
         .collect();
@@ -391,11 +474,10 @@ pub fn check(options: &CheckOptions, progress: &dyn Progress) -> Result<CheckRes
         counts,
         findings,
     };
-    Ok(CheckResult {
+    let mut result = CheckResult {
         report,
         shapes,
-        epsg: scene.frame.crs.epsg,
-        geographic: scene.frame.crs.is_geographic(),
+        crs: scene.frame.crs.clone(),
         seconds: vec![
             ("read", read_s),
             ("check", check_s),
@@ -404,7 +486,56 @@ pub fn check(options: &CheckOptions, progress: &dyn Progress) -> Result<CheckRes
         ],
         rays,
         warnings: crate::diagnostic_lines(&scene.diagnostics),
-    })
+        outputs: Vec::new(),
+    };
+
+    // the files, together or not at all
+    if let Some(path) = &options.report {
+        outputs.write(path, result.json().as_bytes())?;
+    }
+    if let Some(path) = &options.geojson {
+        let collection = if options.wgs84 {
+            result.geojson_wgs84()?
+        } else {
+            result.geojson()
+        };
+        outputs.write(path, json_text(&collection).as_bytes())?;
+    }
+    let written = outputs.commit()?;
+    result.outputs = written
+        .files
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    Ok(result)
+}
+
+/// The input CRS on the globe, for `--wgs84`.
+fn georef(crs: &skylit_read::Crs) -> Result<skylit_crs::Georef, Error> {
+    skylit_crs::Georef::new(crs, None).map_err(|e| wgs84_error(&e))
+}
+
+/// A CRS error as the check's option error (the CRS library's own hints
+/// name flags of other commands).
+fn wgs84_error(e: &skylit_crs::CrsError) -> Error {
+    let reason = match e {
+        skylit_crs::CrsError::NoEpsg { name } => format!(
+            "the input CRS '{name}' names no EPSG code, so it cannot be placed on the globe; leave out --wgs84 to write the GeoJSON in the input CRS"
+        ),
+        other => other.to_string(),
+    };
+    Error::InvalidOption {
+        option: "--wgs84",
+        reason,
+    }
+}
+
+/// Pretty JSON with a final newline; serialising these plain structs
+/// cannot fail (string keys, finite numbers or null).
+fn json_text(value: &impl serde::Serialize) -> String {
+    let mut text = serde_json::to_string_pretty(value).unwrap_or_default();
+    text.push('\n');
+    text
 }
 
 /// For each flagged footprint, up to [`NEIGHBOURS`] nearest well-placed

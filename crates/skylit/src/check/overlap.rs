@@ -39,7 +39,7 @@ pub struct Overlap {
 /// Pairs of buildings whose footprints overlap by more than
 /// [`OVERLAP_MIN_M2`] and [`OVERLAP_MIN_SHARE`] and whose heights overlap
 /// by more than `tolerance_m`; parts of one building are not compared
-/// with each other ([`same_building`]). Sorted by the pair.
+/// with each other (they may stack). Sorted by the pair.
 pub fn overlaps(scene: &Scene, footprints: &[Footprint], tolerance_m: f64) -> Vec<Overlap> {
     // every footprint triangle, with its footprint
     let mut owner = Vec::new();

@@ -302,8 +302,13 @@ pub fn render_summary(r: &Report, seconds: &[(&str, f64)]) -> String {
     if r.terrain.contact_checked {
         let _ = writeln!(
             out,
-            "  terrain      {} objects, {} triangles (roads and water: {}); tolerance ±{} m",
+            "  terrain      {} {}, {} triangles (roads and water: {}); tolerance ±{} m",
             r.terrain.objects,
+            if r.terrain.objects == 1 {
+                "object"
+            } else {
+                "objects"
+            },
             r.terrain.triangles,
             r.terrain.roads_and_water_triangles,
             r.options.tolerance_m
@@ -323,11 +328,13 @@ pub fn render_summary(r: &Report, seconds: &[(&str, f64)]) -> String {
         if contact && !r.terrain.contact_checked {
             continue;
         }
+        let n = c.of(kind);
         let what = match kind {
+            FindingKind::Intersecting | FindingKind::Duplicate if n == 1 => " pair",
             FindingKind::Intersecting | FindingKind::Duplicate => " pairs",
             _ => "",
         };
-        let _ = writeln!(out, "  {:<12} {}{what}", kind.name(), c.of(kind));
+        let _ = writeln!(out, "  {:<12} {n}{what}", kind.name());
     }
 
     // the worst gaps

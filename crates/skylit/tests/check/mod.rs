@@ -549,3 +549,74 @@ fn delft_floating_building_is_the_one_seen_in_the_picture() {
     );
     assert_eq!(f.low_point.unwrap()[..2], [85_008.734, 447_525.149]);
 }
+
+#[test]
+fn geojson_in_wgs84_agrees_with_proj() {
+    let r = run(vec![town()]);
+    let doc = serde_json::to_value(r.geojson_wgs84().unwrap()).unwrap();
+    assert_rfc7946(&doc);
+    assert!(doc.get("crs").is_none(), "RFC 7946: WGS 84, no crs member");
+    // float-4's corners against PROJ's cs2cs (proj-bin, as crates/crs's tests)
+    let f = doc["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["properties"]["id"] == "float-4")
+        .unwrap();
+    let ring = f["geometry"]["coordinates"][0][0].as_array().unwrap();
+    let corners = [
+        (392_190.0, 5_821_050.0),
+        (392_190.0, 5_821_062.0),
+        (392_206.0, 5_821_050.0),
+        (392_206.0, 5_821_062.0),
+    ];
+    let input: String = corners.iter().map(|(x, y)| format!("{x} {y}\n")).collect();
+    let mut child = Command::new("cs2cs")
+        .args(["EPSG:25833", "EPSG:4326", "-f", "%.9f"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("cs2cs (Debian proj-bin); run scripts/test, it installs it");
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let proj: Vec<(f64, f64)> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|t| t.parse().unwrap()).collect();
+            (v[1], v[0]) // lon, lat
+        })
+        .collect();
+    assert_eq!(proj.len(), 4);
+    for (lon, lat) in proj {
+        let near = ring.iter().any(|p| {
+            (p[0].as_f64().unwrap() - lon).abs() < 1e-7
+                && (p[1].as_f64().unwrap() - lat).abs() < 1e-7
+        });
+        assert!(near, "PROJ's ({lon}, {lat}) is a corner of {ring:?}");
+    }
+    // a CRS without an EPSG code cannot be placed: a clear error
+    let Some(local) = shared(
+        "sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD1-LocalEngineeringCRS.gml",
+    ) else {
+        return;
+    };
+    let e = check(
+        &CheckOptions {
+            wgs84: true,
+            geojson: Some(temp_dir("check-wgs84").join("local.geojson")),
+            ..CheckOptions::new(vec![local])
+        },
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("--wgs84") && e.to_string().contains("no EPSG code"),
+        "{e}"
+    );
+}
