@@ -211,12 +211,12 @@ mod generator {
     /// As above, for `python3 scripts/make_check_example.py`.
     #[test]
     fn check_example_is_what_its_generator_writes() {
-        let dir = scratch("check_example_is_what_its_generator_writes");
+        let dir = temp_dir("check_example_is_what_its_generator_writes");
         let out = run(
             Command::new("python3")
                 .arg(repo().join("scripts/make_check_example.py"))
                 .arg("--out")
-                .arg(&dir),
+                .arg(&*dir),
             "apt-get install python3",
         );
         assert!(out.status.success(), "generator failed:\n{}", text(&out));
@@ -274,7 +274,7 @@ mod check_command {
 
     #[test]
     fn check_writes_its_report_geojson_and_summary() {
-        let dir = scratch("check_writes_its_report_geojson_and_summary");
+        let dir = temp_dir("check_writes_its_report_geojson_and_summary");
         let (report, geojson) = (dir.join("report.json"), dir.join("town.geojson"));
         let out = skylit()
             .arg("check")
@@ -318,5 +318,36 @@ mod check_command {
             serde_json::from_slice(&out.stdout).expect("stdout is the report");
         assert_eq!(doc["options"]["light_rays"], serde_json::Value::Null);
         assert!(String::from_utf8_lossy(&out.stderr).contains("skylit check"));
+    }
+
+    /// The README's example summary is what the command prints (less the
+    /// files written and the time, which it names only with -o and varies).
+    #[test]
+    fn readme_example_summary_is_what_check_prints() {
+        let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+        let start = readme
+            .find("    skylit check  examples/misplaced.city.json\n")
+            .expect("the README shows the example summary");
+        let shown: Vec<&str> = readme[start..]
+            .lines()
+            .take_while(|l| l.starts_with("    "))
+            .map(|l| &l[4..])
+            .filter(|l| !l.trim_start().starts_with("wrote "))
+            .collect();
+        let out = skylit()
+            .current_dir(repo())
+            .args(["check", "examples/misplaced.city.json"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", text(&out));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let printed: Vec<&str> = stdout
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("time "))
+            .collect();
+        assert_eq!(
+            printed, shown,
+            "README.md's example summary differs from what skylit check prints"
+        );
     }
 }

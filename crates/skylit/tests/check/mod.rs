@@ -372,12 +372,12 @@ fn geojson_opens_in_gdal() {
 
     // a geographic input (PLATEAU, JGD2011): longitude first
     let Some(bldg) =
-        shared("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
     else {
         return;
     };
-    let dem = shared("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml")
-        .unwrap();
+    let dem =
+        data("plateau_yokosuka_textured_dem_citygml20/udx/dem/523965_dem_6697_05_op.gml").unwrap();
     let r = run(vec![bldg, dem]);
     let doc = serde_json::to_value(r.geojson()).unwrap();
     assert_rfc7946(&doc);
@@ -506,19 +506,18 @@ fn every_shared_dataset_runs_with_its_findings() {
     let validator = schema();
     let mut cases: Vec<(Vec<PathBuf>, [usize; 8], bool)> = Vec::new();
     for d in DATASETS {
-        let files: Option<Vec<PathBuf>> = d.files.iter().map(|f| shared(f)).collect();
+        let files: Option<Vec<PathBuf>> = d.files.iter().map(|f| data(f)).collect();
         cases.extend(files.map(|f| (f, d.counts, d.terrain)));
     }
     for f in SIG3D {
         let garage = f.contains("garage");
         let n = if garage { 2 } else { 1 };
-        if let Some(p) = shared(&format!("sig3d_building_examples_citygml20_30/{f}")) {
+        if let Some(p) = data(&format!("sig3d_building_examples_citygml20_30/{f}")) {
             cases.push((vec![p], [n, n, 0, 0, 0, 0, 0, 0], true));
         }
     }
     // the bench city: terrain with the footprints cut out, all well placed
-    let bench = repo().join("../shared/bench/city.gml");
-    if bench.is_file() {
+    if let Some(bench) = skylit_testkit::bench_city() {
         cases.push((vec![bench], [1000, 1000, 0, 0, 0, 0, 0, 0], true));
     }
     for (files, expected, terrain) in cases {
@@ -533,7 +532,7 @@ fn every_shared_dataset_runs_with_its_findings() {
 
 #[test]
 fn delft_floating_building_is_the_one_seen_in_the_picture() {
-    let Some(delft) = shared("cityjson_v2.0_delft_3dfier/delft.json") else {
+    let Some(delft) = data("cityjson_v2.0_delft_3dfier/delft.json") else {
         return;
     };
     let r = run(vec![delft]);
@@ -601,15 +600,16 @@ fn geojson_in_wgs84_agrees_with_proj() {
         assert!(near, "PROJ's ({lon}, {lat}) is a corner of {ring:?}");
     }
     // a CRS without an EPSG code cannot be placed: a clear error
-    let Some(local) = shared(
+    let Some(local) = data(
         "sig3d_building_examples_citygml20_30/CityGMLv2/Building_LOD1-LocalEngineeringCRS.gml",
     ) else {
         return;
     };
+    let dir = temp_dir("check-wgs84");
     let e = check(
         &CheckOptions {
             wgs84: true,
-            geojson: Some(temp_dir("check-wgs84").join("local.geojson")),
+            geojson: Some(dir.join("local.geojson")),
             ..CheckOptions::new(vec![local])
         },
         &Quiet,
