@@ -141,6 +141,7 @@ fn render_text(path: &Path) -> String {
         height: 100,
         settings: RenderSettings::default(),
         compare: false,
+        highlight: None,
     };
     match render(&options, &Quiet) {
         Ok(s) => format!(
