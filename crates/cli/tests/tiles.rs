@@ -18,25 +18,6 @@ fn scratch(test: &str) -> PathBuf {
     dir
 }
 
-/// Every file under `dir` with its bytes, by relative path.
-fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let bytes = std::fs::read(&p).unwrap();
-                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), bytes));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 fn tiles(out: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_skylit"));
     c.current_dir(repo())
@@ -84,16 +65,7 @@ fn a_killed_run_started_again_gives_the_same_bytes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let (a, b) = (files(&whole), files(&killed));
-    let names = |v: &[(PathBuf, Vec<u8>)]| v.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&a), names(&b), "other files after the killed run");
-    let differ: Vec<String> = a
-        .iter()
-        .zip(&b)
-        .filter(|(x, y)| x.1 != y.1)
-        .map(|(x, _)| x.0.display().to_string())
-        .collect();
-    assert!(differ.is_empty(), "bytes differ in {differ:?}");
+    skylit_testkit::tree::assert_same_files(&whole, &killed, "the killed run started again");
 }
 
 #[test]

@@ -78,6 +78,10 @@ pub struct Header {
     pub crs: Crs,
     /// The file's declared envelope (`gml:boundedBy`, `geographicalExtent`), if any.
     pub envelope: Option<Envelope>,
+    /// Whether [`ModelSink::late_appearance`] may be called for this file
+    /// (a CityGML file with appearance data). When false, a sink need not
+    /// remember which ids its objects had.
+    pub late_appearances: bool,
 }
 
 /// A level of detail. CityGML LoDs are whole numbers (`minor` = 0); CityJSON

@@ -13,6 +13,7 @@ mod common {
             version: "2.0".into(),
             crs: Crs::parse(crs),
             envelope,
+            late_appearances: false,
         }
     }
 

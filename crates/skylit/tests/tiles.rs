@@ -496,26 +496,6 @@ mod validity {
 mod runs {
     use super::*;
 
-    fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-        let mut out = Vec::new();
-        let mut stack = vec![dir.to_path_buf()];
-        while let Some(d) = stack.pop() {
-            for e in std::fs::read_dir(&d).unwrap() {
-                let p = e.unwrap().path();
-                if p.is_dir() {
-                    stack.push(p);
-                } else {
-                    out.push((
-                        p.strip_prefix(dir).unwrap().to_path_buf(),
-                        std::fs::read(&p).unwrap(),
-                    ));
-                }
-            }
-        }
-        out.sort();
-        out
-    }
-
     #[test]
     fn a_run_broken_off_resumes_to_the_same_bytes() {
         let inputs = vec![repo().join("examples/district.gml")];
@@ -541,16 +521,7 @@ mod runs {
             "kept {}",
             again.tiles_kept
         );
-        let (a, b) = (files(&whole), files(&broken));
-        let names = |v: &[(PathBuf, Vec<u8>)]| v.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
-        assert_eq!(names(&a), names(&b), "resumed run wrote other files");
-        let differ: Vec<_> = a
-            .iter()
-            .zip(&b)
-            .filter(|(x, y)| x.1 != y.1)
-            .map(|(x, _)| x.0.display().to_string())
-            .collect();
-        assert!(differ.is_empty(), "resumed run differs in {differ:?}");
+        skylit_testkit::tree::assert_same_files(&whole, &broken, "the resumed run");
     }
 }
 
@@ -1017,18 +988,6 @@ mod failures {
         let mut o = options(inputs, &two, Some(64.0));
         o.jobs = 2;
         run(&o);
-        for (_, file) in leaves(&one) {
-            let rel = file.strip_prefix(&one).unwrap();
-            assert_eq!(
-                std::fs::read(&file).unwrap(),
-                std::fs::read(two.join(rel)).unwrap(),
-                "{}",
-                rel.display()
-            );
-        }
-        assert_eq!(
-            std::fs::read(one.join("tileset.json")).unwrap(),
-            std::fs::read(two.join("tileset.json")).unwrap()
-        );
+        skylit_testkit::tree::assert_same_files(&one, &two, "--jobs 2");
     }
 }

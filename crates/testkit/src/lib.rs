@@ -9,6 +9,7 @@
 //! - [`Rng`]: a seeded SplitMix64 stream.
 //! - [`synthetic`]: the analytic scenes of `DESIGN.md` with their reference
 //!   probe points, built through the scene builder.
+//! - [`tree`]: folders compared file by file (same files, same bytes).
 //! - [`world`]: triangle soups in f64 world coordinates (quads, closed
 //!   boxes, ground squares).
 //! - [`bench`](mod@bench): the benches' command-line arguments and their bench-city
@@ -16,6 +17,7 @@
 
 pub mod bench;
 pub mod synthetic;
+pub mod tree;
 pub mod world;
 
 use std::fmt::Display;

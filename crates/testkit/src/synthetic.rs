@@ -197,6 +197,7 @@ impl Site {
             version: "2.0".into(),
             crs: self.crs.clone(),
             envelope: None,
+            late_appearances: false,
         });
         for o in objects {
             b.object(o);

@@ -115,6 +115,12 @@ impl AppState {
         }
     }
 
+    /// Whether appearance data after an object can still reach it (the file
+    /// mentions appearances): only then are late appearances handed on.
+    pub fn tracks_late(&self) -> bool {
+        self.emitted.is_some()
+    }
+
     fn theme_name(&self) -> String {
         self.theme.clone().unwrap_or_default()
     }

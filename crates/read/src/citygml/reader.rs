@@ -290,6 +290,7 @@ impl<'a> Parser<'a> {
             version: format!("{}.0", self.version.unwrap_or(2)),
             crs,
             envelope: self.root_envelope,
+            late_appearances: self.app.tracks_late(),
         };
         self.sink.header(&header);
     }

@@ -213,6 +213,7 @@ fn header(
         format,
         version,
         crs,
+        late_appearances: false,
         envelope,
     }
 }

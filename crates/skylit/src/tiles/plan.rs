@@ -19,7 +19,8 @@
 //!   comes within the halo distance of the tile's square.
 //!
 //! Memory: per stored object about 100 bytes (place, box, counts) plus,
-//! for the file being read only, the ids that late appearances target.
+//! for the file being read only and only when it has appearance data, 16
+//! bytes for each id that a late appearance may target.
 //! Geometry is never held beyond the object being read.
 
 use std::collections::{BTreeMap, HashMap};
@@ -179,7 +180,9 @@ pub fn partition(
         objects: 0,
         diagnostics: Diagnostics::default(),
         ids: Vec::new(),
-        targets: HashMap::new(),
+        targets: Vec::new(),
+        targets_sorted: true,
+        track_targets: true,
     };
     progress.stage("reading", inputs.len() as u64);
     for (i, path) in inputs.iter().enumerate() {
@@ -222,7 +225,7 @@ pub fn partition(
                 .join(", "),
         });
     };
-    let units = sink.units();
+    let (units, members) = sink.units();
     let mut plan = Plan {
         frame,
         files: sink.files,
@@ -237,14 +240,15 @@ pub fn partition(
         store: sink.store,
         store_bytes: sink.written,
     };
-    quadtree(&mut plan, &units, limits);
+    quadtree(&mut plan, &units, &members, limits);
     Ok(plan)
 }
 
 /// A group of items that goes to one tile as a whole.
 #[derive(Debug, Clone)]
 struct Unit {
-    items: Vec<u32>,
+    /// Its items: a range of the partition's member list.
+    members: std::ops::Range<u32>,
     min: DVec3,
     max: DVec3,
     triangles: u64,
@@ -271,8 +275,15 @@ struct Partitioner {
     diagnostics: Diagnostics,
     /// Per item that is a whole object: its id and parent id.
     ids: Vec<Option<(String, Option<String>)>>,
-    /// The file being read: targets of late appearances → items.
-    targets: HashMap<String, Vec<u32>>,
+    /// The file being read, when it may have late appearances: (hash of an
+    /// id they may target, item), sorted by [`Partitioner::late_appearance`]
+    /// before its first look-up. 16 bytes an id, and nothing for a file
+    /// without appearance data.
+    targets: Vec<(u64, u32)>,
+    /// `targets` is sorted and free of repeats.
+    targets_sorted: bool,
+    /// The file being read may hand on late appearances (its header says so).
+    track_targets: bool,
 }
 
 impl Partitioner {
@@ -285,11 +296,12 @@ impl Partitioner {
             used: true,
         });
         self.skip_file = false;
-        self.targets.clear();
+        self.track_targets = true;
+        self.targets = Vec::new();
     }
 
     fn end_file(&mut self) {
-        self.targets.clear();
+        self.targets = Vec::new();
     }
 
     fn file_index(&self) -> u32 {
@@ -347,32 +359,38 @@ impl Partitioner {
                 .then(|| (object.id.clone(), object.parent.clone())),
         );
         // what late appearances may name: the object, its surfaces, polygons
-        let mut target = |id: &str| {
-            let list = self.targets.entry(id.to_string()).or_default();
-            if list.last() != Some(&index) {
-                list.push(index);
-            }
-        };
-        target(&object.id);
-        for s in &object.surfaces {
-            if let Some(id) = &s.id {
-                target(id);
-            }
-            for p in &s.polygons {
-                if let Some(id) = &p.id {
+        if self.track_targets {
+            let targets = &mut self.targets;
+            let mut target = |id: &str| targets.push((id_hash(id), index));
+            target(&object.id);
+            for s in &object.surfaces {
+                if let Some(id) = &s.id {
                     target(id);
                 }
+                for p in &s.polygons {
+                    if let Some(id) = &p.id {
+                        target(id);
+                    }
+                }
             }
+            self.targets_sorted = false;
         }
         index
     }
 
     /// The groups of items: every object with its descendants, and each
-    /// piece on its own.
-    fn units(&mut self) -> Vec<Unit> {
+    /// piece on its own, in the order of their first item; `members` holds
+    /// each unit's items, in store order, one unit after the other.
+    ///
+    /// Memory: the ids are dropped once every item knows its root, and the
+    /// units are one flat list (about 80 bytes a unit and 4 an item).
+    fn units(&mut self) -> (Vec<Unit>, Vec<u32>) {
+        let n = self.items.len();
+        self.items.shrink_to_fit();
+        let ids = std::mem::take(&mut self.ids);
         // ids → items, first one wins (duplicates are the reader's diagnostic)
-        let mut by_id: HashMap<&str, u32> = HashMap::new();
-        for (i, id) in self.ids.iter().enumerate() {
+        let mut by_id: HashMap<&str, u32> = HashMap::with_capacity(ids.len());
+        for (i, id) in ids.iter().enumerate() {
             if let Some((id, _)) = id {
                 by_id.entry(id.as_str()).or_insert(i as u32);
             }
@@ -381,7 +399,7 @@ impl Partitioner {
         let root_of = |start: u32| -> u32 {
             let mut at = start;
             for _ in 0..64 {
-                let parent = self.ids[at as usize]
+                let parent = ids[at as usize]
                     .as_ref()
                     .and_then(|(_, p)| p.as_deref())
                     .and_then(|p| by_id.get(p).copied());
@@ -392,36 +410,43 @@ impl Partitioner {
             }
             at
         };
-        let mut groups: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
-        for i in 0..self.items.len() as u32 {
-            let root = if self.items[i as usize].piece_of.is_some() {
-                i
-            } else {
-                root_of(i)
-            };
-            groups.entry(root).or_default().push(i);
-        }
-        groups
-            .into_values()
-            .map(|items| {
-                let mut u = Unit {
-                    items,
-                    min: DVec3::splat(f64::INFINITY),
-                    max: DVec3::splat(f64::NEG_INFINITY),
-                    triangles: 0,
-                    baked_area_m2: 0.0,
+        let mut keyed: Vec<(u32, u32)> = (0..n as u32)
+            .map(|i| {
+                let root = if self.items[i as usize].piece_of.is_some() {
+                    i
+                } else {
+                    root_of(i)
                 };
-                for &i in &u.items {
-                    let it = &self.items[i as usize];
-                    u.min = u.min.min(it.min);
-                    u.max = u.max.max(it.max);
-                    u.triangles += u64::from(it.triangles);
-                    u.baked_area_m2 += it.baked_area_m2;
-                }
-                u
+                (root, i)
             })
-            .filter(|u| u.min.is_finite() && u.max.is_finite())
-            .collect()
+            .collect();
+        drop(by_id);
+        drop(ids);
+        keyed.sort_unstable();
+        let members: Vec<u32> = keyed.iter().map(|&(_, i)| i).collect();
+        let mut units = Vec::with_capacity(keyed.chunk_by(|a, b| a.0 == b.0).count());
+        let mut at = 0u32;
+        for group in keyed.chunk_by(|a, b| a.0 == b.0) {
+            let mut u = Unit {
+                members: at..at + group.len() as u32,
+                min: DVec3::splat(f64::INFINITY),
+                max: DVec3::splat(f64::NEG_INFINITY),
+                triangles: 0,
+                baked_area_m2: 0.0,
+            };
+            at = u.members.end;
+            for &(_, i) in group {
+                let it = &self.items[i as usize];
+                u.min = u.min.min(it.min);
+                u.max = u.max.max(it.max);
+                u.triangles += u64::from(it.triangles);
+                u.baked_area_m2 += it.baked_area_m2;
+            }
+            if u.min.is_finite() && u.max.is_finite() {
+                units.push(u);
+            }
+        }
+        (units, members)
     }
 }
 
@@ -430,6 +455,7 @@ impl ModelSink for Partitioner {
         if let Some(f) = self.files.last_mut() {
             f.header = Some(header.clone());
         }
+        self.track_targets = header.late_appearances;
         if let Some((frame, _)) = &self.frame {
             if !frame.accepts(&header.crs) {
                 self.diagnostics.push(Diagnostic {
@@ -513,17 +539,34 @@ impl ModelSink for Partitioner {
             LateAppearance::Material { target, .. } => target,
             LateAppearance::TexCoords { polygon, .. } => polygon,
         };
-        let Some(items) = self.targets.get(target.as_str()).cloned() else {
+        if !self.targets_sorted {
+            self.targets.sort_unstable();
+            self.targets.dedup();
+            self.targets_sorted = true;
+        }
+        let hash = id_hash(target);
+        let from = self.targets.partition_point(|&(h, _)| h < hash);
+        let to = self.targets.partition_point(|&(h, _)| h <= hash);
+        if from == to {
             // the scene builder reports unknown targets; the plan only routes
             return;
-        };
+        }
         let mut e = Encoder::default();
         e.late(&appearance);
         let span = self.store(&e.bytes);
-        for i in items {
+        for &(_, i) in &self.targets[from..to] {
             self.items[i as usize].late.push(span);
         }
     }
+}
+
+/// A 64-bit FNV-1a hash of an id: two ids of one file share it with a
+/// chance of about n² / 2⁶⁵, and then a late appearance is also stored with
+/// the other id's object, where the scene builder finds no target for it.
+fn id_hash(id: &str) -> u64 {
+    id.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Box (city frame, metres), triangle estimate and baked area of an object.
@@ -768,7 +811,7 @@ pub fn cell_of(p: DVec2) -> (i64, i64) {
 
 /// Builds the quadtree over the units and fills `plan.tiles` with its
 /// leaves and their halos.
-fn quadtree(plan: &mut Plan, units: &[Unit], limits: &LeafLimits) {
+fn quadtree(plan: &mut Plan, units: &[Unit], unit_items: &[u32], limits: &LeafLimits) {
     if units.is_empty() {
         return;
     }
@@ -884,7 +927,10 @@ fn quadtree(plan: &mut Plan, units: &[Unit], limits: &LeafLimits) {
         let items_of = |list: &[u32]| {
             let mut items: Vec<u32> = list
                 .iter()
-                .flat_map(|&u| units[u as usize].items.iter().copied())
+                .flat_map(|&u| {
+                    let r = &units[u as usize].members;
+                    unit_items[r.start as usize..r.end as usize].iter().copied()
+                })
                 .collect();
             items.sort_unstable();
             items

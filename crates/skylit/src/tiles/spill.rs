@@ -37,26 +37,9 @@ pub enum Record {
     Late(LateAppearance),
 }
 
-/// Every surface type with its byte in the store. Adding a type to the
-/// reader makes this table incomplete, which `type_code` turns into a
-/// compile error.
-const SURFACE_TYPES: [SurfaceType; 14] = [
-    SurfaceType::Roof,
-    SurfaceType::Wall,
-    SurfaceType::Ground,
-    SurfaceType::Closure,
-    SurfaceType::OuterCeiling,
-    SurfaceType::OuterFloor,
-    SurfaceType::Door,
-    SurfaceType::Window,
-    SurfaceType::Interior,
-    SurfaceType::Terrain,
-    SurfaceType::Traffic,
-    SurfaceType::Water,
-    SurfaceType::Vegetation,
-    SurfaceType::Unclassified,
-];
-
+/// A surface type's byte in the store: its place in [`SurfaceType::ALL`]
+/// (the match makes a new type a compile error here; a test checks that the
+/// two agree).
 fn type_code(t: SurfaceType) -> u8 {
     match t {
         SurfaceType::Roof => 0,
@@ -324,7 +307,7 @@ impl<'a> Decoder<'a> {
     fn surface(&mut self) -> Result<Surface, SpillError> {
         let id = self.opt_str()?;
         let code = self.u8()?;
-        let kind = *SURFACE_TYPES
+        let kind = *SurfaceType::ALL
             .get(code as usize)
             .ok_or_else(|| SpillError(format!("surface type {code}")))?;
         let lod = self.lod()?;
@@ -401,7 +384,7 @@ mod tests {
             id: "BLDG_1".into(),
             kind: "BuildingPart".into(),
             parent: Some("BLDG".into()),
-            surfaces: SURFACE_TYPES
+            surfaces: SurfaceType::ALL
                 .iter()
                 .map(|&kind| Surface {
                     id: Some(format!("s-{}", kind.name())),
