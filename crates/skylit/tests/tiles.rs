@@ -991,3 +991,62 @@ mod failures {
         skylit_testkit::tree::assert_same_files(&one, &two, "--jobs 2");
     }
 }
+
+mod textures {
+    use super::*;
+
+    /// The facade images of a GLB (each material's base colour texture), as
+    /// their bytes.
+    fn facade_images(bytes: &[u8]) -> Vec<Vec<u8>> {
+        let (json, bin) = glb_parts(bytes);
+        let mut out = Vec::new();
+        for m in json["materials"].as_array().into_iter().flatten() {
+            let Some(t) = m["pbrMetallicRoughness"]["baseColorTexture"]["index"].as_u64() else {
+                continue;
+            };
+            let image =
+                &json["images"][json["textures"][t as usize]["source"].as_u64().unwrap() as usize];
+            let v = &json["bufferViews"][image["bufferView"].as_u64().unwrap() as usize];
+            let s = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+            out.push(bin[s..s + v["byteLength"].as_u64().unwrap() as usize].to_vec());
+        }
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    /// PLATEAU keeps its appearances after the buildings (late appearances,
+    /// routed by the partition to the objects they target): every facade
+    /// image of one bake of the file is in some tile, and the tiles have no
+    /// other.
+    #[test]
+    fn facade_textures_of_late_appearances_reach_the_tiles() {
+        let file = shared(
+            "data/plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+        );
+        let dir = temp_dir("textures");
+        let o = options(vec![file], &dir, Some(128.0));
+        let summary = run(&o);
+        assert!(summary.failed.is_empty(), "{:?}", summary.failed);
+        let whole = skylit::bake::bake_in_memory(&o.bake, &Quiet).unwrap();
+        let glb =
+            skylit_export::glb_from_document(&skylit_export::build_document(&whole.model).unwrap())
+                .unwrap();
+        let expected = facade_images(&glb);
+        let mut got: Vec<Vec<u8>> = leaves(&dir)
+            .iter()
+            .flat_map(|(_, f)| facade_images(&std::fs::read(f).unwrap()))
+            .collect();
+        got.sort();
+        got.dedup();
+        eprintln!(
+            "{} facade images in one bake, {} in {} tiles",
+            expected.len(),
+            got.len(),
+            summary.tiles
+        );
+        assert_eq!(expected.len(), 3, "the file has three facade images");
+        assert_eq!(got.len(), expected.len(), "facade images lost or added");
+        assert!(got == expected, "facade image bytes differ");
+    }
+}
