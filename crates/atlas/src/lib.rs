@@ -79,7 +79,7 @@ impl Default for AtlasOptions {
     fn default() -> Self {
         AtlasOptions {
             texel_size_m: None,
-            texel_budget: 16 * 1024 * 1024,
+            texel_budget: DEFAULT_TEXEL_BUDGET,
             page_size: 4096,
             gutter_texels: 4,
             samples_per_texel: 4,
@@ -88,7 +88,13 @@ impl Default for AtlasOptions {
     }
 }
 
-/// Default [`AtlasOptions::max_texels`]: 256 M texels, 16 times the default
+/// Texels the automatic texel size aims for by default (8 Mi, padding
+/// included): chosen by the time a bake costs. The bench city (1,002
+/// buildings) gets 1 m texels, 4.3 M of them covered, whose bake with the
+/// default sky sampling takes about 20 s on two cores (`docs/bench/`).
+pub const DEFAULT_TEXEL_BUDGET: u64 = 8 * 1024 * 1024;
+
+/// Default [`AtlasOptions::max_texels`]: 256 M texels, 32 times the default
 /// budget (a texel bake holds about 40 bytes per texel at its peak, so about
 /// 10 GiB).
 pub const DEFAULT_MAX_TEXELS: u64 = 256 * 1024 * 1024;

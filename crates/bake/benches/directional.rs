@@ -1,40 +1,41 @@
 //! Per-direction visibility benchmark: the bench city
-//! (`shared/bench/city.gml`), the atlas at its default texel size (or
-//! `--texel M`), a global set of 256 directions (`--directions N`), every
-//! covered texel's sample points or a fixed fraction of the charts
-//! (`--fraction F`, a run of consecutive charts in the bake's Morton
-//! order holding that fraction of the texels, so as compact as one of the
-//! bake's batches: the rate is measured on those and the whole bake's time extrapolated from it).
+//! (`shared/bench/city.gml`, or `--model PATH`), the atlas at its default
+//! texel size (or `--texel M`), global sets of 256 directions
+//! (`--directions N`), `--sets G` of them interleaved (default 3; 1 is the
+//! paper's one set), and every covered texel's sample points or a fixed
+//! fraction of the charts (`--fraction F`, a run of consecutive charts in
+//! the bake's Morton order holding that fraction of the texels, so as
+//! compact as one of the bake's batches: the rate is measured on those and
+//! the whole bake's time extrapolated from it).
 //!
-//! The jobs are the bake's: the set split among each texel's samples
-//! ("shares", [`skylit_bake::shares`]), one backend job per share and
-//! batch; `--whole-set` gives every sample the whole set instead (4× the
-//! pairs, as bakes before the split did).
-//!
-//! For each backend (`bvh`, `parallel`, `depth-maps`; `--backends a,b`):
-//! wall time, sample points per second and point-direction pairs per
-//! second, and its error against the exact result (per texel: mean and
-//! 99th percentile of |A − A_exact|, and the fraction of pairs whose
-//! visibility differs). Threads: rayon's default, so run it once with
+//! The texels go through the bake's own batch code
+//! ([`skylit_bake::directional::bake_texels`]: a texel's set split among
+//! its samples, one backend job per set and share, batches of 2 M sample
+//! points). For each backend (`bvh`, `parallel`, `depth-maps`; `--backends
+//! a,b`): wall and CPU time, sample points and point-direction pairs per
+//! second, the work per pair, and the error of its texel values against
+//! the first exact backend's (mean, 99th percentile and maximum of
+//! |A − A_exact|, and the share of texels that differ at all). With
+//! `--per-point` the BVH's per-point sampling at the same rays a texel (the
+//! ray path) is timed too. Threads: rayon's default, so run it once with
 //! `RAYON_NUM_THREADS=1` and once with `RAYON_NUM_THREADS=2`. Fixed
-//! inputs, no randomness; the numbers go into the notes.
+//! inputs, no randomness; the numbers go into `docs/bench/`.
 //!
 //! `cargo bench -p skylit-bake --bench directional -- --fraction 0.05`
 
 use std::time::Instant;
 
 use glam::Vec3;
-use skylit_bake::ao::{estimate_from_sums, global_denominators};
-use skylit_bake::directional::chart_order;
-use skylit_bake::shares::TexelShares;
-use skylit_sky::{Directions, Sky};
+use rayon::prelude::*;
+use skylit_atlas::TexelRef;
+use skylit_bake::ao::{AoEngine, AoSettings};
+use skylit_bake::directional::{bake_texels, chart_order, DirectionalBake};
+use skylit_sky::{DirectionSets, Sampling, Sky};
 use skylit_testkit::bench::{arg, flag, model, BenchCity};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
-use skylit_visibility::directional::{
-    BvhDirectional, DirectionalBackend, DirectionalJob, PointSums,
-};
+use skylit_visibility::directional::{BvhDirectional, DirectionalBackend};
 use skylit_visibility::parallel::ParallelProjection;
-use skylit_visibility::{offset_ray_origin, Bvh};
+use skylit_visibility::Bvh;
 
 /// Points per backend call, as the bake batches them.
 const BATCH: usize = 2_000_000;
@@ -42,9 +43,10 @@ const BATCH: usize = 2_000_000;
 fn main() {
     let fraction: f64 = arg("--fraction").unwrap_or(1.0);
     let n_dirs: u32 = arg("--directions").unwrap_or(256);
+    let n_sets: u32 = arg("--sets").unwrap_or(3);
     let texel: Option<f32> = arg("--texel");
     let backends: String = arg("--backends").unwrap_or_else(|| "bvh,parallel,depth-maps".into());
-    let whole_set = flag("--whole-set");
+    let per_point = flag("--per-point");
     let Some(path) = model() else { return };
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
@@ -58,54 +60,79 @@ fn main() {
     let city = BenchCity::load(&path, texel);
     let (scene, atlas, covered) = (&city.scene, &city.atlas, city.covered);
     let occluders = scene.triangle_corners();
-    let set = Directions::fibonacci(n_dirs, Sky::Uniform).expect("directions");
+    let sets = DirectionSets::interleaved(n_dirs, Sky::Uniform, n_sets).expect("directions");
     let bvh = Bvh::build(&occluders);
     println!(
-        "scene: {} triangles; atlas: texel {:.3} m, {} charts, {covered} covered texels; {} directions (setup {:.1} s)",
+        "scene: {} triangles; atlas: texel {:.3} m, {} charts, {covered} covered texels; {} sets of {} directions (setup {:.1} s)",
         occluders.len(),
         atlas.texel_size_m,
         atlas.charts.len(),
-        set.len(),
+        sets.len(),
+        sets.directions(),
         t.elapsed().as_secs_f64()
     );
 
-    // the sample points of a run of charts in the bake's order, every
-    // texel's samples in sample order (a texel whose sample cannot be
-    // estimated is left out)
+    // the texels of a contiguous run of charts in the bake's Morton order
+    // (a compact part of the city, as one batch of the bake is), starting
+    // in the middle
     let order = chart_order(scene, atlas);
-    let spt = atlas.options.samples_per_texel as usize;
-    let (mut origins, mut normals) = (Vec::new(), Vec::new());
-    let texels = city.texel_run(&order, fraction, |_, samples| {
-        let ok =
-            |s: &skylit_atlas::Sample| s.p.is_finite() && s.n.normalize_or_zero() != Vec3::ZERO;
-        let keep = samples.len() == spt && samples.iter().all(ok);
-        if keep {
-            for s in samples {
-                let n = s.n.normalize_or_zero();
-                origins.push(offset_ray_origin(s.p, n));
-                normals.push(n);
-            }
-        }
-        keep
+    let spt = atlas.options.samples_per_texel;
+    let mut texels: Vec<(TexelRef, Vec<(Vec3, Vec3)>)> = Vec::new();
+    city.texel_run(&order, fraction, |t, samples| {
+        texels.push((t, samples.iter().map(|s| (s.p, s.n)).collect()));
+        true
     });
-    let shares = TexelShares::new(&set, if whole_set { 1 } else { spt as u32 });
+    let points: usize = texels.iter().map(|t| t.1.len()).sum();
     println!(
-        "measured: a Morton-order run of charts: {texels} texels ({:.2} % of all), {} sample points; {}",
-        100.0 * texels as f64 / covered as f64,
-        origins.len(),
-        if whole_set {
-            "every sample the whole set".to_string()
-        } else {
-            format!("shares: the set split among {spt} samples a texel")
-        }
+        "measured: a Morton-order run of charts: {} texels ({:.2} % of all), {points} sample points, {spt} a texel",
+        texels.len(),
+        100.0 * texels.len() as f64 / covered as f64,
     );
+    let report = |name: &str, secs: f64, cpu: f64, pairs: u64| {
+        let whole = secs * covered as f64 / texels.len().max(1) as f64;
+        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+        println!(
+            "{name:>10}: {secs:8.2} s wall, {cpu:8.2} s CPU, {:7.3} M samples/s, {:8.2} M pairs/s; whole bake ≈ {whole:.0} s; load {}",
+            points as f64 / secs / 1e6,
+            pairs as f64 / secs / 1e6,
+            load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        );
+    };
 
-    // run the backends
+    // per-point sampling through the ray path, for comparison
+    if per_point {
+        let engine = AoEngine::new(
+            bvh.clone(),
+            AoSettings {
+                sampling: Sampling::PerPoint {
+                    rays: n_dirs.div_ceil(spt),
+                },
+                ..AoSettings::default()
+            },
+        )
+        .expect("settings");
+        let (t, cpu0) = (Instant::now(), cpu_seconds());
+        let rays: u64 = texels
+            .par_iter()
+            .map(|(_, s)| {
+                s.iter()
+                    .map(|&(p, n)| u64::from(engine.estimate(p, n).rays_traced))
+                    .sum::<u64>()
+            })
+            .sum();
+        report(
+            "per-point",
+            t.elapsed().as_secs_f64(),
+            cpu_seconds() - cpu0,
+            rays,
+        );
+    }
+
+    // run the backends on the bake's batches
     let params = DepthMapParams::auto(atlas.texel_size_m, extent_m(&occluders));
     let bvh_backend = BvhDirectional { bvh: &bvh };
     let depth = DepthMaps { params };
-    let den = global_denominators(&set);
-    let mut exact: Option<Vec<PointSums>> = None;
+    let mut exact: Option<Vec<f32>> = None;
     for name in backends.split(',') {
         let backend: &dyn DirectionalBackend = match name {
             "bvh" => &bvh_backend,
@@ -116,116 +143,52 @@ fn main() {
                 continue;
             }
         };
-        let t = Instant::now();
-        let cpu0 = cpu_seconds();
-        let mut sums = vec![PointSums::default(); origins.len()];
-        let mut pairs = 0u64;
-        let mut work = skylit_visibility::TraceStats::default();
-        // batches of whole texels, one job per share (its samples in a row)
-        for start in (0..origins.len()).step_by(BATCH) {
-            let end = origins.len().min(start + BATCH);
-            for k in 0..shares.len() {
-                let share = shares.of_sample(k);
-                let members: Vec<usize> = (start + k..end).step_by(shares.len()).collect();
-                let o: Vec<Vec3> = members.iter().map(|&i| origins[i]).collect();
-                let n: Vec<Vec3> = members.iter().map(|&i| normals[i]).collect();
-                let job = DirectionalJob {
-                    triangles: &occluders,
-                    origins: &o,
-                    normals: &n,
-                    dirs: share.dirs(),
-                    weights: share.weights(),
-                    t_max: f32::INFINITY,
-                };
-                let mut got = vec![PointSums::default(); members.len()];
-                let s = backend.accumulate(&job, &mut got);
-                for (&i, g) in members.iter().zip(got) {
-                    sums[i] = g;
-                }
-                pairs += s.pairs;
-                work.merge(s.trace);
-            }
-        }
-        let secs = t.elapsed().as_secs_f64();
-        let cpu = cpu_seconds() - cpu0;
-        let whole = secs * covered as f64 / texels.max(1) as f64;
-        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-        println!(
-            "{name:>10}: {secs:8.2} s wall, {cpu:8.2} s CPU, {:7.3} M samples/s, {:8.2} M pairs/s; whole bake ≈ {whole:.0} s; load {}",
-            origins.len() as f64 / secs / 1e6,
-            pairs as f64 / secs / 1e6,
-            load.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        let bake = DirectionalBake {
+            backend,
+            occluders: &occluders,
+            sets: &sets,
+            max_distance: None,
+            batch_points: BATCH,
+        };
+        let (t, cpu0) = (Instant::now(), cpu_seconds());
+        let (out, stats) = bake_texels(
+            &bake,
+            spt,
+            texels.iter().map(|(t, s)| (*t, s.as_slice())),
+            None,
         );
-        let visible: u64 = sums.iter().map(|s| u64::from(s.visible)).sum();
+        report(
+            name,
+            t.elapsed().as_secs_f64(),
+            cpu_seconds() - cpu0,
+            stats.rays,
+        );
+        let pairs = stats.rays.max(1) as f64;
         println!(
-            "            {:.1} % of pairs lit; work per pair: {:.2} rays/points looked at, {:.2} nodes/cells visited, {:.2} packs/exact tests",
-            100.0 * visible as f64 / pairs.max(1) as f64,
-            work.rays as f64 / pairs.max(1) as f64,
-            work.nodes_visited as f64 / pairs.max(1) as f64,
-            work.packs_tested as f64 / pairs.max(1) as f64
+            "            work per pair: {:.2} rays/points looked at, {:.2} nodes/cells visited, {:.2} packs/exact tests",
+            stats.trace.rays as f64 / pairs,
+            stats.trace.nodes_visited as f64 / pairs,
+            stats.trace.packs_tested as f64 / pairs
         );
         // error against the exact result (the first exact backend run)
+        let values: Vec<f32> = out.iter().map(|t| t.1).collect();
         match &exact {
-            None if name != "depth-maps" => exact = Some(sums),
+            None if name != "depth-maps" => exact = Some(values),
             None => println!("            (no exact result to compare with)"),
-            Some(reference) => {
-                report_error(reference, &sums, &normals, spt, &shares, &set, &den);
-                if name == "parallel" && std::env::var_os("SKYLIT_BENCH_TIES").is_some() {
-                    show_ties(reference, &sums, &origins, &normals, &set, &occluders, &bvh);
-                }
-            }
+            Some(reference) => report_error(reference, &values),
         }
     }
 }
 
-/// Per-texel |A − A_exact| (mean, p99, max) and the fraction of pairs whose
-/// visibility differs. Texels are `spt` samples in a row; with one share
-/// (the whole set) a texel is the mean of its samples' estimates, else the
-/// estimate over its shares, as the bake computes them.
-fn report_error(
-    exact: &[PointSums],
-    got: &[PointSums],
-    normals: &[Vec3],
-    spt: usize,
-    shares: &TexelShares,
-    set: &Directions,
-    den: &[f32; 8],
-) {
-    let mut diff_pairs = 0u64;
-    for (a, b) in exact.iter().zip(got) {
-        diff_pairs += u64::from(a.visible.abs_diff(b.visible));
-    }
-    let pairs: u64 = exact
+/// Per-texel |A − A_exact| (mean, p99, max) and the share of texels that
+/// differ at all.
+fn report_error(exact: &[f32], got: &[f32]) {
+    let mut errors: Vec<f64> = exact
         .iter()
-        .zip(normals)
-        .enumerate()
-        .map(|(i, (_, n))| {
-            let share = shares.of_sample(i % spt);
-            share.dirs().iter().filter(|d| d.dot(*n) > 0.0).count() as u64
-        })
-        .sum();
-    let value = |sums: &[PointSums], t: usize| -> f64 {
-        let range = t * spt..(t + 1) * spt;
-        if shares.len() == 1 {
-            let v: f64 = range
-                .map(|i| {
-                    let traced = set
-                        .dirs()
-                        .iter()
-                        .filter(|d| d.dot(normals[i]) > 0.0)
-                        .count();
-                    f64::from(estimate_from_sums(&sums[i], den, set.len(), traced as u32).value)
-                })
-                .sum();
-            v / spt as f64
-        } else {
-            let samples = range.map(|i| (i % spt, sums[i].num, normals[i]));
-            f64::from(shares.texel_value(samples, None).0)
-        }
-    };
-    let mut errors: Vec<f64> = (0..exact.len() / spt)
-        .map(|t| (value(exact, t) - value(got, t)).abs())
+        .zip(got)
+        .map(|(a, b)| f64::from((a - b).abs()))
         .collect();
+    let differing = errors.iter().filter(|e| **e > 0.0).count();
     errors.sort_by(f64::total_cmp);
     let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
     let p99 = errors
@@ -233,9 +196,9 @@ fn report_error(
         .copied()
         .unwrap_or(0.0);
     println!(
-        "            vs exact per texel: mean {mean:.5}, p99 {p99:.5}, max {:.5}; visible-count difference {:.5} % of pairs",
+        "            vs exact per texel: mean {mean:.5}, p99 {p99:.5}, max {:.5}; {:.3} % of texels differ",
         errors.last().copied().unwrap_or(0.0),
-        100.0 * diff_pairs as f64 / pairs.max(1) as f64
+        100.0 * differing as f64 / errors.len().max(1) as f64
     );
 }
 
@@ -251,53 +214,4 @@ fn cpu_seconds() -> f64 {
         .collect();
     // utime and stime are fields 14 and 15 of the line, 12 and 13 here
     (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
-}
-
-/// The first few pairs on which an exact backend differs from the BVH,
-/// with the brute force's verdict (`SKYLIT_BENCH_TIES=1`).
-fn show_ties(
-    exact: &[PointSums],
-    got: &[PointSums],
-    origins: &[Vec3],
-    normals: &[Vec3],
-    set: &Directions,
-    occluders: &[[Vec3; 3]],
-    bvh: &Bvh,
-) {
-    let brute = skylit_visibility::oracle::Packed::new(occluders);
-    let mut shown = 0;
-    for i in 0..exact.len() {
-        if exact[i].visible == got[i].visible || shown >= 8 {
-            continue;
-        }
-        for (j, d) in set.dirs().iter().enumerate() {
-            if d.dot(normals[i]) <= 0.0 {
-                continue;
-            }
-            let one = DirectionalJob {
-                triangles: occluders,
-                origins: &origins[i..=i],
-                normals: &normals[i..=i],
-                dirs: &set.dirs()[j..=j],
-                weights: &set.weights()[j..=j],
-                t_max: f32::INFINITY,
-            };
-            let mut s = [PointSums::default()];
-            ParallelProjection.accumulate(&one, &mut s);
-            let b = !bvh.occluded(origins[i], *d, f32::INFINITY);
-            let o = !brute.occluded(origins[i], *d, f32::INFINITY);
-            if (s[0].visible == 1) != b {
-                let hit =
-                    skylit_visibility::oracle::intersect(occluders, origins[i], *d, f32::INFINITY);
-                println!(
-                    "tie: point {i} {} n {} dir {j} {d}: bvh lit {b}, oracle lit {o}, parallel lit {}; nearest hit {hit:?}",
-                    origins[i], normals[i], s[0].visible == 1
-                );
-                if let Some((_, t)) = hit {
-                    println!("     triangle {:?}", occluders[t as usize]);
-                }
-                shown += 1;
-            }
-        }
-    }
 }

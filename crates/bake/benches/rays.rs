@@ -132,7 +132,7 @@ fn main() {
     let engine = AoEngine::new(
         bvh,
         AoSettings {
-            rays: DIRECTIONS,
+            sampling: skylit_sky::Sampling::PerPoint { rays: DIRECTIONS },
             ..AoSettings::default()
         },
     )

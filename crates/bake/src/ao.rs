@@ -4,9 +4,10 @@
 //! `DESIGN.md` and `docs/adr/0002`), with directions either drawn per point
 //! (stratified, cosine-weighted around n: then A is `π/E` times the mean of
 //! `V·L` over the directions above the horizon, see
-//! [`skylit_sky::CosineLattice`]) or taken from one global set
-//! ([`skylit_sky::Directions`]). Directions at or below the horizon are
-//! dark and never traced.
+//! [`skylit_sky::CosineLattice`]) or taken from global sets
+//! ([`skylit_sky::DirectionSets`]: a point sees the whole set its position
+//! hashes to). Directions at or below the horizon are dark and never
+//! traced.
 //!
 //! # Standard error
 //!
@@ -20,9 +21,11 @@
 //! full stratified set is more accurate than K independent subsets. With
 //! K < 2 (a single direction) the error is unknown and reported as ∞.
 
+use std::sync::Arc;
+
 use glam::Vec3;
 use rayon::prelude::*;
-use skylit_sky::{CosineLattice, DirectionSet, Directions, PointFrame, Sky, SkyError};
+use skylit_sky::{CosineLattice, DirectionSets, Directions, PointFrame, Sampling, Sky, SkyError};
 use skylit_visibility::directional::PointSums;
 use skylit_visibility::{offset_ray_origin, Bvh, TraceStats};
 
@@ -42,7 +45,7 @@ const POINTS_PER_TASK: usize = 64;
 /// What is wrong with AO settings.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AoError {
-    /// Zero directions per point.
+    /// Zero directions per point or per set.
     #[error("rays per point must be at least 1, got 0")]
     NoRays,
     /// More directions than [`MAX_RAYS`].
@@ -62,31 +65,36 @@ pub enum AoError {
 pub const MAX_RAYS: u32 = 1 << 16;
 
 /// How AO is estimated; typed at the edge, no defaults chosen downstream.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AoSettings {
     /// Sky radiance model.
     pub sky: Sky,
-    /// Per-point directions or one global set (`Global(n)` carries its size).
-    pub sampling: DirectionSet,
-    /// Directions per point for [`DirectionSet::PerPoint`] (`--rays`).
-    pub rays: u32,
+    /// Per-point directions or global sets, each with its size (`--rays`;
+    /// in a texel bake per texel).
+    pub sampling: Sampling,
     /// Occluders farther than this (metres) are ignored; `None`: any distance.
     pub max_distance: Option<f32>,
 }
 
 impl AoSettings {
     /// Checks what can be checked before any work: at least one and at most
-    /// [`MAX_RAYS`] directions, a positive maximum distance.
+    /// [`MAX_RAYS`] directions, 1 to [`DirectionSets::MAX`] global sets, a
+    /// positive maximum distance.
     pub fn check(&self) -> Result<(), AoError> {
-        let n = match self.sampling {
-            DirectionSet::PerPoint => self.rays,
-            DirectionSet::Global(n) => n,
-        };
-        if n == 0 || self.rays == 0 {
+        let n = self.sampling.rays();
+        if n == 0 {
             return Err(AoError::NoRays);
         }
-        if n > MAX_RAYS || self.rays > MAX_RAYS {
-            return Err(AoError::TooManyRays(n.max(self.rays)));
+        if n > MAX_RAYS {
+            return Err(AoError::TooManyRays(n));
+        }
+        if let Sampling::Global { sets, .. } = self.sampling {
+            if sets == 0 || sets > DirectionSets::MAX {
+                return Err(AoError::Directions(SkyError::BadSetCount {
+                    count: sets,
+                    max: DirectionSets::MAX,
+                }));
+            }
         }
         if let Some(d) = self.max_distance {
             if d.is_nan() || d <= 0.0 {
@@ -94,17 +102,6 @@ impl AoSettings {
             }
         }
         Ok(())
-    }
-}
-
-impl Default for AoSettings {
-    fn default() -> AoSettings {
-        AoSettings {
-            sky: Sky::Uniform,
-            sampling: DirectionSet::PerPoint,
-            rays: 256,
-            max_distance: None,
-        }
     }
 }
 
@@ -126,14 +123,15 @@ pub struct Estimate {
 enum Sampler {
     /// Per-point lattice and the factor π / E of the sky.
     PerPoint { lattice: CosineLattice, scale: f32 },
-    /// The global set.
-    Global(Directions),
+    /// The global sets.
+    Global(DirectionSets),
 }
 
-/// Estimates AO of surface points against one BVH.
+/// Estimates AO of surface points against one BVH (shared, so that a
+/// texel bake can make its own per-sample engine over the caller's BVH).
 #[derive(Debug, Clone)]
 pub struct AoEngine {
-    bvh: Bvh,
+    bvh: Arc<Bvh>,
     settings: AoSettings,
     sampler: Sampler,
 }
@@ -149,39 +147,36 @@ pub(crate) struct SubsetSums {
 
 impl AoEngine {
     /// An engine for `bvh` with `settings` (checked here, once).
-    pub fn new(bvh: Bvh, settings: AoSettings) -> Result<AoEngine, AoError> {
+    pub fn new(bvh: impl Into<Arc<Bvh>>, settings: AoSettings) -> Result<AoEngine, AoError> {
         if let Some(d) = settings.max_distance {
             if d.is_nan() || d <= 0.0 {
                 return Err(AoError::BadMaxDistance(d));
             }
         }
-        let n = match settings.sampling {
-            DirectionSet::PerPoint => settings.rays,
-            DirectionSet::Global(n) => n,
-        };
+        let n = settings.sampling.rays();
         if n > MAX_RAYS {
             return Err(AoError::TooManyRays(n));
         }
         let sampler = match settings.sampling {
-            DirectionSet::PerPoint => {
-                if settings.rays == 0 {
+            Sampling::PerPoint { rays } => {
+                if rays == 0 {
                     return Err(AoError::NoRays);
                 }
                 let scale = std::f32::consts::PI / settings.sky.horizontal_irradiance();
                 Sampler::PerPoint {
-                    lattice: CosineLattice::new(settings.rays),
+                    lattice: CosineLattice::new(rays),
                     scale,
                 }
             }
-            DirectionSet::Global(n) => {
-                if n == 0 {
+            Sampling::Global { directions, sets } => {
+                if directions == 0 {
                     return Err(AoError::NoRays);
                 }
-                Sampler::Global(Directions::fibonacci(n, settings.sky)?)
+                Sampler::Global(DirectionSets::interleaved(directions, settings.sky, sets)?)
             }
         };
         Ok(AoEngine {
-            bvh,
+            bvh: bvh.into(),
             settings,
             sampler,
         })
@@ -189,6 +184,11 @@ impl AoEngine {
 
     /// The BVH traced against.
     pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// The BVH, shared.
+    pub fn shared_bvh(&self) -> &Arc<Bvh> {
         &self.bvh
     }
 
@@ -238,11 +238,14 @@ impl AoEngine {
                     *scale,
                 ),
             },
-            Sampler::Global(set) => (
-                self.trace_global(set.dirs(), set.weights(), n, origin, t_max, stats),
-                set.len(),
-                1.0,
-            ),
+            Sampler::Global(sets) => {
+                let set = sets.get(sets.of_point(p));
+                (
+                    self.trace_global(set.dirs(), set.weights(), n, origin, t_max, stats),
+                    set.len(),
+                    1.0,
+                )
+            }
         };
         combine(
             &sums,
@@ -305,16 +308,16 @@ impl AoEngine {
         sums
     }
 
-    /// The global set this engine traces, if it was made for one.
-    pub fn global_set(&self) -> Option<&Directions> {
+    /// The global sets this engine traces, if it was made for them.
+    pub fn global_sets(&self) -> Option<&DirectionSets> {
         match &self.sampler {
-            Sampler::Global(set) => Some(set),
+            Sampler::Global(sets) => Some(sets),
             Sampler::PerPoint { .. } => None,
         }
     }
 
     /// The per-subset sums `Σ w V max(0, d·n)` of the surface point `p`
-    /// (normal `n`, normalised here) over one texel sample's `share` of the
+    /// (normal `n`, normalised here) over one texel sample's `share` of a
     /// global set, and the rays traced; `None` for a point that cannot be
     /// estimated. The texel's value comes from
     /// [`crate::shares::TexelShares::texel_value`].
@@ -384,7 +387,7 @@ impl AoEngine {
     }
 
     /// AO of many points in parallel. Deterministic whatever the thread
-    /// count: each point's directions come from its own position, and the
+    /// count: each point's directions (or set) come from its own position, and the
     /// points are traced in Morton order (coherent memory access) but
     /// returned in input order.
     pub fn estimate_many(&self, points: &[(Vec3, Vec3)]) -> Vec<Estimate> {
@@ -569,15 +572,34 @@ mod tests {
 
     #[test]
     fn settings_are_checked() {
-        let bvh = Bvh::build(&[]);
+        let bvh = Arc::new(Bvh::build(&[]));
+        for sampling in [
+            Sampling::PerPoint { rays: 0 },
+            Sampling::Global {
+                directions: 0,
+                sets: 1,
+            },
+        ] {
+            let bad = AoSettings {
+                sampling,
+                ..AoSettings::default()
+            };
+            assert_eq!(
+                AoEngine::new(bvh.clone(), bad).unwrap_err(),
+                AoError::NoRays
+            );
+        }
         let bad = AoSettings {
-            rays: 0,
+            sampling: Sampling::Global {
+                directions: 64,
+                sets: 0,
+            },
             ..AoSettings::default()
         };
-        assert_eq!(
-            AoEngine::new(bvh.clone(), bad).unwrap_err(),
-            AoError::NoRays
-        );
+        assert!(matches!(
+            AoEngine::new(bvh.clone(), bad),
+            Err(AoError::Directions(SkyError::BadSetCount { .. }))
+        ));
         let bad = AoSettings {
             max_distance: Some(-1.0),
             ..AoSettings::default()

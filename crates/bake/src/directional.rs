@@ -10,15 +10,16 @@
 //! scene (small depth images, few triangles over the points); a chart with
 //! more samples than a batch is split between texels.
 //!
-//! The set is split among a texel's samples ([`crate::shares`]): sample k
-//! of every texel of a batch goes into one backend job with the directions
-//! `j ≡ k (mod samples)`, so a texel costs the set's size in pairs, not
-//! that times its samples. Each texel's value is then the global-set
-//! estimator over its shares ([`TexelShares::texel_value`]), and the pages
-//! are written and dilated by the same code as the ray path's. With
-//! [`skylit_visibility::directional::BvhDirectional`] the pages are
-//! bit-identical to [`crate::lightmap::bake_lightmaps`] with an engine for
-//! `DirectionSet::Global` of the same set.
+//! A texel sees one of the interleaved global sets, and its set is split
+//! among its samples ([`crate::shares`]): sample k of every texel of a
+//! batch that sees set g goes into one backend job with the directions
+//! `j ≡ k (mod samples)` of set g, so a texel costs the set's size in
+//! pairs, not that times its samples. Each texel's value is then the
+//! global-set estimator over its shares ([`TexelShares::texel_value`]),
+//! and the pages are written and dilated by the same code as the ray
+//! path's. With [`skylit_visibility::directional::BvhDirectional`] the
+//! pages are bit-identical to [`crate::lightmap::bake_lightmaps`] with
+//! `Sampling::Global` of the same sets.
 //!
 //! Memory: a batch holds about 80 bytes per sample point (position and
 //! normal 24, sums 36, slot 4, its texel list 4, and the running share
@@ -33,7 +34,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use skylit_atlas::{Atlas, TexelRef};
 use skylit_scene::Scene;
-use skylit_sky::Directions;
+use skylit_sky::{DirectionSets, Directions};
 use skylit_visibility::directional::{
     DirectionalBackend, DirectionalJob, DirectionalStats, PointSums, SUBSETS,
 };
@@ -57,8 +58,8 @@ pub struct DirectionalBake<'a> {
     /// The occluding triangles ([`Scene::triangle_corners`]; a BVH backend
     /// must have been built over the same ones).
     pub occluders: &'a [[Vec3; 3]],
-    /// The global direction set (with its sky weights).
-    pub directions: &'a Directions,
+    /// The interleaved global direction sets (with their sky weights).
+    pub sets: &'a DirectionSets,
     /// Occluders farther than this (metres) are ignored; `None`: any.
     pub max_distance: Option<f32>,
     /// Sample points per batch (at least one texel's worth).
@@ -85,8 +86,8 @@ impl Batch {
 }
 
 /// Bakes every covered texel of `atlas` with `bake`'s backend and
-/// direction set, split among each texel's samples as the ray path with a
-/// global set does ([`crate::shares`]). With `relative`, each texel's A is
+/// direction sets, each texel's set split among its samples as the ray
+/// path with global sets does ([`crate::shares`]). With `relative`, each texel's A is
 /// divided by the mean open-sky value of its samples. `progress` gets the
 /// texels done so far.
 pub fn bake_lightmaps_directional(
@@ -97,7 +98,7 @@ pub fn bake_lightmaps_directional(
     progress: &(dyn Fn(u64) + Sync),
 ) -> LightMaps {
     let start = Instant::now();
-    let shares = TexelShares::new(bake.directions, atlas.options.samples_per_texel);
+    let shares = TexelShares::new(bake.sets, atlas.options.samples_per_texel);
     let spt = atlas.options.samples_per_texel.max(1) as usize;
     let batch_points = bake.batch_points.max(spt);
     let mut pages = empty_pages(atlas);
@@ -176,6 +177,35 @@ pub fn bake_lightmaps_directional(
     LightMaps { pages, stats }
 }
 
+/// The values of `texels` (each with its sample points `(p, n)`, in
+/// sample order), baked as [`bake_lightmaps_directional`] bakes a batch,
+/// in batches of `bake.batch_points`: what benchmarks and tests measure
+/// when they take a part of a bake. Returns each texel with its value and
+/// standard error, in input order, and the counts.
+pub fn bake_texels<'t>(
+    bake: &DirectionalBake<'_>,
+    samples_per_texel: u32,
+    texels: impl IntoIterator<Item = (TexelRef, &'t [(Vec3, Vec3)])>,
+    relative: Option<&OpenSky>,
+) -> (Vec<(TexelRef, f32, f32)>, LightMapStats) {
+    let shares = TexelShares::new(bake.sets, samples_per_texel);
+    let mut stats = LightMapStats::default();
+    let mut out = Vec::new();
+    let mut batch = Batch::default();
+    for (t, samples) in texels {
+        if !batch.points.is_empty() && batch.points.len() + samples.len() > bake.batch_points {
+            out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats));
+            batch.clear();
+        }
+        batch.texels.push((t, batch.points.len() as u32));
+        batch.points.extend_from_slice(samples);
+    }
+    if !batch.texels.is_empty() {
+        out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats));
+    }
+    (out, stats)
+}
+
 /// Chart indices in the order the bake gathers them: sorted by the Morton
 /// code of their first triangle's centre, so that consecutive charts lie
 /// close together (benchmarks take a run of them as one batch).
@@ -194,8 +224,8 @@ pub fn chart_order(scene: &Scene, atlas: &Atlas) -> Vec<u32> {
     morton_order(&centres)
 }
 
-/// Runs the backend on one batch, one job per share; returns its texels'
-/// values.
+/// Runs the backend on one batch, one job per set and share; returns its
+/// texels' values.
 fn bake_batch(
     batch: &Batch,
     bake: &DirectionalBake<'_>,
@@ -208,29 +238,44 @@ fn bake_batch(
         let first = batch.texels[t].1;
         (first, batch.texels.get(t + 1).map_or(end, |x| x.1))
     };
-    // one job per share: sample k of every texel, with share k's directions
+    // the texels of each set
+    let spt = shares.samples();
+    let set_of: Vec<usize> = batch
+        .texels
+        .iter()
+        .map(|&(t, _)| shares.set_of(t))
+        .collect();
+    let mut of_set: Vec<Vec<u32>> = vec![Vec::new(); shares.sets()];
+    for (t, &g) in set_of.iter().enumerate() {
+        of_set[g].push(t as u32);
+    }
+    // one job per set and share: sample k of every texel that sees set g,
+    // with share k of set g (job g · samples + k)
     let mut slot = vec![u32::MAX; batch.points.len()];
-    let mut sums = Vec::with_capacity(shares.len());
-    for k in 0..shares.len() {
-        let share = shares.of_sample(k);
-        let members: Vec<u32> = (0..batch.texels.len())
-            .flat_map(|t| {
-                let (first, last) = span(t);
-                (first + k as u32..last).step_by(shares.len())
-            })
-            .collect();
-        if share.dirs().is_empty() {
-            sums.push(Vec::new());
-            continue;
+    let mut sums = Vec::with_capacity(shares.sets() * spt);
+    for (g, texels) in of_set.iter().enumerate() {
+        for k in 0..spt {
+            let share = shares.share(g, k);
+            if share.dirs().is_empty() || texels.is_empty() {
+                sums.push(Vec::new());
+                continue;
+            }
+            let members: Vec<u32> = texels
+                .iter()
+                .flat_map(|&t| {
+                    let (first, last) = span(t as usize);
+                    (first + k as u32..last).step_by(spt)
+                })
+                .collect();
+            let points = members.iter().map(|&i| batch.points[i as usize]);
+            let job = run_job(bake, share.dirs(), share.weights(), points);
+            for (&i, &s) in members.iter().zip(&job.slot) {
+                slot[i as usize] = s;
+            }
+            stats.rays += job.stats.pairs;
+            stats.trace.merge(job.stats.trace);
+            sums.push(job.sums);
         }
-        let points = members.iter().map(|&i| batch.points[i as usize]);
-        let job = run_job(bake, share.dirs(), share.weights(), points);
-        for (&i, &s) in members.iter().zip(&job.slot) {
-            slot[i as usize] = s;
-        }
-        stats.rays += job.stats.pairs;
-        stats.trace.merge(job.stats.trace);
-        sums.push(job.sums);
     }
     stats.samples += batch.points.len() as u64;
     stats.texels += batch.texels.len() as u64;
@@ -242,14 +287,15 @@ fn bake_batch(
             || relative.map(OpenCache::new),
             |open, t| {
                 let (first, last) = span(t);
+                let g = set_of[t];
                 let samples = (first..last).enumerate().filter_map(|(k, i)| {
                     let s = slot[i as usize];
                     (s != u32::MAX).then(|| {
-                        let num = sums[k % shares.len()][s as usize].num;
+                        let num = sums[g * spt + k % spt][s as usize].num;
                         (k, num, batch.points[i as usize].1)
                     })
                 });
-                let (value, se) = shares.texel_value(samples, open.as_mut());
+                let (value, se) = shares.texel_value(g, samples, open.as_mut());
                 (batch.texels[t].0, value, se)
             },
         )
@@ -257,22 +303,34 @@ fn bake_batch(
 }
 
 /// AO of surface points `(p, n)` (normals need not be unit) with `bake`'s
-/// backend and direction set, in batches of `bake.batch_points`: the
+/// backend and direction sets, in batches of `bake.batch_points`: the
 /// per-direction counterpart of [`crate::ao::AoEngine::estimate_many`]
-/// (same values as it with that global set, for exact backends; every
-/// point sees the whole set). Points that cannot be estimated get NaN.
+/// (same values as it with those global sets, for exact backends; every
+/// point sees the whole set its position hashes to,
+/// [`DirectionSets::of_point`]). Points that cannot be estimated get NaN.
 pub fn estimate_points(
     bake: &DirectionalBake<'_>,
     points: &[(Vec3, Vec3)],
 ) -> (Vec<Estimate>, DirectionalStats) {
-    let den = global_denominators(bake.directions);
-    let mut out = Vec::with_capacity(points.len());
+    let mut out = vec![NO_ESTIMATE; points.len()];
     let mut stats = DirectionalStats::default();
-    for chunk in points.chunks(bake.batch_points.max(1)) {
-        let (e, s) = estimate_with(bake, &den, chunk);
-        out.extend(e);
-        stats.pairs += s.pairs;
-        stats.trace.merge(s.trace);
+    // the points of each set, a job per set and batch
+    let mut of_set: Vec<Vec<u32>> = vec![Vec::new(); bake.sets.len()];
+    for (i, &(p, _)) in points.iter().enumerate() {
+        of_set[bake.sets.of_point(p)].push(i as u32);
+    }
+    for (g, members) in of_set.iter().enumerate() {
+        let set = bake.sets.get(g);
+        let den = global_denominators(set);
+        for chunk in members.chunks(bake.batch_points.max(1)) {
+            let batch: Vec<(Vec3, Vec3)> = chunk.iter().map(|&i| points[i as usize]).collect();
+            let (e, s) = estimate_with(bake, set, &den, &batch);
+            for (&i, e) in chunk.iter().zip(e) {
+                out[i as usize] = e;
+            }
+            stats.pairs += s.pairs;
+            stats.trace.merge(s.trace);
+        }
     }
     (out, stats)
 }
@@ -328,14 +386,14 @@ fn run_job(
     }
 }
 
-/// One batch of points through the backend with the whole set, then the
-/// estimator.
+/// One batch of points through the backend with the whole `set`, then
+/// the estimator.
 fn estimate_with(
     bake: &DirectionalBake<'_>,
+    set: &Directions,
     den: &[f32; SUBSETS],
     points: &[(Vec3, Vec3)],
 ) -> (Vec<Estimate>, DirectionalStats) {
-    let set = bake.directions;
     let job = run_job(bake, set.dirs(), set.weights(), points.iter().copied());
     let (normals, sums) = (&job.normals, &job.sums);
     // the estimator's formula, point by point; the directions in front of

@@ -8,8 +8,9 @@
 //! - per-point directions: each sample traces `rays / samples` directions
 //!   of its own lattice, and the texel's value is the mean of its samples'
 //!   estimates;
-//! - a global set: sample k traces the directions `j ≡ k (mod samples)` of
-//!   the set ([`crate::shares`]), and the texel's value is the global-set
+//! - global sets: a texel sees one of the interleaved sets, sample k
+//!   traces the directions `j ≡ k (mod samples)` of it
+//!   ([`crate::shares`]), and the texel's value is the global-set
 //!   estimator over all of them at once.
 //!
 //! After the bake the
@@ -25,17 +26,17 @@
 //! of every texel of the model.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Mutex, PoisonError};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 use glam::Vec3;
 use rayon::prelude::*;
 use skylit_atlas::{Atlas, TexelRef};
 use skylit_scene::Scene;
-use skylit_sky::{Directions, Sky, SkyError};
-use skylit_visibility::TraceStats;
+use skylit_sky::{Directions, Sampling, Sky, SkyError};
+use skylit_visibility::{Bvh, TraceStats};
 
-use crate::ao::{AoEngine, AoSettings, Estimate};
+use crate::ao::{AoEngine, AoError, AoSettings, Estimate};
 use crate::shares::TexelShares;
 
 /// One baked page: values row-major, `width × height`.
@@ -148,37 +149,43 @@ impl<'a> OpenCache<'a> {
     }
 }
 
-/// The AO settings for one sample point of a texel: the texel's `rays` are
+/// The AO settings for one sample point of a texel: per-point rays are
 /// split among its `samples_per_texel` points (at least one ray each), so a
-/// texel costs `rays` rays whatever the supersampling (a global set keeps
-/// its size: the texel bake splits it, [`crate::shares`]). Every texel bake
-/// (`skylit bake`, `skylit render`) makes its engine with these settings.
-pub fn per_sample_settings(texel: AoSettings, samples_per_texel: u32) -> AoSettings {
+/// texel costs its rays whatever the supersampling (global sets keep
+/// their size: the texel bake splits them, [`crate::shares`]).
+fn per_sample_settings(texel: AoSettings, samples_per_texel: u32) -> AoSettings {
     let samples = samples_per_texel.max(1);
     AoSettings {
-        rays: texel.rays.div_ceil(samples).max(1),
+        sampling: match texel.sampling {
+            Sampling::PerPoint { rays } => Sampling::PerPoint {
+                rays: rays.div_ceil(samples).max(1),
+            },
+            global => global,
+        },
         ..texel
     }
 }
 
-/// Bakes every covered texel of `atlas`. `engine` must have been made with
-/// the rays meant for one sample point (the caller divides `--rays` by the
-/// samples per texel); a global set is split among a texel's samples
-/// here. With `relative`, each sample's A is divided by its open-sky value
-/// (with a global set: the texel's, by the mean of its samples'). `progress`
-/// is called with the number of texels done so far, from any thread.
+/// Bakes every covered texel of `atlas`, tracing through `bvh` (of every
+/// occluding triangle). `texel` counts rays per texel: the bake makes its
+/// own engine, with per-point rays split among a texel's samples and
+/// global sets split among them by shares ([`crate::shares`]). With
+/// `relative`, each sample's A is divided by its open-sky value (with
+/// global sets: the texel's, by the mean of its samples'). `progress` is
+/// called with the number of texels done so far, from any thread.
 pub fn bake_lightmaps(
     scene: &Scene,
     atlas: &Atlas,
-    engine: &AoEngine,
+    bvh: &Arc<Bvh>,
+    texel: AoSettings,
     relative: Option<&OpenSky>,
     progress: &(dyn Fn(u64) + Sync),
-) -> LightMaps {
+) -> Result<LightMaps, AoError> {
     let start = Instant::now();
     let done = AtomicU64::new(0);
-    let shares = engine
-        .global_set()
-        .map(|set| TexelShares::new(set, atlas.options.samples_per_texel));
+    let spt = atlas.options.samples_per_texel;
+    let engine = AoEngine::new(bvh.clone(), per_sample_settings(texel, spt))?;
+    let shares = engine.global_sets().map(|sets| TexelShares::new(sets, spt));
 
     // bake chart by chart, in parallel; each chart's texels go into their
     // pages as soon as it is done (each texel belongs to one chart, so the
@@ -201,16 +208,17 @@ pub fn bake_lightmaps(
                         });
                         texel_value(estimates, open.as_mut())
                     }
-                    // each sample its share of the global set
+                    // each sample its share of the texel's global set
                     Some(shares) => {
+                        let g = shares.set_of(texel);
                         let sums = samples.iter().enumerate().filter_map(|(k, s)| {
-                            let share = shares.of_sample(k);
+                            let share = shares.share(g, k);
                             let (num, traced) =
                                 engine.share_sums(share, s.p, s.n, &mut stats.trace)?;
                             stats.rays += u64::from(traced);
                             Some((k, num, s.n))
                         });
-                        shares.texel_value(sums, open.as_mut())
+                        shares.texel_value(g, sums, open.as_mut())
                     }
                 };
                 stats.samples += samples.len() as u64;
@@ -233,7 +241,7 @@ pub fn bake_lightmaps(
     let mut pages = pages.into_inner().unwrap_or_else(PoisonError::into_inner);
     dilate_pages(scene, atlas, &mut pages);
     stats.seconds = start.elapsed().as_secs_f64();
-    LightMaps { pages, stats }
+    Ok(LightMaps { pages, stats })
 }
 
 /// A texel's value and standard error from its samples' estimates (and

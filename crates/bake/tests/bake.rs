@@ -92,17 +92,28 @@ mod analytic {
     };
     use glam::{DVec3, Vec3};
     use skylit_bake::ao::{AoEngine, AoSettings};
-    use skylit_sky::{DirectionSet, Sky};
+    use skylit_sky::{Sampling, Sky};
     use skylit_visibility::Bvh;
 
     const TOLERANCE: f32 = 0.01;
 
-    /// Both direction sets at 1024 directions.
-    fn samplings() -> [DirectionSet; 2] {
-        [DirectionSet::PerPoint, DirectionSet::Global(1024)]
+    /// Per-point directions, one global set and interleaved sets, at 1024
+    /// directions.
+    fn samplings() -> [Sampling; 3] {
+        [
+            Sampling::PerPoint { rays: 1024 },
+            Sampling::Global {
+                directions: 1024,
+                sets: 1,
+            },
+            Sampling::Global {
+                directions: 1024,
+                sets: 3,
+            },
+        ]
     }
 
-    fn engine(world: &World, origin: DVec3, sky: Sky, sampling: DirectionSet) -> AoEngine {
+    fn engine(world: &World, origin: DVec3, sky: Sky, sampling: Sampling) -> AoEngine {
         let bvh = Bvh::build(&world.local(origin));
         bvh.assert_well_formed();
         AoEngine::new(
@@ -110,7 +121,6 @@ mod analytic {
             AoSettings {
                 sky,
                 sampling,
-                rays: 1024,
                 max_distance: None,
             },
         )
@@ -183,8 +193,10 @@ mod analytic {
                     .estimate(p, Vec3::Z)
                     .value;
                 match sampling {
-                    DirectionSet::Global(_) => assert_eq!(cie, 1.0),
-                    DirectionSet::PerPoint => assert!((cie - 1.0).abs() <= TOLERANCE, "{cie}"),
+                    Sampling::Global { .. } => assert_eq!(cie, 1.0),
+                    Sampling::PerPoint { .. } => {
+                        assert!((cie - 1.0).abs() <= TOLERANCE, "{cie}")
+                    }
                 }
             }
         }
@@ -295,7 +307,7 @@ mod analytic {
     #[test]
     fn point_under_the_ground_and_inside_a_box_is_dark() {
         let world = street_canyon(DVec3::ZERO, 10.0, 10.0, 600.0);
-        let e = engine(&world, DVec3::ZERO, Sky::Uniform, DirectionSet::PerPoint);
+        let e = engine(&world, DVec3::ZERO, Sky::Uniform, Sampling::default());
         assert_eq!(e.estimate(Vec3::new(0.0, 0.0, -1.0), Vec3::Z).value, 0.0);
         assert_eq!(e.estimate(Vec3::new(-10.0, 0.0, 5.0), Vec3::Z).value, 0.0);
     }
@@ -308,7 +320,7 @@ mod analytic {
             bvh,
             AoSettings {
                 max_distance: Some(1.0),
-                rays: 1024,
+                sampling: skylit_sky::Sampling::PerPoint { rays: 1024 },
                 ..AoSettings::default()
             },
         )
@@ -334,7 +346,7 @@ mod convergence {
         let engine = AoEngine::new(
             bvh,
             AoSettings {
-                rays,
+                sampling: skylit_sky::Sampling::PerPoint { rays },
                 ..AoSettings::default()
             },
         )
@@ -373,7 +385,7 @@ mod determinism {
     use super::scenes::street_canyon;
     use glam::{DVec3, Vec3};
     use skylit_bake::ao::{AoEngine, AoSettings};
-    use skylit_sky::{DirectionSet, Sky};
+    use skylit_sky::{Sampling, Sky};
     use skylit_visibility::Bvh;
 
     #[test]
@@ -392,12 +404,15 @@ mod determinism {
             .collect();
         for settings in [
             AoSettings {
-                rays: 64,
+                sampling: Sampling::PerPoint { rays: 64 },
                 ..AoSettings::default()
             },
             AoSettings {
                 sky: Sky::CieOvercast,
-                sampling: DirectionSet::Global(128),
+                sampling: Sampling::Global {
+                    directions: 128,
+                    sets: 3,
+                },
                 ..AoSettings::default()
             },
         ] {
@@ -436,12 +451,13 @@ mod directional_backends {
     };
     use skylit_bake::lightmap::bake_lightmaps;
     use skylit_scene::Scene;
-    use skylit_sky::{DirectionSet, Directions, Sky};
+    use skylit_sky::{DirectionSets, Sampling, Sky};
     use skylit_testkit::synthetic::{analytic, Site};
     use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
     use skylit_visibility::directional::{BvhDirectional, DirectionalBackend};
     use skylit_visibility::parallel::ParallelProjection;
     use skylit_visibility::Bvh;
+    use std::sync::Arc;
 
     /// The texel size the depth images are sized for in the analytic
     /// checks (about the bench city's automatic texel, 0.56 m).
@@ -452,7 +468,7 @@ mod directional_backends {
 
     #[test]
     fn analytic_scenes_pass_on_every_backend() {
-        let set = Directions::fibonacci(1024, Sky::Uniform).unwrap();
+        let sets = DirectionSets::interleaved(1024, Sky::Uniform, 3).unwrap();
         for site in [Site::local(), Site::utm()] {
             for (name, scene, probes) in analytic(&site) {
                 let occluders = scene.triangle_corners();
@@ -490,7 +506,7 @@ mod directional_backends {
                     let bake = DirectionalBake {
                         backend,
                         occluders: &occluders,
-                        directions: &set,
+                        sets: &sets,
                         max_distance: None,
                         batch_points: 1000,
                     };
@@ -537,53 +553,64 @@ mod directional_backends {
     fn exact_backends_bake_the_same_pages_as_the_ray_path() {
         let (scene, atlas) = canyon_at_1_m_texels();
         let occluders = scene.triangle_corners();
-        let settings = AoSettings {
-            sampling: DirectionSet::Global(64),
-            rays: 64,
-            ..AoSettings::default()
-        };
-        let engine = AoEngine::new(Bvh::build(&occluders), settings).unwrap();
-        let rays = bake_lightmaps(&scene, &atlas, &engine, None, &|_| {});
-        let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
-        let bvh_backend = BvhDirectional { bvh: engine.bvh() };
-        let backends: [&dyn DirectionalBackend; 2] = [&bvh_backend, &ParallelProjection];
-        for backend in backends {
-            // small batches, so that charts are split between them
-            let bake = DirectionalBake {
-                backend,
-                occluders: &occluders,
-                directions: &set,
-                max_distance: None,
-                batch_points: 500,
+        let bvh = Arc::new(Bvh::build(&occluders));
+        let mut one_set = None;
+        for count in [1, 3] {
+            let settings = AoSettings {
+                sampling: Sampling::Global {
+                    directions: 64,
+                    sets: count,
+                },
+                ..AoSettings::default()
             };
-            let maps = bake_lightmaps_directional(&scene, &atlas, &bake, None, &|_| {});
-            assert_eq!(maps.stats.texels, rays.stats.texels);
-            assert_eq!(maps.stats.rays, rays.stats.rays, "{}", backend.name());
-            if backend.name() == "bvh" {
-                // the same rays through the same BVH: the same bits
-                assert!(maps.pages == rays.pages, "bvh: pages differ");
-                continue;
-            }
-            // the parallel projection agrees with the brute force where
-            // the BVH misses a hit of a ray lying exactly in a box face
-            // (axis-aligned walls, a direction with a zero component: 13
-            // of 2.6 M pairs here), so a few texels may differ, by little
-            let (mut differing, mut covered) = (0, 0);
-            for (a, b) in maps.pages.iter().zip(&rays.pages) {
-                assert_eq!(a.covered, b.covered);
-                for ((x, y), c) in a.values.iter().zip(&b.values).zip(&a.covered) {
-                    covered += usize::from(*c);
-                    if c & (x != y) {
-                        differing += 1;
-                        assert!((x - y).abs() < 0.05, "parallel {x} vs ray path {y}");
+            let rays = bake_lightmaps(&scene, &atlas, &bvh, settings, None, &|_| {}).unwrap();
+            let sets = DirectionSets::interleaved(64, Sky::Uniform, count).unwrap();
+            let bvh_backend = BvhDirectional { bvh: &bvh };
+            let backends: [&dyn DirectionalBackend; 2] = [&bvh_backend, &ParallelProjection];
+            for backend in backends {
+                // small batches, so that charts are split between them
+                let bake = DirectionalBake {
+                    backend,
+                    occluders: &occluders,
+                    sets: &sets,
+                    max_distance: None,
+                    batch_points: 500,
+                };
+                let maps = bake_lightmaps_directional(&scene, &atlas, &bake, None, &|_| {});
+                assert_eq!(maps.stats.texels, rays.stats.texels);
+                assert_eq!(maps.stats.rays, rays.stats.rays, "{}", backend.name());
+                if backend.name() == "bvh" {
+                    // the same rays through the same BVH: the same bits
+                    assert!(maps.pages == rays.pages, "bvh: pages differ");
+                    continue;
+                }
+                // the parallel projection agrees with the brute force where
+                // the BVH misses a hit of a ray lying exactly in a box face
+                // (axis-aligned walls, a direction with a zero component: 13
+                // of 2.6 M pairs here), so a few texels may differ, by little
+                let (mut differing, mut covered) = (0, 0);
+                for (a, b) in maps.pages.iter().zip(&rays.pages) {
+                    assert_eq!(a.covered, b.covered);
+                    for ((x, y), c) in a.values.iter().zip(&b.values).zip(&a.covered) {
+                        covered += usize::from(*c);
+                        if c & (x != y) {
+                            differing += 1;
+                            assert!((x - y).abs() < 0.05, "parallel {x} vs ray path {y}");
+                        }
                     }
                 }
+                assert!(
+                    differing * 1000 <= covered,
+                    "{differing} of {covered} texels differ"
+                );
             }
-            assert!(
-                differing * 1000 <= covered,
-                "{differing} of {covered} texels differ"
-            );
+            // three sets are not one set: neighbouring texels see others
+            match &one_set {
+                None => one_set = Some(rays),
+                Some(one) => assert!(one.pages != rays.pages),
+            }
         }
+        let rays = one_set.expect("one set baked");
         // and the bake shades: the canyon floor is darker than open ground
         let covered: Vec<f32> = rays.pages[0]
             .values
@@ -601,11 +628,15 @@ mod directional_backends {
         let (scene, atlas) = canyon_at_1_m_texels();
         assert_eq!(atlas.options.samples_per_texel, 4);
         let settings = AoSettings {
-            sampling: DirectionSet::Global(256),
+            sampling: Sampling::Global {
+                directions: 256,
+                sets: 1,
+            },
             ..AoSettings::default()
         };
         let engine = AoEngine::new(Bvh::build(&scene.triangle_corners()), settings).unwrap();
-        let split = bake_lightmaps(&scene, &atlas, &engine, None, &|_| {});
+        let split =
+            bake_lightmaps(&scene, &atlas, engine.shared_bvh(), settings, None, &|_| {}).unwrap();
         // every sample with the whole set, the texel the mean of its samples
         let (mut errors, mut whole_rays) = (Vec::new(), 0u64);
         for chart in 0..atlas.charts.len() as u32 {
@@ -660,12 +691,12 @@ mod directional_backends {
                 texels += 1;
             });
         }
-        let set = Directions::fibonacci(64, Sky::Uniform).unwrap();
+        let sets = DirectionSets::interleaved(64, Sky::Uniform, 1).unwrap();
         let run = |backend: &dyn DirectionalBackend| {
             let bake = DirectionalBake {
                 backend,
                 occluders: &occluders,
-                directions: &set,
+                sets: &sets,
                 max_distance: None,
                 batch_points: 1 << 20,
             };

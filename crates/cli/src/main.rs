@@ -13,7 +13,7 @@ use skylit::visibility::VisibilityChoice;
 use skylit::{Lod, LodChoice, ReadOptions};
 use skylit_atlas::AtlasOptions;
 use skylit_bake::ao::AoSettings;
-use skylit_sky::{DirectionSet, Sky};
+use skylit_sky::{Sampling, Sky};
 
 mod bar;
 mod check;
@@ -93,7 +93,8 @@ enum Command {
         /// Output PNG.
         #[arg(short, long)]
         output: PathBuf,
-        /// Texel size of the light maps in metres; default: automatic.
+        /// Texel size of the light maps in metres; default: automatic, with
+        /// a quarter of skylit bake's texels.
         #[arg(long)]
         texel_size: Option<f32>,
         /// Camera position x,y,z in the model's CRS (with --target).
@@ -148,8 +149,9 @@ struct BakeArgs {
     /// budget, tiles take 0.5 m for the whole city.
     #[arg(long)]
     texel_size: Option<f32>,
-    /// Texels the automatic texel size aims for.
-    #[arg(long, default_value_t = 16 * 1024 * 1024)]
+    /// Texels the automatic texel size aims for (the default is sized for
+    /// a district of 1,000 buildings in well under a minute).
+    #[arg(long, default_value_t = skylit_atlas::DEFAULT_TEXEL_BUDGET)]
     texel_budget: u64,
     /// Atlas page size in texels.
     #[arg(long, default_value_t = 4096)]
@@ -195,7 +197,7 @@ impl BakeArgs {
                 max_texels: self.read.max_texels(),
                 ..AtlasOptions::default()
             },
-            ao: self.sky.settings(),
+            ao: self.sky.settings(true),
             mode: match self.mode {
                 ModeArg::Texels => Mode::Texels,
                 ModeArg::Vertices => Mode::Vertices,
@@ -310,27 +312,47 @@ struct SkyArgs {
     /// Sky radiance model.
     #[arg(long, value_enum, default_value_t = SkyArg::Uniform)]
     sky: SkyArg,
-    /// Use one global direction set (spherical Fibonacci) for every point.
+    /// Each point its own directions (traced by the BVH; the default of
+    /// probe) instead of global direction sets (the default of bake,
+    /// render and view).
+    #[arg(long, conflicts_with_all = ["global_directions", "direction_sets"])]
+    per_point: bool,
+    /// Global direction sets for every point (the default of bake, render
+    /// and view): what the per-direction backends answer.
     #[arg(long)]
     global_directions: bool,
+    /// Interleaved global sets, neighbouring texels seeing different ones
+    /// (default 3; 1: one set for every point, which leaves stripes in
+    /// street canyons).
+    #[arg(long)]
+    direction_sets: Option<u32>,
     /// Ignore occluders farther than this (metres).
     #[arg(long)]
     max_distance: Option<f32>,
 }
 
 impl SkyArgs {
-    fn settings(&self) -> AoSettings {
+    /// The settings, with global sets unless `--per-point` (or, where
+    /// `global_by_default` is false, unless neither `--global-directions`
+    /// nor `--direction-sets` asked for them).
+    fn settings(&self, global_by_default: bool) -> AoSettings {
+        let global = !self.per_point
+            && (global_by_default || self.global_directions || self.direction_sets.is_some());
         AoSettings {
             sky: match self.sky {
                 SkyArg::Uniform => Sky::Uniform,
                 SkyArg::CieOvercast => Sky::CieOvercast,
             },
-            sampling: if self.global_directions {
-                DirectionSet::Global(self.rays)
+            sampling: if global {
+                Sampling::Global {
+                    directions: self.rays,
+                    sets: self
+                        .direction_sets
+                        .unwrap_or(skylit_sky::DirectionSets::DEFAULT),
+                }
             } else {
-                DirectionSet::PerPoint
+                Sampling::PerPoint { rays: self.rays }
             },
-            rays: self.rays,
             max_distance: self.max_distance,
         }
     }
@@ -339,11 +361,11 @@ impl SkyArgs {
 /// The visibility backend flag (bake and probe).
 #[derive(clap::Args)]
 struct VisibilityArgs {
-    /// Who answers "is the sky visible?": auto (the fastest exact one for the
-    /// job), bvh (ray by ray), parallel (exact parallel projection per
-    /// direction), depth-maps (the paper's depth images, approximate), gpu
-    /// (depth images on the GPU; needs the gpu feature). The per-direction
-    /// ones use one global set of --rays directions.
+    /// Who answers "is the sky visible?": auto (chosen by the job; the
+    /// summary says which and why), bvh (ray by ray), parallel (exact
+    /// parallel projection per direction), depth-maps (the paper's depth
+    /// images, approximate), gpu (depth images on the GPU; needs the gpu
+    /// feature). The per-direction ones answer global direction sets.
     #[arg(long, value_enum, default_value_t = VisibilityArg::Auto)]
     visibility: VisibilityArg,
 }
@@ -580,7 +602,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 models,
                 points,
                 read: read.options(),
-                ao: sky.settings(),
+                ao: sky.settings(false),
                 visibility: visibility.choice(),
             };
             // the output checked before the work: a CSV, and none of the inputs
@@ -647,9 +669,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 atlas: AtlasOptions {
                     texel_size_m: texel_size,
                     max_texels: read.max_texels(),
+                    texel_budget: skylit::pipeline::PREVIEW_TEXEL_BUDGET,
                     ..AtlasOptions::default()
                 },
-                ao: sky.settings(),
+                ao: sky.settings(true),
                 camera: match (eye, target) {
                     (Some(eye), Some(target)) => CameraChoice::LookAt { eye, target },
                     _ if top => CameraChoice::Top,

@@ -31,7 +31,8 @@ pub(crate) struct ViewArgs {
     /// Do not open a browser; only print the URL.
     #[arg(long)]
     no_open: bool,
-    /// Texel size of the light maps in metres; default: automatic.
+    /// Texel size of the light maps in metres; default: automatic, with a
+    /// quarter of skylit bake's texels.
     #[arg(long)]
     texel_size: Option<f32>,
     #[command(flatten)]
@@ -203,9 +204,10 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
         atlas: AtlasOptions {
             texel_size_m: args.texel_size,
             max_texels: args.read.max_texels(),
+            texel_budget: skylit::pipeline::PREVIEW_TEXEL_BUDGET,
             ..AtlasOptions::default()
         },
-        ao: args.sky.settings(),
+        ao: args.sky.settings(true),
         mode: Default::default(),
         max_edge_m: None,
         occlusion: Default::default(),

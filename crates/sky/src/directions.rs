@@ -4,19 +4,6 @@ use glam::Vec3;
 
 use crate::{Sky, SkyError};
 
-/// Which directions the AO estimator uses.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum DirectionSet {
-    /// Stratified cosine-weighted directions around each point's normal,
-    /// rotated per point by a hash of its position ([`crate::CosineLattice`]).
-    #[default]
-    PerPoint,
-    /// One global set of this many spherical-Fibonacci directions on the
-    /// upper hemisphere, the same for every point ([`Directions::fibonacci`]);
-    /// what the depth-image backend needs (one image per direction).
-    Global(u32),
-}
-
 /// A set of sky directions with weights.
 ///
 /// Invariant (checked in [`Directions::new`]): every direction is a unit

@@ -1,10 +1,12 @@
 //! Sky stage: where light comes from and how much of it.
 //!
-//! In: a sky model ([`Sky`]) and a choice of direction set ([`DirectionSet`]).
-//! Out: either a fixed, normalised set of [`Directions`] shared by every
-//! point (the paper's Ω′, used by the depth-image backend), or a
-//! [`CosineLattice`] that draws stratified cosine-weighted directions around
-//! each point's normal, seeded from the point's position.
+//! In: a sky model ([`Sky`]) and a way of sampling it ([`Sampling`]).
+//! Out: either fixed, normalised sets of [`Directions`] shared by many
+//! points (the paper's Ω′, as [`DirectionSets`] that interleave so that
+//! neighbouring texels see different ones; what the per-direction
+//! backends answer), or a [`CosineLattice`] that draws stratified
+//! cosine-weighted directions around each point's normal, seeded from the
+//! point's position.
 //!
 //! Both follow the one AO formula of `DESIGN.md`:
 //! `A = Σ w_i V_i max(0, d_i·n) / Σ w_i max(0, d_i·up)` with `w_i` the
@@ -15,10 +17,12 @@
 mod directions;
 mod lattice;
 mod radiance;
+mod sets;
 
-pub use directions::{DirectionSet, Directions};
+pub use directions::Directions;
 pub use lattice::{tangent_frame, CosineLattice, PointFrame};
 pub use radiance::Sky;
+pub use sets::{DirectionSets, Sampling};
 
 use glam::Vec3;
 
@@ -54,6 +58,14 @@ pub enum SkyError {
         index: usize,
         /// The direction.
         dir: Vec3,
+    },
+    /// A number of interleaved direction sets out of range.
+    #[error("{count} direction sets, needs 1 to {max}")]
+    BadSetCount {
+        /// Sets asked for.
+        count: u32,
+        /// Most allowed.
+        max: u32,
     },
     /// A weight is zero, negative or not finite.
     #[error("direction {index} has weight {weight}, needs a finite value > 0")]

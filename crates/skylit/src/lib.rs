@@ -147,6 +147,13 @@ pub enum Error {
     /// The model's CRS cannot be placed on the globe.
     #[error(transparent)]
     Crs(#[from] skylit_crs::CrsError),
+    /// Per-point directions asked of a per-direction backend, which
+    /// answers global direction sets only.
+    #[error("--visibility {backend} answers global direction sets, not per-point directions (--per-point needs --visibility bvh or auto)")]
+    PerPointNeedsRays {
+        /// The backend asked for.
+        backend: &'static str,
+    },
     /// The inputs hold no surface that gets light.
     #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
     NothingToBake {

@@ -9,18 +9,25 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
 use skylit_atlas::{Atlas, AtlasOptions};
-use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_bake::lightmap::{per_sample_settings, LightMaps, OpenSky};
+use skylit_bake::ao::AoSettings;
+use skylit_bake::lightmap::{LightMaps, OpenSky};
 use skylit_read::ReadOptions;
 use skylit_scene::Scene;
 use skylit_visibility::Bvh;
 
 use crate::progress::Progress;
-use crate::visibility::{bake_lightmaps_with, settings_for, Backend, VisibilityChoice};
+use crate::visibility::{bake_lightmaps_with, Backend, VisibilityChoice};
 use crate::Error;
+
+/// Texels the automatic texel size of `skylit view` and `skylit render`
+/// aims for: a quarter of the bake's default
+/// ([`skylit_atlas::DEFAULT_TEXEL_BUDGET`]), so a picture or the viewer of
+/// a city district comes in seconds.
+pub const PREVIEW_TEXEL_BUDGET: u64 = skylit_atlas::DEFAULT_TEXEL_BUDGET / 4;
 
 /// The inputs read into one scene.
 #[derive(Debug)]
@@ -42,10 +49,12 @@ pub struct TexelBake {
     pub atlas: Atlas,
     /// One light map per atlas page.
     pub maps: LightMaps,
-    /// The engine it was baked with; holds the BVH of every triangle.
-    pub engine: AoEngine,
+    /// The BVH of every triangle it was baked with.
+    pub bvh: Arc<Bvh>,
     /// The visibility backend that answered the rays.
     pub backend: Backend,
+    /// Why that backend (`auto`'s reason, or "asked for").
+    pub reason: &'static str,
 }
 
 /// Reads the inputs into one scene. Fails when nothing in them gets light.
@@ -111,10 +120,10 @@ pub fn occluders(loaded: &mut Loaded, progress: &dyn Progress) -> Bvh {
     bvh
 }
 
-/// Builds the BVH and the atlas and bakes every covered texel. `ao.rays`
-/// counts rays per texel: they are split among its samples
-/// ([`per_sample_settings`]). With `relative`, each sample's A is divided by
-/// its open-sky value (`--occlusion relative`).
+/// Builds the BVH and the atlas and bakes every covered texel. `ao`'s
+/// rays count per texel: the texel bake splits them among its samples.
+/// With `relative`, each sample's A is divided by its open-sky value
+/// (`--occlusion relative`).
 pub fn bake_texels(
     loaded: &mut Loaded,
     atlas_options: &AtlasOptions,
@@ -157,16 +166,19 @@ pub fn bake_texels_with(
 
     // every texel; the rays of a texel are split among its samples
     let samples = atlas.stats().covered_texels * u64::from(atlas_options.samples_per_texel);
-    let backend = visibility.resolve(ao.sampling, samples);
-    let engine = AoEngine::new(
-        bvh,
-        per_sample_settings(settings_for(backend, ao), atlas_options.samples_per_texel),
-    )?;
+    let (backend, reason) = visibility.for_texels(&ao, samples)?;
+    let bvh = Arc::new(bvh);
     let t = Instant::now();
     progress.stage("baking texels", atlas.stats().covered_texels);
-    let maps = bake_lightmaps_with(backend, &loaded.scene, &atlas, &engine, relative, &|done| {
-        progress.set(done)
-    })?;
+    let maps = bake_lightmaps_with(
+        backend,
+        &loaded.scene,
+        &atlas,
+        &bvh,
+        &ao,
+        relative,
+        &|done| progress.set(done),
+    )?;
     progress.done();
     loaded
         .seconds
@@ -174,7 +186,43 @@ pub fn bake_texels_with(
     Ok(TexelBake {
         atlas,
         maps,
-        engine,
+        bvh,
         backend,
+        reason,
     })
+}
+
+/// How the automatic texel size of `atlas` was chosen, and how to ask for
+/// finer texels; `None` where `options` asked for a texel size.
+pub fn texel_note(options: &AtlasOptions, atlas: &Atlas) -> Option<String> {
+    if options.texel_size_m.is_some() {
+        return None;
+    }
+    let t = atlas.texel_size_m;
+    let mega = |texels: u64| texels as f64 / (1024.0 * 1024.0);
+    let why = if t <= skylit_atlas::MIN_TEXEL_SIZE_M * 1.0001 {
+        "the finest automatic size".to_string()
+    } else if options.texel_budget == skylit_atlas::DEFAULT_TEXEL_BUDGET {
+        format!(
+            "automatic: the atlas fits the default {:.0} M texels, sized for a district of 1,000 buildings in well under a minute on 2 cores",
+            mega(options.texel_budget)
+        )
+    } else if options.texel_budget == PREVIEW_TEXEL_BUDGET {
+        format!(
+            "automatic: the atlas fits {:.0} M texels, the lighter default of view and render; skylit bake's is {:.0} M",
+            mega(options.texel_budget),
+            mega(skylit_atlas::DEFAULT_TEXEL_BUDGET)
+        )
+    } else {
+        format!(
+            "automatic: the atlas fits {:.1} M texels",
+            mega(options.texel_budget)
+        )
+    };
+    // half the size: four times the texels, about four times the bake
+    let finer = (t * 50.0).floor().max(1.0) / 100.0;
+    Some(format!(
+        "texel {t:.3} m ({why}); finer texels cost time in proportion to their number: --texel-size {finer:.2} is about {:.0}× this bake",
+        (t / finer).powi(2)
+    ))
 }

@@ -62,13 +62,10 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
     let occluders = scene.triangle_corners();
-    let backend = options
+    let (backend, _) = options
         .visibility
-        .resolve(options.ao.sampling, points.points.len() as u64);
-    let engine = AoEngine::new(
-        Bvh::build(&occluders),
-        crate::visibility::settings_for(backend, options.ao),
-    )?;
+        .for_points(&options.ao, points.points.len() as u64)?;
+    let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
 
     // points and normals into the local frame; refuse what has no finite place there
     let mut local: Vec<(Vec3, Vec3)> = Vec::with_capacity(points.points.len());

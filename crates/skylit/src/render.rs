@@ -13,11 +13,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
 use skylit_atlas::AtlasOptions;
-use skylit_bake::ao::{AoEngine, AoSettings};
+use skylit_bake::ao::AoSettings;
 use skylit_read::{ReadOptions, TextureStatus};
 use skylit_render::{decode_image, Light, LightMap, Looks, Texture, TriangleLook, View, Wrap};
 pub use skylit_render::{Camera, Image, Look, RenderSettings, RenderStats, Sun};
@@ -108,6 +109,8 @@ pub struct RenderSummary {
     pub textures: usize,
     /// Texel size of the light maps, metres (0 when unknown).
     pub texel_size_m: f32,
+    /// How an automatic texel size was chosen, and how to ask for finer.
+    pub texel_note: Option<String>,
     /// Rays of the bake (0 for a GLB).
     pub bake_rays: u64,
     /// Image size.
@@ -130,15 +133,6 @@ pub struct RenderSummary {
     pub warnings: Vec<String>,
 }
 
-/// Where the BVH lives.
-#[derive(Debug)]
-enum Occluders {
-    /// In the engine of an in-memory bake.
-    Engine(AoEngine),
-    /// Built for a GLB.
-    Bvh(Bvh),
-}
-
 /// A scene with its light: what every image of it needs.
 #[derive(Debug)]
 pub struct Prepared {
@@ -146,11 +140,13 @@ pub struct Prepared {
     pub scene: Scene,
     /// Base colour, texture and light per triangle.
     pub looks: Looks,
-    occluders: Occluders,
+    occluders: Arc<Bvh>,
     /// "baked in memory" or "read from GLB".
     pub light: &'static str,
     /// Light-map texel size, metres (0 when the GLB does not say).
     pub texel_size_m: f32,
+    /// How an automatic texel size was chosen, and how to ask for finer.
+    pub texel_note: Option<String>,
     /// Rays of the bake (0 for a GLB).
     pub bake_rays: u64,
     /// Seconds per step: read, bvh, atlas, bake.
@@ -194,7 +190,10 @@ pub fn prepare(
     }
     let mut loaded = crate::pipeline::load(inputs, read, progress)?;
     let baked = crate::pipeline::bake_texels(&mut loaded, atlas_options, *ao, None, progress)?;
-    Ok(prepare_baked(loaded, baked))
+    let note = crate::pipeline::texel_note(atlas_options, &baked.atlas);
+    let mut prepared = prepare_baked(loaded, baked);
+    prepared.texel_note = note;
+    Ok(prepared)
 }
 
 /// A GLB of `skylit bake`: its triangles, looks and light maps, and a BVH.
@@ -216,9 +215,10 @@ fn prepare_glb(path: &Path, progress: &dyn Progress) -> Result<Prepared, RenderE
     Ok(Prepared {
         scene: model.scene,
         looks: model.looks,
-        occluders: Occluders::Bvh(bvh),
+        occluders: Arc::new(bvh),
         light: "read from GLB",
         texel_size_m,
+        texel_note: None,
         bake_rays: 0,
         seconds,
         warnings: model.warnings,
@@ -234,10 +234,7 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
         ..
     } = loaded;
     let TexelBake {
-        atlas,
-        maps,
-        engine,
-        ..
+        atlas, maps, bvh, ..
     } = baked;
     let (textures, texture_index) = facade_textures(&scene, &mut warnings);
     let triangles = scene
@@ -284,9 +281,10 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
             textures,
             light_maps,
         },
-        occluders: Occluders::Engine(engine),
+        occluders: bvh,
         light: "baked in memory",
         texel_size_m: atlas.texel_size_m,
+        texel_note: None,
         bake_rays,
         seconds,
         warnings,
@@ -361,10 +359,7 @@ impl Prepared {
 
     /// The BVH of all scene triangles.
     pub fn bvh(&self) -> &Bvh {
-        match &self.occluders {
-            Occluders::Engine(e) => e.bvh(),
-            Occluders::Bvh(b) => b,
-        }
+        &self.occluders
     }
 
     /// The camera for a choice; eye and target go through the scene's frame.
@@ -484,6 +479,7 @@ pub fn render(
         pages: prepared.looks.light_maps.len(),
         textures: prepared.looks.textures.len(),
         texel_size_m: prepared.texel_size_m,
+        texel_note: prepared.texel_note.clone(),
         bake_rays: prepared.bake_rays,
         width: image.width,
         height: image.height,
@@ -509,6 +505,9 @@ pub fn render_summary(s: &RenderSummary) -> String {
         "  light maps   {}: {} triangles, {} pages, texel {:.3} m, {} rays, {} facade textures",
         s.light, s.triangles, s.pages, s.texel_size_m, s.bake_rays, s.textures
     );
+    if let Some(note) = &s.texel_note {
+        let _ = writeln!(out, "               {note}");
+    }
     let _ = writeln!(
         out,
         "  image        {}x{}, {} primary rays, {} shadow rays, {:.3} s per megapixel",

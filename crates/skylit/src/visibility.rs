@@ -2,24 +2,30 @@
 //! (`--visibility`), and the texel bake that runs the chosen one.
 //!
 //! - `bvh`: every ray traced through the BVH (per-point directions or the
-//!   global set).
+//!   global sets).
 //! - `parallel`: the exact parallel projection
-//!   ([`skylit_visibility::parallel`]); needs the global direction set.
+//!   ([`skylit_visibility::parallel`]); needs global sets.
 //! - `depth-maps`: the paper's depth images
-//!   ([`skylit_visibility::depthmap`]): fast, approximate; global set.
+//!   ([`skylit_visibility::depthmap`]): fast, approximate; global sets.
 //! - `gpu`: the depth images on the GPU (`skylit-gpu`, cargo feature
-//!   `gpu`); global set.
-//! - `auto` (default): the fastest exact backend for the job: `bvh` for
-//!   per-point directions (the per-direction backends need one global set)
-//!   and for global sets over fewer than [`AUTO_PARALLEL_MIN_POINTS`]
-//!   sample points; `parallel` for global sets over more.
+//!   `gpu`); global sets.
+//! - `auto` (default): chosen by the job ([`VisibilityChoice::for_texels`],
+//!   [`VisibilityChoice::for_points`]), and the summary says which and why:
+//!   `bvh` for per-point directions and for jobs under
+//!   [`AUTO_PARALLEL_MIN_POINTS`] sample points; for larger texel bakes
+//!   the depth images (at pixels of at most [`AUTO_DEPTH_MAP_MAX_PIXEL_M`],
+//!   where their error was measured below the bake's own noise, ADR 0006),
+//!   or `parallel` where `--max-distance` needs an exact backend; for
+//!   larger probe jobs `parallel`.
 //!
-//! Asking for a per-direction backend switches per-point sampling to the
-//! global set of the same size (`--rays` directions), as
-//! `--global-directions` does. In a texel bake the set is split among a
-//! texel's samples (sample k gets the directions `j ≡ k (mod samples)`,
+//! The per-direction backends answer global sets only: per-point sampling
+//! with one of them is refused ([`Error::PerPointNeedsRays`]). In a texel
+//! bake a texel sees one of the interleaved sets, split among its samples
+//! (sample k gets the directions `j ≡ k (mod samples)` of it,
 //! [`skylit_bake::shares`]), so a texel costs `--rays` pairs on every
-//! backend; a probe point sees the whole set.
+//! backend; a probe point sees the whole set its position hashes to.
+
+use std::sync::Arc;
 
 use glam::Vec3;
 use skylit_atlas::Atlas;
@@ -29,20 +35,29 @@ use skylit_bake::directional::{
 };
 use skylit_bake::lightmap::{bake_lightmaps, LightMaps, OpenSky};
 use skylit_scene::Scene;
-use skylit_sky::{DirectionSet, Directions};
+use skylit_sky::{DirectionSets, Sampling};
 use skylit_visibility::depthmap::{extent_m, DepthMapParams, DepthMaps};
 use skylit_visibility::directional::DirectionalBackend;
 use skylit_visibility::parallel::ParallelProjection;
+use skylit_visibility::Bvh;
 
 use crate::Error;
 
-/// Sample points from which `auto` answers a global direction set with
-/// the parallel projection instead of the BVH. Its fixed cost is per
+/// Sample points from which `auto` answers global sets with a
+/// per-direction backend instead of the BVH. Its fixed cost is per
 /// direction and triangle (every triangle is projected for every
 /// direction), so for a few scattered points, such as a small probe file
 /// over a whole city, the BVH wins; 2,000 points is on the safe side of
 /// the crossover (`docs/bench/visibility-auto.md`).
 pub const AUTO_PARALLEL_MIN_POINTS: u64 = 2_000;
+
+/// Largest depth-image pixel of a texel bake, metres: texels coarser than
+/// this get finer pixels. On the bench city with three interleaved sets of
+/// 256 directions the depth images added 0.00005 (0.56 m texels, 0.5 m
+/// pixels) and 0.00012 (1 m texels and pixels) to the mean per-texel error
+/// against the dense reference, whose own part is 0.0036–0.0038 (per-point
+/// sampling at the same rays: 0.0057–0.0059); `docs/bench/`.
+pub const AUTO_DEPTH_MAP_MAX_PIXEL_M: f32 = 1.0;
 
 /// The `--visibility` choice, typed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -91,53 +106,93 @@ impl Backend {
 }
 
 impl VisibilityChoice {
-    /// The backend for a job with `sampling` over `sample_points` points.
-    pub fn resolve(self, sampling: DirectionSet, sample_points: u64) -> Backend {
-        match self {
-            VisibilityChoice::Auto => match sampling {
-                DirectionSet::Global(_) if sample_points >= AUTO_PARALLEL_MIN_POINTS => {
-                    Backend::Parallel
-                }
-                _ => Backend::Bvh,
-            },
-            VisibilityChoice::Bvh => Backend::Bvh,
-            VisibilityChoice::Parallel => Backend::Parallel,
-            VisibilityChoice::DepthMaps => Backend::DepthMaps,
-            VisibilityChoice::Gpu => Backend::Gpu,
-        }
+    /// The backend for a texel bake with `ao` over `sample_points` sample
+    /// points, and why it was chosen (for the summary).
+    pub fn for_texels(
+        self,
+        ao: &AoSettings,
+        sample_points: u64,
+    ) -> Result<(Backend, &'static str), Error> {
+        self.resolve(ao, sample_points, true)
     }
-}
 
-/// `ao` as `backend` runs it: per-direction backends get the global set
-/// of `ao.rays` directions where `ao` asked for per-point directions.
-pub fn settings_for(backend: Backend, ao: AoSettings) -> AoSettings {
-    match (backend.is_directional(), ao.sampling) {
-        (true, DirectionSet::PerPoint) => AoSettings {
-            sampling: DirectionSet::Global(ao.rays),
-            ..ao
-        },
-        _ => ao,
+    /// The backend for `points` probe points with `ao`, and why.
+    pub fn for_points(
+        self,
+        ao: &AoSettings,
+        points: u64,
+    ) -> Result<(Backend, &'static str), Error> {
+        self.resolve(ao, points, false)
+    }
+
+    fn resolve(
+        self,
+        ao: &AoSettings,
+        points: u64,
+        texels: bool,
+    ) -> Result<(Backend, &'static str), Error> {
+        let global = ao.sampling.is_global();
+        let chosen = match self {
+            VisibilityChoice::Auto if !global => (
+                Backend::Bvh,
+                "auto: per-point directions are traced ray by ray",
+            ),
+            VisibilityChoice::Auto if points < AUTO_PARALLEL_MIN_POINTS => (
+                Backend::Bvh,
+                "auto: a small job, where a per-direction backend's set-up costs more than it saves",
+            ),
+            VisibilityChoice::Auto if ao.max_distance.is_some() => (
+                Backend::Parallel,
+                "auto: --max-distance needs an exact backend",
+            ),
+            VisibilityChoice::Auto if texels => (
+                Backend::DepthMaps,
+                "auto: a texel bake with global sets; the depth images' error is below the bake's own noise (ADR 0006)",
+            ),
+            VisibilityChoice::Auto => (
+                Backend::Parallel,
+                "auto: global sets for many points, answered exactly",
+            ),
+            VisibilityChoice::Bvh => (Backend::Bvh, "asked for"),
+            VisibilityChoice::Parallel => (Backend::Parallel, "asked for"),
+            VisibilityChoice::DepthMaps => (Backend::DepthMaps, "asked for"),
+            VisibilityChoice::Gpu => (Backend::Gpu, "asked for"),
+        };
+        let backend = chosen.0;
+        if backend.is_directional() && !global {
+            return Err(Error::PerPointNeedsRays {
+                backend: backend.name(),
+            });
+        }
+        if ao.max_distance.is_some() && matches!(backend, Backend::DepthMaps | Backend::Gpu) {
+            return Err(Error::MaxDistanceUnsupported {
+                backend: backend.name(),
+            });
+        }
+        Ok(chosen)
     }
 }
 
 /// Depth-image pixel for probe points, which have no texel size, metres.
 pub const PROBE_PIXEL_M: f32 = 0.25;
 
-/// Bakes every covered texel of `atlas` with `backend`. `engine` holds the
-/// BVH of every scene triangle and the per-sample settings (for a
-/// per-direction backend, made with [`settings_for`]: a global set).
+/// Bakes every covered texel of `atlas` with `backend`, tracing through
+/// `bvh` (of every scene triangle) with `ao` (rays per texel; global sets
+/// for a per-direction backend, see [`VisibilityChoice::for_texels`]).
 pub fn bake_lightmaps_with(
     backend: Backend,
     scene: &Scene,
     atlas: &Atlas,
-    engine: &AoEngine,
+    bvh: &Arc<Bvh>,
+    ao: &AoSettings,
     relative: Option<&OpenSky>,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<LightMaps, Error> {
     if backend == Backend::Bvh {
-        return Ok(bake_lightmaps(scene, atlas, engine, relative, progress));
+        return Ok(bake_lightmaps(scene, atlas, bvh, *ao, relative, progress)?);
     }
-    with_directional(backend, engine, atlas.texel_size_m, |bake| {
+    let pixel_m = atlas.texel_size_m.min(AUTO_DEPTH_MAP_MAX_PIXEL_M);
+    with_directional(backend, bvh, ao, pixel_m, |bake| {
         bake_lightmaps_directional(scene, atlas, bake, relative, progress)
     })
 }
@@ -153,37 +208,42 @@ pub fn estimate_many_with(
     if backend == Backend::Bvh {
         return Ok(engine.estimate_many(points));
     }
-    with_directional(backend, engine, PROBE_PIXEL_M, |bake| {
-        estimate_points(bake, points).0
-    })
+    with_directional(
+        backend,
+        engine.bvh(),
+        engine.settings(),
+        PROBE_PIXEL_M,
+        |bake| estimate_points(bake, points).0,
+    )
 }
 
 /// Sample points per GPU call: 16 M, about 1.2 GB of host memory for the
 /// batch; the device splits it further to fit its limits.
 const GPU_BATCH_POINTS: usize = 8 * DEFAULT_BATCH_POINTS;
 
-/// Runs `f` with the per-direction bake of `backend`: `engine`'s
-/// occluders (the BVH's triangles) and global set, depth images with
-/// [`DepthMapParams::auto`] for texels of `texel_m`.
+/// Runs `f` with the per-direction bake of `backend`: `bvh`'s triangles as
+/// occluders, `ao`'s global sets, depth images with
+/// [`DepthMapParams::auto`] for pixels of about `pixel_m`.
 fn with_directional<R>(
     backend: Backend,
-    engine: &AoEngine,
-    texel_m: f32,
+    bvh: &Bvh,
+    ao: &AoSettings,
+    pixel_m: f32,
     f: impl FnOnce(&DirectionalBake<'_>) -> R,
 ) -> Result<R, Error> {
-    let settings = engine.settings();
-    if settings.max_distance.is_some() && matches!(backend, Backend::DepthMaps | Backend::Gpu) {
+    if ao.max_distance.is_some() && matches!(backend, Backend::DepthMaps | Backend::Gpu) {
         return Err(Error::MaxDistanceUnsupported {
             backend: backend.name(),
         });
     }
-    let n = match settings.sampling {
-        DirectionSet::Global(n) => n,
-        DirectionSet::PerPoint => settings.rays,
+    let Sampling::Global { directions, sets } = ao.sampling else {
+        return Err(Error::PerPointNeedsRays {
+            backend: backend.name(),
+        });
     };
-    let directions = Directions::fibonacci(n, settings.sky)?;
-    let occluders = engine.bvh().triangles();
-    let params = DepthMapParams::auto(texel_m, extent_m(occluders));
+    let sets = DirectionSets::interleaved(directions, ao.sky, sets)?;
+    let occluders = bvh.triangles();
+    let params = DepthMapParams::auto(pixel_m, extent_m(occluders));
     let depth = DepthMaps { params };
     let gpu;
     let b: &dyn DirectionalBackend = match backend {
@@ -197,8 +257,8 @@ fn with_directional<R>(
     let bake = DirectionalBake {
         backend: b,
         occluders,
-        directions: &directions,
-        max_distance: settings.max_distance,
+        sets: &sets,
+        max_distance: ao.max_distance,
         // a GPU call renders every view once for its points: fewer, larger
         // batches (76 bytes a point on the host)
         batch_points: if backend == Backend::Gpu {
@@ -233,21 +293,61 @@ fn gpu_backend(_params: DepthMapParams) -> Result<ParallelProjection, Error> {
 mod tests {
     use super::*;
 
+    fn global(directions: u32) -> AoSettings {
+        AoSettings {
+            sampling: Sampling::Global {
+                directions,
+                sets: 3,
+            },
+            ..AoSettings::default()
+        }
+    }
+
     #[test]
-    fn auto_takes_the_bvh_for_per_point_directions_and_small_jobs() {
+    fn auto_chooses_by_the_job_and_says_why() {
         let auto = VisibilityChoice::Auto;
+        let (b, why) = auto.for_texels(&AoSettings::default(), 10_000_000).unwrap();
+        assert_eq!(b, Backend::Bvh);
+        assert!(why.contains("per-point"), "{why}");
         assert_eq!(
-            auto.resolve(DirectionSet::PerPoint, 10_000_000),
+            auto.for_texels(&global(256), 1_000).unwrap().0,
             Backend::Bvh
         );
-        assert_eq!(auto.resolve(DirectionSet::Global(256), 1_000), Backend::Bvh);
         assert_eq!(
-            auto.resolve(DirectionSet::Global(256), 10_000_000),
-            Backend::Parallel
+            auto.for_texels(&global(256), 10_000_000).unwrap().0,
+            Backend::DepthMaps
         );
         assert_eq!(
-            VisibilityChoice::DepthMaps.resolve(DirectionSet::PerPoint, 1),
-            Backend::DepthMaps
+            auto.for_points(&global(256), 10_000_000).unwrap().0,
+            Backend::Parallel
+        );
+        let far = AoSettings {
+            max_distance: Some(30.0),
+            ..global(256)
+        };
+        assert_eq!(
+            auto.for_texels(&far, 10_000_000).unwrap().0,
+            Backend::Parallel
+        );
+    }
+
+    #[test]
+    fn per_direction_backends_refuse_per_point_directions() {
+        let e = VisibilityChoice::Parallel
+            .for_texels(&AoSettings::default(), 1)
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::PerPointNeedsRays {
+                    backend: "parallel"
+                }
+            ),
+            "{e}"
+        );
+        assert_eq!(
+            VisibilityChoice::Bvh.for_texels(&global(64), 1).unwrap().0,
+            Backend::Bvh
         );
     }
 
@@ -255,11 +355,14 @@ mod tests {
     fn depth_images_refuse_a_max_distance_they_cannot_honour() {
         let ground = [[Vec3::ZERO, Vec3::X, Vec3::Y]];
         let settings = AoSettings {
-            sampling: DirectionSet::Global(64),
             max_distance: Some(50.0),
-            ..AoSettings::default()
+            ..global(64)
         };
-        let engine = AoEngine::new(skylit_visibility::Bvh::build(&ground), settings).unwrap();
+        for choice in [VisibilityChoice::DepthMaps, VisibilityChoice::Gpu] {
+            let e = choice.for_points(&settings, 1).unwrap_err();
+            assert!(matches!(e, Error::MaxDistanceUnsupported { .. }), "{e}");
+        }
+        let engine = AoEngine::new(Bvh::build(&ground), settings).unwrap();
         let points = [(Vec3::new(0.2, 0.2, 0.0), Vec3::Z)];
         for backend in [Backend::DepthMaps, Backend::Gpu] {
             let e = estimate_many_with(backend, &engine, &points).unwrap_err();
@@ -271,18 +374,5 @@ mod tests {
         // the exact ones honour it
         let e = estimate_many_with(Backend::Parallel, &engine, &points).unwrap();
         assert!((e[0].value - 1.0).abs() < 1e-4, "{}", e[0].value);
-    }
-
-    #[test]
-    fn per_direction_backends_get_the_global_set() {
-        let ao = AoSettings {
-            rays: 64,
-            ..AoSettings::default()
-        };
-        assert_eq!(
-            settings_for(Backend::Parallel, ao).sampling,
-            DirectionSet::Global(64)
-        );
-        assert_eq!(settings_for(Backend::Bvh, ao), ao);
     }
 }

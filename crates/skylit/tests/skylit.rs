@@ -108,7 +108,7 @@ mod bake {
                 points,
                 read: options.read.clone(),
                 ao: skylit_bake::ao::AoSettings {
-                    rays: 512,
+                    sampling: skylit_sky::Sampling::PerPoint { rays: 512 },
                     ..options.ao
                 },
                 visibility: Default::default(),
@@ -401,7 +401,7 @@ mod probe {
                 points,
                 read: skylit::ReadOptions::default(),
                 ao: skylit_bake::ao::AoSettings {
-                    rays,
+                    sampling: skylit_sky::Sampling::PerPoint { rays },
                     ..Default::default()
                 },
                 visibility: Default::default(),
@@ -562,7 +562,7 @@ mod info {
 /// its feature.
 mod visibility {
     use skylit::visibility::VisibilityChoice;
-    use skylit_sky::DirectionSet;
+    use skylit_sky::Sampling;
 
     use super::common::*;
 
@@ -571,7 +571,10 @@ mod visibility {
         let dir = temp_dir("visibility");
         let bake = |choice: VisibilityChoice, name: &str| {
             let mut options = quick_bake(vec![example_gml()], dir.join(name), 2.0, 32);
-            options.ao.sampling = DirectionSet::Global(32);
+            options.ao.sampling = Sampling::Global {
+                directions: 32,
+                sets: 3,
+            };
             options.visibility = choice;
             let summary = run_bake(&options);
             let text = skylit::bake::render_summary(&summary);
@@ -586,10 +589,24 @@ mod visibility {
         assert!(text.contains("visibility   parallel"), "{text}");
         assert_eq!(parallel.rays, bvh.rays);
         assert_eq!(parallel.texels, bvh.texels);
-        // auto on per-point sampling is the BVH
+        // auto on per-point sampling is the BVH, on global sets of a
+        // texel bake the depth images, and the summary says why
         let mut options = quick_bake(vec![example_gml()], dir.join("auto.glb"), 2.0, 16);
         options.visibility = VisibilityChoice::Auto;
-        assert_eq!(run_bake(&options).visibility, "bvh");
+        let per_point = run_bake(&options);
+        assert_eq!(per_point.visibility, "bvh");
+        assert!(per_point.visibility_reason.contains("per-point"));
+        options.ao.sampling = Sampling::TEXEL_DEFAULT;
+        let global = run_bake(&options);
+        assert_eq!(global.visibility, "depth-maps");
+        let text = skylit::bake::render_summary(&global);
+        assert!(text.contains("below the bake's own noise"), "{text}");
+        assert!(text.contains("3 interleaved global sets"), "{text}");
+        // and per-point directions are refused by a per-direction backend
+        options.ao.sampling = Sampling::PerPoint { rays: 16 };
+        options.visibility = VisibilityChoice::Parallel;
+        let err = skylit::bake::bake(&options, &skylit::progress::Quiet).unwrap_err();
+        assert!(err.to_string().contains("--per-point"), "{err}");
     }
 
     #[cfg(not(feature = "gpu"))]
@@ -597,6 +614,7 @@ mod visibility {
     fn gpu_without_the_feature_is_a_clear_error() {
         let dir = temp_dir("visibility-gpu");
         let mut options = quick_bake(vec![example_gml()], dir.join("gpu.glb"), 2.0, 16);
+        options.ao.sampling = Sampling::TEXEL_DEFAULT;
         options.visibility = VisibilityChoice::Gpu;
         let err = skylit::bake::bake(&options, &skylit::progress::Quiet).unwrap_err();
         assert!(
@@ -614,7 +632,10 @@ mod visibility {
         let dir = temp_dir("visibility-gpu");
         let bake = |choice: VisibilityChoice, name: &str| {
             let mut options = quick_bake(vec![example_gml()], dir.join(name), 2.0, 32);
-            options.ao.sampling = DirectionSet::Global(32);
+            options.ao.sampling = Sampling::Global {
+                directions: 32,
+                sets: 3,
+            };
             options.visibility = choice;
             skylit::bake::bake(&options, &skylit::progress::Quiet)
         };

@@ -16,7 +16,7 @@ mod model;
 mod summary;
 
 pub use model::semantic_colour;
-pub use summary::{render_summary, BakeSummary};
+pub use summary::{render_summary, sampling_name, BakeSummary};
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -168,7 +168,8 @@ pub fn bake_scene(
     progress: &dyn Progress,
 ) -> Result<BakeOutput, Error> {
     let mut summary = BakeSummary {
-        rays_per_texel: options.ao.rays,
+        rays_per_texel: options.ao.sampling.rays(),
+        sampling: summary::sampling_name(options.ao.sampling),
         sky: options.ao.sky.name().into(),
         ..BakeSummary::default()
     };
@@ -194,6 +195,7 @@ pub fn bake_scene(
                 progress,
             )?;
             summary.visibility = baked.backend.name().into();
+            summary.visibility_reason = baked.reason.into();
             let (atlas, maps) = (&baked.atlas, &baked.maps);
             let stats = atlas.stats();
             summary.charts = atlas.charts.len();
@@ -201,6 +203,7 @@ pub fn bake_scene(
             summary.page_sizes = atlas.pages.iter().map(|p| [p.width, p.height]).collect();
             summary.utilisation = stats.utilisation;
             summary.texel_size_m = atlas.texel_size_m;
+            summary.texel_note = crate::pipeline::texel_note(&options.atlas, atlas);
             summary.texels = maps.stats.texels;
             summary.samples = maps.stats.samples;
             summary.rays = maps.stats.rays;
@@ -214,6 +217,7 @@ pub fn bake_scene(
             let engine = AoEngine::new(bvh, options.ao)?;
             // the vertex bake subdivides as it goes: rays one point at a time
             summary.visibility = "bvh".into();
+            summary.visibility_reason = "per-vertex mode traces ray by ray".into();
             if !matches!(
                 options.visibility,
                 crate::visibility::VisibilityChoice::Auto

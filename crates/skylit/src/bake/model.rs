@@ -440,7 +440,8 @@ where
     let mut info = BTreeMap::new();
     info.insert("sky".into(), serde_json::json!(summary.sky));
     info.insert("look".into(), serde_json::json!(options.look.name()));
-    info.insert("rays".into(), serde_json::json!(options.ao.rays));
+    info.insert("rays".into(), serde_json::json!(options.ao.sampling.rays()));
+    info.insert("sampling".into(), serde_json::json!(summary.sampling));
     info.insert("mode".into(), serde_json::json!(options.mode.name()));
     if options.mode == Mode::Texels {
         info.insert(

@@ -35,16 +35,32 @@ pub struct BakeSummary {
     pub rays_per_texel: u32,
     /// Sky model.
     pub sky: String,
+    /// How directions were chosen (per-point, or how many global sets).
+    pub sampling: String,
     /// Seconds: reading, atlas, BVH, bake, writing, all.
     pub seconds: BTreeMap<String, f64>,
     /// Rays per second of the bake step.
     pub rays_per_second: f64,
     /// The visibility backend that answered them (`bvh`, `parallel`, …).
     pub visibility: String,
+    /// Why that backend.
+    pub visibility_reason: String,
+    /// How the texel size was chosen and how to ask for finer texels
+    /// (`None` for a texel size asked for, or per-vertex mode).
+    pub texel_note: Option<String>,
     /// Files written.
     pub outputs: Vec<String>,
     /// Warnings and diagnostics, one line each (counts per kind).
     pub warnings: Vec<String>,
+}
+
+/// How `sampling` reads in the summary.
+pub fn sampling_name(sampling: skylit_sky::Sampling) -> String {
+    match sampling {
+        skylit_sky::Sampling::PerPoint { .. } => "per-point directions".into(),
+        skylit_sky::Sampling::Global { sets: 1, .. } => "one global set".into(),
+        skylit_sky::Sampling::Global { sets, .. } => format!("{sets} interleaved global sets"),
+    }
 }
 
 /// The summary as text for the terminal.
@@ -88,6 +104,9 @@ pub fn render_summary(s: &BakeSummary) -> String {
             s.texel_size_m
         );
     }
+    if let Some(note) = &s.texel_note {
+        let _ = writeln!(out, "               {note}");
+    }
     // a texel at a surface's edge traces only its samples on the surface,
     // so the rays traced per texel average below the number asked for
     let per = if s.texels > 0 {
@@ -101,10 +120,14 @@ pub fn render_summary(s: &BakeSummary) -> String {
     };
     let _ = writeln!(
         out,
-        "  bake         {} texels, {} samples, {} rays ({per}, {} sky)",
-        s.texels, s.samples, s.rays, s.sky
+        "  bake         {} texels, {} samples, {} rays ({per}, {} sky, {})",
+        s.texels, s.samples, s.rays, s.sky, s.sampling
     );
-    let _ = writeln!(out, "  visibility   {}", s.visibility);
+    let _ = writeln!(
+        out,
+        "  visibility   {} ({})",
+        s.visibility, s.visibility_reason
+    );
     let _ = writeln!(
         out,
         "  time         {:.2} s total: read {:.2}, atlas {:.2}, bvh {:.2}, bake {:.2} ({:.1} M rays/s), write {:.2}",

@@ -33,10 +33,10 @@ pub fn quick_atlas(texel_m: f32) -> AtlasOptions {
     }
 }
 
-/// Few rays per texel.
+/// Few rays per texel, each sample its own directions.
 pub fn quick_ao(rays: u32) -> AoSettings {
     AoSettings {
-        rays,
+        sampling: skylit_sky::Sampling::PerPoint { rays },
         ..AoSettings::default()
     }
 }
