@@ -156,7 +156,8 @@ fn main() {
             spt,
             texels.iter().map(|(t, s)| (*t, s.as_slice())),
             None,
-        );
+        )
+        .expect("a valid bake");
         report(
             name,
             t.elapsed().as_secs_f64(),

@@ -194,7 +194,8 @@ fn main() {
                 spt,
                 texels.iter().map(|(t, s)| (*t, s.as_slice())),
                 None,
-            );
+            )
+            .expect("a valid bake");
             let secs = t.elapsed().as_secs_f64();
             let values = out.iter().map(|t| t.1).collect();
             report(&format!("sets {g}, {name}"), (values, stats.rays, secs));

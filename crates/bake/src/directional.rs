@@ -36,13 +36,13 @@ use skylit_atlas::{Atlas, TexelRef};
 use skylit_scene::Scene;
 use skylit_sky::{DirectionSets, Directions};
 use skylit_visibility::directional::{
-    DirectionalBackend, DirectionalJob, DirectionalStats, PointSums, SUBSETS,
+    DirectionalBackend, DirectionalJob, DirectionalStats, JobError, PointSums, SUBSETS,
 };
 use skylit_visibility::offset_ray_origin;
 
 use crate::ao::{estimate_from_sums, global_denominators, morton_order, Estimate, NO_ESTIMATE};
 use crate::lightmap::{
-    dilate_pages, empty_pages, put_texel, LightMapStats, LightMaps, OpenCache, OpenSky,
+    dilate_pages, empty_pages, put_texel, BakedTexel, LightMapStats, LightMaps, OpenCache, OpenSky,
 };
 use crate::shares::TexelShares;
 
@@ -64,6 +64,25 @@ pub struct DirectionalBake<'a> {
     pub max_distance: Option<f32>,
     /// Sample points per batch (at least one texel's worth).
     pub batch_points: usize,
+}
+
+impl DirectionalBake<'_> {
+    /// Whether its jobs will be valid: its directions with `max_distance`
+    /// as `t_max`, checked once before a bake's work (the points' normals
+    /// are made unit by the bake itself).
+    fn check(&self) -> Result<(), JobError> {
+        for set in self.sets.iter() {
+            DirectionalJob::new(
+                &[],
+                &[],
+                &[],
+                set.dirs(),
+                set.weights(),
+                self.max_distance.unwrap_or(f32::INFINITY),
+            )?;
+        }
+        Ok(())
+    }
 }
 
 /// Points per task when the sums become estimates.
@@ -89,14 +108,16 @@ impl Batch {
 /// direction sets, each texel's set split among its samples as the ray
 /// path with global sets does ([`crate::shares`]). With `relative`, each texel's A is
 /// divided by the mean open-sky value of its samples. `progress` gets the
-/// texels done so far.
+/// texels done so far. Fails (before any work) where `bake` cannot make a
+/// valid backend job, such as a `max_distance` that is no positive number.
 pub fn bake_lightmaps_directional(
     scene: &Scene,
     atlas: &Atlas,
     bake: &DirectionalBake<'_>,
     relative: Option<&OpenSky>,
     progress: &(dyn Fn(u64) + Sync),
-) -> LightMaps {
+) -> Result<LightMaps, JobError> {
+    bake.check()?;
     let start = Instant::now();
     let shares = TexelShares::new(bake.sets, atlas.options.samples_per_texel);
     let spt = atlas.options.samples_per_texel.max(1) as usize;
@@ -112,9 +133,13 @@ pub fn bake_lightmaps_directional(
     let mut batch = Batch::default();
     let mut window: Vec<u32> = Vec::new();
     let mut window_points = 0usize;
-    let flush = |batch: &mut Batch, pages: &mut Vec<_>, stats: &mut LightMapStats| {
-        for t in bake_batch(batch, bake, &shares, relative, stats) {
-            put_texel(pages, t);
+    let mut failed: Option<JobError> = None;
+    let mut flush = |batch: &mut Batch, pages: &mut Vec<_>, stats: &mut LightMapStats| {
+        match bake_batch(batch, bake, &shares, relative, stats) {
+            Ok(texels) => texels.into_iter().for_each(|t| put_texel(pages, t)),
+            Err(e) => {
+                failed.get_or_insert(e);
+            }
         }
         let n = batch.texels.len() as u64;
         progress(done.fetch_add(n, Ordering::Relaxed) + n);
@@ -170,11 +195,14 @@ pub fn bake_lightmaps_directional(
     if !batch.texels.is_empty() {
         flush(&mut batch, &mut pages, &mut stats);
     }
+    if let Some(e) = failed {
+        return Err(e);
+    }
 
     // dilate into gutters and empty space
     dilate_pages(scene, atlas, &mut pages);
     stats.seconds = start.elapsed().as_secs_f64();
-    LightMaps { pages, stats }
+    Ok(LightMaps { pages, stats })
 }
 
 /// The values of `texels` (each with its sample points `(p, n)`, in
@@ -187,23 +215,24 @@ pub fn bake_texels<'t>(
     samples_per_texel: u32,
     texels: impl IntoIterator<Item = (TexelRef, &'t [(Vec3, Vec3)])>,
     relative: Option<&OpenSky>,
-) -> (Vec<(TexelRef, f32, f32)>, LightMapStats) {
+) -> Result<(Vec<BakedTexel>, LightMapStats), JobError> {
+    bake.check()?;
     let shares = TexelShares::new(bake.sets, samples_per_texel);
     let mut stats = LightMapStats::default();
     let mut out = Vec::new();
     let mut batch = Batch::default();
     for (t, samples) in texels {
         if !batch.points.is_empty() && batch.points.len() + samples.len() > bake.batch_points {
-            out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats));
+            out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats)?);
             batch.clear();
         }
         batch.texels.push((t, batch.points.len() as u32));
         batch.points.extend_from_slice(samples);
     }
     if !batch.texels.is_empty() {
-        out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats));
+        out.extend(bake_batch(&batch, bake, &shares, relative, &mut stats)?);
     }
-    (out, stats)
+    Ok((out, stats))
 }
 
 /// Chart indices in the order the bake gathers them: sorted by the Morton
@@ -232,7 +261,7 @@ fn bake_batch(
     shares: &TexelShares,
     relative: Option<&OpenSky>,
     stats: &mut LightMapStats,
-) -> Vec<(TexelRef, f32, f32)> {
+) -> Result<Vec<BakedTexel>, JobError> {
     let end = batch.points.len() as u32;
     let span = |t: usize| {
         let first = batch.texels[t].1;
@@ -268,7 +297,7 @@ fn bake_batch(
                 })
                 .collect();
             let points = members.iter().map(|&i| batch.points[i as usize]);
-            let job = run_job(bake, share.dirs(), share.weights(), points);
+            let job = run_job(bake, share.dirs(), share.weights(), points)?;
             for (&i, &s) in members.iter().zip(&job.slot) {
                 slot[i as usize] = s;
             }
@@ -281,7 +310,7 @@ fn bake_batch(
     stats.texels += batch.texels.len() as u64;
 
     // each texel over its shares
-    (0..batch.texels.len())
+    Ok((0..batch.texels.len())
         .into_par_iter()
         .map_init(
             || relative.map(OpenCache::new),
@@ -299,7 +328,7 @@ fn bake_batch(
                 (batch.texels[t].0, value, se)
             },
         )
-        .collect()
+        .collect())
 }
 
 /// AO of surface points `(p, n)` (normals need not be unit) with `bake`'s
@@ -308,10 +337,12 @@ fn bake_batch(
 /// (same values as it with those global sets, for exact backends; every
 /// point sees the whole set its position hashes to,
 /// [`DirectionSets::of_point`]). Points that cannot be estimated get NaN.
+/// Fails where `bake` cannot make a valid backend job.
 pub fn estimate_points(
     bake: &DirectionalBake<'_>,
     points: &[(Vec3, Vec3)],
-) -> (Vec<Estimate>, DirectionalStats) {
+) -> Result<(Vec<Estimate>, DirectionalStats), JobError> {
+    bake.check()?;
     let mut out = vec![NO_ESTIMATE; points.len()];
     let mut stats = DirectionalStats::default();
     // the points of each set, a job per set and batch
@@ -324,7 +355,7 @@ pub fn estimate_points(
         let den = global_denominators(set);
         for chunk in members.chunks(bake.batch_points.max(1)) {
             let batch: Vec<(Vec3, Vec3)> = chunk.iter().map(|&i| points[i as usize]).collect();
-            let (e, s) = estimate_with(bake, set, &den, &batch);
+            let (e, s) = estimate_with(bake, set, &den, &batch)?;
             for (&i, e) in chunk.iter().zip(e) {
                 out[i as usize] = e;
             }
@@ -332,7 +363,7 @@ pub fn estimate_points(
             stats.trace.merge(s.trace);
         }
     }
-    (out, stats)
+    Ok((out, stats))
 }
 
 /// A backend's answer for a list of points.
@@ -355,7 +386,7 @@ fn run_job(
     dirs: &[Vec3],
     weights: &[f32],
     points: impl Iterator<Item = (Vec3, Vec3)>,
-) -> JobSums {
+) -> Result<JobSums, JobError> {
     // the job: offset origins and unit normals of the points that are points
     let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
     for (p, n) in points {
@@ -368,22 +399,22 @@ fn run_job(
         origins.push(offset_ray_origin(p, n));
         normals.push(n);
     }
-    let job = DirectionalJob {
-        triangles: bake.occluders,
-        origins: &origins,
-        normals: &normals,
+    let job = DirectionalJob::new(
+        bake.occluders,
+        &origins,
+        &normals,
         dirs,
         weights,
-        t_max: bake.max_distance.unwrap_or(f32::INFINITY),
-    };
+        bake.max_distance.unwrap_or(f32::INFINITY),
+    )?;
     let mut sums = vec![PointSums::default(); origins.len()];
     let stats = bake.backend.accumulate(&job, &mut sums);
-    JobSums {
+    Ok(JobSums {
         slot,
         normals,
         sums,
         stats,
-    }
+    })
 }
 
 /// One batch of points through the backend with the whole `set`, then
@@ -393,8 +424,8 @@ fn estimate_with(
     set: &Directions,
     den: &[f32; SUBSETS],
     points: &[(Vec3, Vec3)],
-) -> (Vec<Estimate>, DirectionalStats) {
-    let job = run_job(bake, set.dirs(), set.weights(), points.iter().copied());
+) -> Result<(Vec<Estimate>, DirectionalStats), JobError> {
+    let job = run_job(bake, set.dirs(), set.weights(), points.iter().copied())?;
     let (normals, sums) = (&job.normals, &job.sums);
     // the estimator's formula, point by point; the directions in front of
     // a normal are counted once per run of points with that normal
@@ -420,5 +451,5 @@ fn estimate_with(
             })
         })
         .collect();
-    (estimates, job.stats)
+    Ok((estimates, job.stats))
 }

@@ -90,7 +90,7 @@ pub struct LightMaps {
 }
 
 /// A texel with its value and standard error.
-pub(crate) type BakedTexel = (TexelRef, f32, f32);
+pub type BakedTexel = (TexelRef, f32, f32);
 
 /// The open-sky value of a surface with normal `n`: A with nothing in the
 /// way (1 for flat ground, 0.5 for a wall under the uniform sky). Dividing

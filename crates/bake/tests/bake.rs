@@ -510,7 +510,7 @@ mod directional_backends {
                         max_distance: None,
                         batch_points: 1000,
                     };
-                    let (estimates, _) = estimate_points(&bake, &points);
+                    let (estimates, _) = estimate_points(&bake, &points).unwrap();
                     for (probe, e) in probes.iter().zip(estimates.chunks(JITTERED)) {
                         // exact backends at the probe itself, depth maps on the mean
                         let value = if backend.name() == "depth-maps" {
@@ -576,7 +576,8 @@ mod directional_backends {
                     max_distance: None,
                     batch_points: 500,
                 };
-                let maps = bake_lightmaps_directional(&scene, &atlas, &bake, None, &|_| {});
+                let maps =
+                    bake_lightmaps_directional(&scene, &atlas, &bake, None, &|_| {}).unwrap();
                 assert_eq!(maps.stats.texels, rays.stats.texels);
                 assert_eq!(maps.stats.rays, rays.stats.rays, "{}", backend.name());
                 if backend.name() == "bvh" {
@@ -701,6 +702,7 @@ mod directional_backends {
                 batch_points: 1 << 20,
             };
             let values: Vec<f32> = estimate_points(&bake, &points)
+                .unwrap()
                 .0
                 .iter()
                 .map(|e| e.value)

@@ -97,14 +97,15 @@ fn main() {
         None
     };
     let cpu = DepthMaps { params };
-    let job = DirectionalJob {
-        triangles: &occluders,
-        origins: &samples.origins,
-        normals: &samples.normals,
-        dirs: set.dirs(),
-        weights: set.weights(),
-        t_max: f32::INFINITY,
-    };
+    let job = DirectionalJob::new(
+        &occluders,
+        &samples.origins,
+        &samples.normals,
+        set.dirs(),
+        set.weights(),
+        f32::INFINITY,
+    )
+    .expect("a valid job");
     let den = global_denominators(&set);
     let mut results: Vec<(String, Vec<PointSums>)> = Vec::new();
     for name in backends.split(',') {

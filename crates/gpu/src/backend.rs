@@ -120,7 +120,7 @@ impl GpuDepthMaps {
     /// The rule for `job`: the one set, else the automatic one.
     pub fn params_for(&self, job: &DirectionalJob<'_>) -> DepthMapParams {
         self.params
-            .unwrap_or_else(|| DepthMapParams::auto(DEFAULT_TEXEL_M, extent_m(job.triangles)))
+            .unwrap_or_else(|| DepthMapParams::auto(DEFAULT_TEXEL_M, extent_m(job.triangles())))
     }
 
     /// The adapter in use: name, backend, device type and driver, e.g.
@@ -195,7 +195,7 @@ impl GpuDepthMaps {
         out: &mut [PointSums],
     ) -> Result<DirectionalStats, GpuError> {
         let mut stats = DirectionalStats::default();
-        if job.origins.is_empty() || job.dirs.is_empty() {
+        if job.origins().is_empty() || job.dirs().is_empty() {
             return Ok(stats);
         }
         let device = &self.ctx.device;
@@ -212,8 +212,8 @@ impl GpuDepthMaps {
                 |(lo, hi), p| (lo.min(p), hi.max(p)),
             )
         };
-        let points_box = finite_box(&mut job.origins.iter().copied());
-        let tris_box = finite_box(&mut job.triangles.iter().flatten().copied());
+        let points_box = finite_box(&mut job.origins().iter().copied());
+        let tris_box = finite_box(&mut job.triangles().iter().flatten().copied());
         let all_box = (points_box.0.min(tris_box.0), points_box.1.max(tris_box.1));
 
         // images, tiles and views, in direction order
@@ -221,7 +221,7 @@ impl GpuDepthMaps {
         let mut views = Vec::new();
         let (mut tile_w, mut tile_h) = (1, 1);
         if points_box.0.x <= points_box.1.x {
-            for (j, (&d, &w)) in job.dirs.iter().zip(job.weights).enumerate() {
+            for (j, (&d, &w)) in job.dirs().iter().zip(job.weights()).enumerate() {
                 for (uniform, tile) in grid::views_of(&params, edge, j, d, w, points_box, all_box) {
                     tile_w = tile_w.max(tile.width);
                     tile_h = tile_h.max(tile.height);
@@ -270,10 +270,10 @@ impl GpuDepthMaps {
             Layers::Texture { array, .. } => wgpu::BindingResource::TextureView(array),
             Layers::Buffer { image, .. } => image.as_entire_binding(),
         };
-        let batches: Vec<Batch> = (0..job.origins.len())
+        let batches: Vec<Batch> = (0..job.origins().len())
             .step_by(batch_points)
             .map(|start| {
-                let end = job.origins.len().min(start + batch_points);
+                let end = job.origins().len().min(start + batch_points);
                 self.upload_batch(
                     job,
                     start..end,
@@ -365,7 +365,7 @@ impl GpuDepthMaps {
             Raster::FixedFunction => {
                 // vertex buffers, split at the buffer size limit
                 let vertices: Vec<[f32; 3]> = job
-                    .triangles
+                    .triangles()
                     .iter()
                     .filter(|t| t.iter().all(|c| c.is_finite()))
                     .flatten()
@@ -430,7 +430,7 @@ impl GpuDepthMaps {
                 }
             }
             Raster::Compute => {
-                let split = split_triangles(job.triangles, MAX_EDGE_PX * params.pixel_m);
+                let split = split_triangles(job.triangles(), MAX_EDGE_PX * params.pixel_m);
                 // a storage buffer may not be empty: one degenerate triangle
                 let contents: Vec<[f32; 9]> = if split.is_empty() {
                     vec![[0.0; 9]]
@@ -555,8 +555,8 @@ impl GpuDepthMaps {
                 usage: wgpu::BufferUsages::STORAGE,
             })
         };
-        let origins = input("origins", &job.origins[range.clone()]);
-        let normals = input("normals", &job.normals[range]);
+        let origins = input("origins", &job.origins()[range.clone()]);
+        let normals = input("normals", &job.normals()[range]);
         // outputs: wgpu zero-initialises new buffers
         let output = |label, size| {
             device.create_buffer(&wgpu::BufferDescriptor {

@@ -57,14 +57,15 @@ fn ao_both(
     dirs: &Directions,
     params: DepthMapParams,
 ) -> (GpuDepthMaps, Vec<f32>, Vec<f32>) {
-    let job = DirectionalJob {
+    let job = DirectionalJob::new(
         triangles,
-        origins: &points.origins,
-        normals: &points.normals,
-        dirs: dirs.dirs(),
-        weights: dirs.weights(),
-        t_max: f32::INFINITY,
-    };
+        &points.origins,
+        &points.normals,
+        dirs.dirs(),
+        dirs.weights(),
+        f32::INFINITY,
+    )
+    .expect("a valid job");
     let run = |backend: &dyn DirectionalBackend| {
         let mut out = vec![PointSums::default(); points.origins.len()];
         let stats = backend.accumulate(&job, &mut out);
@@ -216,14 +217,15 @@ mod backend {
 
     fn sums(gpu: &GpuDepthMaps, triangles: &[[Vec3; 3]], points: &Points) -> Vec<PointSums> {
         let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
-        let job = DirectionalJob {
+        let job = DirectionalJob::new(
             triangles,
-            origins: &points.origins,
-            normals: &points.normals,
-            dirs: dirs.dirs(),
-            weights: dirs.weights(),
-            t_max: f32::INFINITY,
-        };
+            &points.origins,
+            &points.normals,
+            dirs.dirs(),
+            dirs.weights(),
+            f32::INFINITY,
+        )
+        .expect("a valid job");
         let mut out = vec![PointSums::default(); points.origins.len()];
         gpu.accumulate(&job, &mut out);
         out
@@ -295,14 +297,15 @@ mod backend {
         let (triangles, points) = block();
         let once = sums(&gpu, &triangles, &points);
         let dirs = Directions::fibonacci(256, Sky::Uniform).unwrap();
-        let job = DirectionalJob {
-            triangles: &triangles,
-            origins: &points.origins,
-            normals: &points.normals,
-            dirs: dirs.dirs(),
-            weights: dirs.weights(),
-            t_max: f32::INFINITY,
-        };
+        let job = DirectionalJob::new(
+            &triangles,
+            &points.origins,
+            &points.normals,
+            dirs.dirs(),
+            dirs.weights(),
+            f32::INFINITY,
+        )
+        .expect("a valid job");
         let mut twice = once.clone();
         gpu.accumulate(&job, &mut twice);
         for (a, b) in once.iter().zip(&twice) {
@@ -313,22 +316,13 @@ mod backend {
     #[test]
     fn an_empty_job_changes_nothing() {
         let Some(gpu) = gpu() else { return };
-        let job = DirectionalJob {
-            triangles: &[],
-            origins: &[],
-            normals: &[],
-            dirs: &[Vec3::Z],
-            weights: &[1.0],
-            t_max: f32::INFINITY,
-        };
+        let job = DirectionalJob::new(&[], &[], &[], &[Vec3::Z], &[1.0], f32::INFINITY)
+            .expect("a valid job");
         assert_eq!(gpu.accumulate(&job, &mut []).pairs, 0);
         // no triangles: everything in front of its surface is free
         let origins = [Vec3::ZERO];
-        let job = DirectionalJob {
-            origins: &origins,
-            normals: &[Vec3::Z],
-            ..job
-        };
+        let job = DirectionalJob::new(&[], &origins, &[Vec3::Z], &[Vec3::Z], &[1.0], f32::INFINITY)
+            .expect("a valid job");
         let mut out = [PointSums::default()];
         assert_eq!(gpu.accumulate(&job, &mut out).pairs, 1);
         assert_eq!(out[0].visible, 1);

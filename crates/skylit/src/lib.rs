@@ -50,6 +50,9 @@ pub enum Error {
     /// The AO settings are invalid.
     #[error(transparent)]
     Ao(#[from] skylit_bake::ao::AoError),
+    /// A per-direction backend job could not be made.
+    #[error(transparent)]
+    Job(#[from] skylit_visibility::directional::JobError),
     /// A sky could not be set up.
     #[error(transparent)]
     Sky(#[from] skylit_sky::SkyError),

@@ -192,9 +192,9 @@ pub fn bake_lightmaps_with(
         return Ok(bake_lightmaps(scene, atlas, bvh, *ao, relative, progress)?);
     }
     let pixel_m = atlas.texel_size_m.min(AUTO_DEPTH_MAP_MAX_PIXEL_M);
-    with_directional(backend, bvh, ao, pixel_m, |bake| {
+    Ok(with_directional(backend, bvh, ao, pixel_m, |bake| {
         bake_lightmaps_directional(scene, atlas, bake, relative, progress)
-    })
+    })??)
 }
 
 /// AO of `points` (`(p, n)` in the local frame) with `backend`: the
@@ -208,13 +208,14 @@ pub fn estimate_many_with(
     if backend == Backend::Bvh {
         return Ok(engine.estimate_many(points));
     }
-    with_directional(
+    let (estimates, _) = with_directional(
         backend,
         engine.bvh(),
         engine.settings(),
         PROBE_PIXEL_M,
-        |bake| estimate_points(bake, points).0,
-    )
+        |bake| estimate_points(bake, points),
+    )??;
+    Ok(estimates)
 }
 
 /// Sample points per GPU call: 16 M, about 1.2 GB of host memory for the

@@ -37,23 +37,161 @@ pub struct PointSums {
 }
 
 /// Everything a backend needs: the occluders, the sample points and the
-/// directions. Slices `origins` and `normals` have the same length;
-/// `dirs` and `weights` too.
+/// directions.
+///
+/// Invariant (checked in [`DirectionalJob::new`], the only way to make
+/// one): as many normals as origins, unit normals, as many weights as
+/// directions, unit directions above the horizon (`z > 0`), finite weights
+/// and `t_max > 0`. Backends rely on it without checking again.
 #[derive(Debug, Clone, Copy)]
 pub struct DirectionalJob<'a> {
+    triangles: &'a [[Vec3; 3]],
+    origins: &'a [Vec3],
+    normals: &'a [Vec3],
+    dirs: &'a [Vec3],
+    weights: &'a [f32],
+    t_max: f32,
+}
+
+/// What is wrong with the inputs of a [`DirectionalJob`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JobError {
+    /// Origins and normals differ in number.
+    #[error("{origins} ray origins but {normals} normals")]
+    PointCount {
+        /// Origins given.
+        origins: usize,
+        /// Normals given.
+        normals: usize,
+    },
+    /// Directions and weights differ in number.
+    #[error("{dirs} directions but {weights} weights")]
+    DirectionCount {
+        /// Directions given.
+        dirs: usize,
+        /// Weights given.
+        weights: usize,
+    },
+    /// A normal that is not a unit vector.
+    #[error("normal {index} {normal:?} is not a unit vector")]
+    BadNormal {
+        /// Its point.
+        index: usize,
+        /// The normal.
+        normal: Vec3,
+    },
+    /// A direction that is not a unit vector above the horizon.
+    #[error("direction {index} {dir:?} is not a unit vector above the horizon")]
+    BadDirection {
+        /// Its index.
+        index: usize,
+        /// The direction.
+        dir: Vec3,
+    },
+    /// A weight that is not finite.
+    #[error("direction {index} has weight {weight}, needs a finite value")]
+    BadWeight {
+        /// Its index.
+        index: usize,
+        /// The weight.
+        weight: f32,
+    },
+    /// A `t_max` that is not a positive number.
+    #[error("t_max {0} must be > 0")]
+    BadTMax(f32),
+}
+
+/// Largest accepted deviation of a normal's or direction's length from 1.
+const UNIT_TOLERANCE: f32 = 1e-3;
+
+impl<'a> DirectionalJob<'a> {
+    /// A job for the points with (already offset, [`crate::offset_ray_origin`])
+    /// ray origins `origins` and unit geometric normals `normals` (the sky
+    /// side), against the occluding `triangles` in the local frame (both
+    /// faces occlude), for the unit `dirs` above the horizon with their
+    /// `weights` (sky radiance × solid angle); occluders farther than
+    /// `t_max` are ignored (`f32::INFINITY`: any). Checks the invariant.
+    pub fn new(
+        triangles: &'a [[Vec3; 3]],
+        origins: &'a [Vec3],
+        normals: &'a [Vec3],
+        dirs: &'a [Vec3],
+        weights: &'a [f32],
+        t_max: f32,
+    ) -> Result<DirectionalJob<'a>, JobError> {
+        if origins.len() != normals.len() {
+            return Err(JobError::PointCount {
+                origins: origins.len(),
+                normals: normals.len(),
+            });
+        }
+        if dirs.len() != weights.len() {
+            return Err(JobError::DirectionCount {
+                dirs: dirs.len(),
+                weights: weights.len(),
+            });
+        }
+        let unit = |v: Vec3| (v.length() - 1.0).abs() <= UNIT_TOLERANCE;
+        if let Some(index) = normals.iter().position(|&n| !unit(n)) {
+            return Err(JobError::BadNormal {
+                index,
+                normal: normals[index],
+            });
+        }
+        if let Some(index) = dirs.iter().position(|&d| !unit(d) || d.z <= 0.0) {
+            return Err(JobError::BadDirection {
+                index,
+                dir: dirs[index],
+            });
+        }
+        if let Some(index) = weights.iter().position(|w| !w.is_finite()) {
+            return Err(JobError::BadWeight {
+                index,
+                weight: weights[index],
+            });
+        }
+        if t_max.is_nan() || t_max <= 0.0 {
+            return Err(JobError::BadTMax(t_max));
+        }
+        Ok(DirectionalJob {
+            triangles,
+            origins,
+            normals,
+            dirs,
+            weights,
+            t_max,
+        })
+    }
+
     /// Occluding triangles in the local frame (both faces occlude).
-    pub triangles: &'a [[Vec3; 3]],
-    /// Ray origins, already moved off their surface
-    /// ([`crate::offset_ray_origin`]).
-    pub origins: &'a [Vec3],
-    /// Unit geometric normals (the sky side) of the points.
-    pub normals: &'a [Vec3],
+    pub fn triangles(&self) -> &'a [[Vec3; 3]] {
+        self.triangles
+    }
+
+    /// Ray origins, already moved off their surface.
+    pub fn origins(&self) -> &'a [Vec3] {
+        self.origins
+    }
+
+    /// Unit geometric normals (the sky side), one per origin.
+    pub fn normals(&self) -> &'a [Vec3] {
+        self.normals
+    }
+
     /// Unit directions, all above the horizon (`z > 0`).
-    pub dirs: &'a [Vec3],
+    pub fn dirs(&self) -> &'a [Vec3] {
+        self.dirs
+    }
+
     /// Weight of each direction (sky radiance × solid angle).
-    pub weights: &'a [f32],
+    pub fn weights(&self) -> &'a [f32] {
+        self.weights
+    }
+
     /// Occluders farther than this are ignored (`f32::INFINITY`: any).
-    pub t_max: f32,
+    pub fn t_max(&self) -> f32 {
+        self.t_max
+    }
 }
 
 /// What a backend did, for the summary.
@@ -71,13 +209,13 @@ pub trait DirectionalBackend: Sync {
     fn name(&self) -> &'static str;
 
     /// Adds the visibility of `job`'s points to `out` (one entry per point,
-    /// `out.len() == job.origins.len()`). Deterministic: the same job gives
+    /// `out.len() == job.origins().len()`). Deterministic: the same job gives
     /// the same sums whatever the thread count.
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats;
 }
 
 /// The reference backend: every pair traced as a ray through a [`Bvh`]
-/// built over `job.triangles` (the caller passes the BVH it already has;
+/// built over `job.triangles()` (the caller passes the BVH it already has;
 /// it must hold the same triangles).
 #[derive(Debug, Clone, Copy)]
 pub struct BvhDirectional<'a> {
@@ -124,15 +262,15 @@ impl BvhDirectional<'_> {
         let mut occluded = [false; BUNDLE];
         for (k, sums) in out.iter_mut().enumerate() {
             let i = first + k;
-            let (origin, n) = (job.origins[i], job.normals[i]);
-            for start in (0..job.dirs.len()).step_by(BUNDLE) {
+            let (origin, n) = (job.origins()[i], job.normals()[i]);
+            for start in (0..job.dirs().len()).step_by(BUNDLE) {
                 // directions in front of the surface
                 let mut m = 0;
-                for j in start..job.dirs.len().min(start + BUNDLE) {
-                    let cos = job.dirs[j].dot(n);
+                for j in start..job.dirs().len().min(start + BUNDLE) {
+                    let cos = job.dirs()[j].dot(n);
                     if cos > 0.0 {
-                        dirs[m] = job.dirs[j];
-                        contribution[m] = (j % SUBSETS, job.weights[j] * cos);
+                        dirs[m] = job.dirs()[j];
+                        contribution[m] = (j % SUBSETS, job.weights()[j] * cos);
                         m += 1;
                     }
                 }
@@ -140,7 +278,7 @@ impl BvhDirectional<'_> {
                 self.bvh.occluded_bundle(
                     origin,
                     &dirs[..m],
-                    job.t_max,
+                    job.t_max(),
                     &mut occluded[..m],
                     &mut stats.trace,
                 );
@@ -186,16 +324,16 @@ pub(crate) fn accumulate_by_direction<S: Send>(
 ) -> DirectionalStats {
     use rayon::prelude::*;
 
-    let n = job.origins.len().min(out.len());
+    let n = job.origins().len().min(out.len());
     let words = n.div_ceil(64);
     let mut stats = DirectionalStats::default();
-    let chunk = DIRECTION_CHUNK.min(job.dirs.len());
+    let chunk = DIRECTION_CHUNK.min(job.dirs().len());
     let mut bits: Vec<Vec<u64>> = (0..chunk).map(|_| vec![0u64; words]).collect();
     let mut work = vec![TraceStats::default(); chunk];
     // scratch of finished directions, taken by the next ones
     let pool: Mutex<Vec<S>> = Mutex::new(Vec::new());
-    for start in (0..job.dirs.len()).step_by(DIRECTION_CHUNK) {
-        let end = job.dirs.len().min(start + DIRECTION_CHUNK);
+    for start in (0..job.dirs().len()).step_by(DIRECTION_CHUNK) {
+        let end = job.dirs().len().min(start + DIRECTION_CHUNK);
         let bits = &mut bits[..end - start];
         // the visibility bits of a chunk of directions, in parallel
         bits.par_iter_mut()
@@ -287,13 +425,15 @@ impl MergeLanes {
             dirs: (0..groups)
                 .map(|g| {
                     [
-                        lane(g, &|j| job.dirs[j].x),
-                        lane(g, &|j| job.dirs[j].y),
-                        lane(g, &|j| job.dirs[j].z),
+                        lane(g, &|j| job.dirs()[j].x),
+                        lane(g, &|j| job.dirs()[j].y),
+                        lane(g, &|j| job.dirs()[j].z),
                     ]
                 })
                 .collect(),
-            weights: (0..groups).map(|g| lane(g, &|j| job.weights[j])).collect(),
+            weights: (0..groups)
+                .map(|g| lane(g, &|j| job.weights()[j]))
+                .collect(),
             masks: std::array::from_fn(|m| {
                 f32x4::from([0, 1, 2, 3].map(|l| {
                     if m >> l & 1 == 1 {
@@ -323,7 +463,7 @@ impl MergeLanes {
         // `first` is a multiple of 64: 64 points are one word of each
         // direction's bits, turned into one word of directions per point
         let mut lit64 = [0u64; 64];
-        for (k, (s, normal)) in sums.iter_mut().zip(&job.normals[first..]).enumerate() {
+        for (k, (s, normal)) in sums.iter_mut().zip(&job.normals()[first..]).enumerate() {
             if k % 64 == 0 {
                 let word = (first + k) / 64;
                 for (to, b) in lit64.iter_mut().zip(bits) {
@@ -365,13 +505,42 @@ mod tests {
         dirs: &'a [Vec3],
         weights: &'a [f32],
     ) -> DirectionalJob<'a> {
-        DirectionalJob {
-            triangles,
-            origins,
-            normals,
-            dirs,
-            weights,
-            t_max: f32::INFINITY,
+        DirectionalJob::new(triangles, origins, normals, dirs, weights, f32::INFINITY).unwrap()
+    }
+
+    #[test]
+    fn jobs_are_checked_when_made() {
+        let (o, n, d, w) = ([Vec3::ZERO], [Vec3::Z], [Vec3::Z], [1.0]);
+        let t = f32::INFINITY;
+        assert!(DirectionalJob::new(&[], &o, &n, &d, &w, t).is_ok());
+        let check = |r: Result<DirectionalJob<'_>, JobError>| r.unwrap_err();
+        assert!(matches!(
+            check(DirectionalJob::new(&[], &o, &[], &d, &w, t)),
+            JobError::PointCount { .. }
+        ));
+        assert!(matches!(
+            check(DirectionalJob::new(&[], &o, &n, &d, &[], t)),
+            JobError::DirectionCount { .. }
+        ));
+        assert!(matches!(
+            check(DirectionalJob::new(&[], &o, &[Vec3::X * 2.0], &d, &w, t)),
+            JobError::BadNormal { index: 0, .. }
+        ));
+        for bad in [Vec3::X, -Vec3::Z, Vec3::new(0.0, 0.0, 2.0)] {
+            assert!(matches!(
+                check(DirectionalJob::new(&[], &o, &n, &[bad], &w, t)),
+                JobError::BadDirection { index: 0, .. }
+            ));
+        }
+        assert!(matches!(
+            check(DirectionalJob::new(&[], &o, &n, &d, &[f32::NAN], t)),
+            JobError::BadWeight { .. }
+        ));
+        for bad in [0.0, -1.0, f32::NAN] {
+            assert!(matches!(
+                check(DirectionalJob::new(&[], &o, &n, &d, &w, bad)),
+                JobError::BadTMax(_)
+            ));
         }
     }
 
@@ -410,24 +579,25 @@ mod tests {
             ],
         ];
         let bvh = Bvh::build(&roof);
-        let origins = [Vec3::new(0.0, 0.0, 0.001), Vec3::new(10.0, 0.0, 0.001)];
-        let normals = [Vec3::Z, Vec3::Z];
+        // the second point on a wall facing +x, 10 m away
+        let origins = [Vec3::new(0.0, 0.0, 0.001), Vec3::new(10.0, 0.0, 0.5)];
+        let normals = [Vec3::Z, Vec3::X];
         let dirs = [
             Vec3::Z,
             Vec3::new(0.9, 0.0, 0.1).normalize(),
-            Vec3::new(-1.0, 0.0, -0.1).normalize(),
+            Vec3::new(-0.9, 0.0, 0.1).normalize(),
         ];
         let weights = [1.0, 2.0, 3.0];
         let mut out = [PointSums::default(); 2];
         let stats = BvhDirectional { bvh: &bvh }
             .accumulate(&job(&roof, &origins, &normals, &dirs, &weights), &mut out);
-        // under the roof: straight up blocked, the low one free; below the
-        // horizon never asked
-        assert_eq!(out[0].visible, 1);
+        // under the roof: straight up blocked, the low ones free
+        assert_eq!(out[0].visible, 2);
         assert_eq!(out[0].num[0], 0.0);
         assert!((out[0].num[1] - 2.0 * dirs[1].z).abs() < 1e-6);
-        // out in the open both free
-        assert_eq!(out[1].visible, 2);
+        // the wall: up and the one towards -x are behind it, never asked
+        assert_eq!(out[1].visible, 1);
+        assert!((out[1].num[1] - 2.0 * dirs[1].x).abs() < 1e-6);
         assert_eq!(stats.pairs, 4);
     }
 }

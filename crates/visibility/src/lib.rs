@@ -29,8 +29,9 @@
 //!
 //! - built as a binary BVH with binned SAH (16 bins, all three axes), then
 //!   collapsed into a 4-wide BVH whose nodes hold the 4 child boxes in SoA
-//!   layout (`[[f32; 4]; 6]`, 112 bytes, two cache lines with the child
-//!   links) so that one node visit is one 4-lane slab test;
+//!   layout (`[[f32; 4]; 6]`, 96 bytes; with the child links and leaf mask
+//!   a node is 128 bytes, two cache lines) so that one node visit is one
+//!   4-lane slab test;
 //! - leaves are packs of up to 4 triangles, also SoA (`v0, e1, e2` as
 //!   `[[f32; 4]; 3]` each), tested with a 4-lane Möller–Trumbore;
 //! - any-hit traversal tests a leaf as soon as its box is hit, enters the

@@ -476,14 +476,15 @@ mod directional_backends {
         weights: &[f32],
         backend: &dyn DirectionalBackend,
     ) -> Vec<PointSums> {
-        let job = DirectionalJob {
-            triangles: &s.triangles,
-            origins: &s.origins,
-            normals: &s.normals,
+        let job = DirectionalJob::new(
+            &s.triangles,
+            &s.origins,
+            &s.normals,
             dirs,
             weights,
-            t_max: f32::INFINITY,
-        };
+            f32::INFINITY,
+        )
+        .expect("a valid job");
         let mut out = vec![PointSums::default(); s.origins.len()];
         backend.accumulate(&job, &mut out);
         out

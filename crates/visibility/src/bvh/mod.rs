@@ -28,8 +28,9 @@ pub(crate) const STACK_SIZE: usize = 3 * MAX_BUILD_DEPTH + 4;
 /// `bounds[2 * axis]` holds the 4 minima and `bounds[2 * axis + 1]` the 4
 /// maxima of that axis, so a ray picks its near and far plane per axis once
 /// (by the sign of its direction) and each visit is one branch-free 4-lane
-/// slab test. 6 × 16 + 16 + 4 = 116 bytes, aligned to 64 (two cache lines;
-/// the leaf mask lives in what would otherwise be padding).
+/// slab test. 6 × 16 + 16 + 4 = 116 bytes of fields in 128 (aligned to 64:
+/// exactly two cache lines; the leaf mask lives in what would otherwise be
+/// padding).
 /// Unused slots have an empty box (min = +∞, max = −∞), which no ray enters.
 #[derive(Debug, Clone, PartialEq)]
 #[repr(C, align(64))]
@@ -45,7 +46,9 @@ pub(crate) struct Node4 {
 
 /// Up to 4 triangles in SoA layout, precomputed for Möller–Trumbore:
 /// `v0` and the edges `e1 = v1 − v0`, `e2 = v2 − v0` per axis. Padding lanes
-/// are all zero (determinant 0: never hit). 144 bytes.
+/// are all zero (determinant 0: never hit). 144 bytes of fields in 192
+/// (aligned to 64: three whole cache lines, where 144 unaligned bytes
+/// would straddle three or four).
 #[derive(Debug, Clone, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct Tri4 {
@@ -53,6 +56,10 @@ pub(crate) struct Tri4 {
     pub(crate) e1: [[f32; LANES]; 3],
     pub(crate) e2: [[f32; LANES]; 3],
 }
+
+// the sizes the docs above state
+const _: () = assert!(std::mem::size_of::<Node4>() == 128 && std::mem::align_of::<Node4>() == 64);
+const _: () = assert!(std::mem::size_of::<Tri4>() == 192 && std::mem::align_of::<Tri4>() == 64);
 
 /// A bounding volume hierarchy over f32 triangles in the local frame.
 ///

@@ -88,8 +88,8 @@ impl DirectionalBackend for DepthMaps {
     }
 
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
-        let points = Points::new(job.origins, job.normals);
-        let triangles = Triangles::new(job.triangles);
+        let points = Points::new(job.origins(), job.normals());
+        let triangles = Triangles::new(job.triangles());
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
             self.lit(job, &points, &triangles, j, scratch, bits);
             TraceStats::default()
@@ -110,7 +110,7 @@ impl DepthMaps {
         bits: &mut [u64],
     ) {
         let p = &self.params;
-        let w = job.dirs[j];
+        let w = job.dirs()[j];
         let (u, v) = image_basis(w);
         let Some(whole) = points.pixel_box(p, u, v) else {
             return;
@@ -253,14 +253,8 @@ mod tests {
         let normals = [Vec3::Z, Vec3::Z];
         let dirs = [Vec3::Z, Vec3::new(0.9, 0.0, 0.1).normalize()];
         let weights = [1.0, 2.0];
-        let job = DirectionalJob {
-            triangles: &roof,
-            origins: &origins,
-            normals: &normals,
-            dirs: &dirs,
-            weights: &weights,
-            t_max: f32::INFINITY,
-        };
+        let job = DirectionalJob::new(&roof, &origins, &normals, &dirs, &weights, f32::INFINITY)
+            .expect("a valid job");
         let mut out = [PointSums::default(); 2];
         let backend = DepthMaps {
             params: params(0.1),
@@ -280,12 +274,12 @@ mod tests {
         use super::super::*;
 
         pub fn lit(p: &DepthMapParams, job: &DirectionalJob<'_>, j: usize) -> Vec<u64> {
-            let mut bits = vec![0u64; job.origins.len().div_ceil(64)];
-            let w = job.dirs[j];
+            let mut bits = vec![0u64; job.origins().len().div_ceil(64)];
+            let w = job.dirs()[j];
             let (u, v) = image_basis(w);
             let mut points = Vec::new();
             let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-            for (i, (o, n)) in job.origins.iter().zip(job.normals).enumerate() {
+            for (i, (o, n)) in job.origins().iter().zip(job.normals()).enumerate() {
                 let cos = w.dot(*n);
                 if cos <= 0.0 {
                     continue;
@@ -296,7 +290,7 @@ mod tests {
                 points.push(([x, y, s + p.bias_m(cos)], i));
             }
             let tris: Vec<_> = job
-                .triangles
+                .triangles()
                 .iter()
                 .map(|t| t.map(|c| project(c, u, v, w)))
                 .collect();
@@ -495,14 +489,9 @@ mod tests {
             let (tris, origins, normals) = random_city(seed, 12, 60.0);
             let dirs = directions();
             let weights = vec![1.0; dirs.len()];
-            let job = DirectionalJob {
-                triangles: &tris,
-                origins: &origins,
-                normals: &normals,
-                dirs: &dirs,
-                weights: &weights,
-                t_max: f32::INFINITY,
-            };
+            let job =
+                DirectionalJob::new(&tris, &origins, &normals, &dirs, &weights, f32::INFINITY)
+                    .expect("a valid job");
             let backend = DepthMaps {
                 params: params(pixel_m),
             };
