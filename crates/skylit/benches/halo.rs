@@ -19,7 +19,7 @@ use skylit::progress::Quiet;
 use skylit::tiles::plan::{partition, LeafLimits};
 use skylit::tiles::tile::{load, Store};
 use skylit_bake::ao::{AoEngine, AoSettings};
-use skylit_sky::DirectionSet;
+use skylit_sky::Sampling;
 use skylit_visibility::Bvh;
 
 fn arg<T: std::str::FromStr>(name: &str) -> Option<T> {
@@ -65,8 +65,10 @@ fn main() {
         .map(|h| h.parse().expect("halos are metres"))
         .collect();
     let settings = AoSettings {
-        sampling: DirectionSet::Global(rays),
-        rays,
+        sampling: Sampling::Global {
+            directions: rays,
+            sets: 1,
+        },
         ..AoSettings::default()
     };
 

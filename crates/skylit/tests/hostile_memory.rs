@@ -222,7 +222,7 @@ fn main() -> ExitCode {
             run: Box::new(|| {
                 bake_error(
                     AoSettings {
-                        rays: 1,
+                        sampling: skylit_sky::Sampling::PerPoint { rays: 1 },
                         ..AoSettings::default()
                     },
                     AtlasOptions {
@@ -239,7 +239,7 @@ fn main() -> ExitCode {
             run: Box::new(|| {
                 bake_error(
                     AoSettings {
-                        rays: u32::MAX,
+                        sampling: skylit_sky::Sampling::PerPoint { rays: u32::MAX },
                         ..AoSettings::default()
                     },
                     AtlasOptions::default(),

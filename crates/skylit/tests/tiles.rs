@@ -52,7 +52,7 @@ fn options(inputs: Vec<PathBuf>, out: &Path, tile_m: Option<f64>) -> TilesOption
                 ..AtlasOptions::default()
             },
             ao: AoSettings {
-                rays: 16,
+                sampling: skylit_sky::Sampling::PerPoint { rays: 16 },
                 ..AoSettings::default()
             },
             mode: Mode::Texels,

@@ -636,7 +636,7 @@ fn tileset_of(
                     "heights": georef.height_note(),
                     "texel_size_m": bake.atlas.texel_size_m,
                     "halo_m": plan.halo_m,
-                    "rays": bake.ao.rays,
+                    "rays": bake.ao.sampling.rays(),
                     "sky": bake.ao.sky.name(),
                     "occlusion": bake.occlusion.name(),
                     "look": bake.look.name(),
