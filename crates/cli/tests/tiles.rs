@@ -38,6 +38,13 @@ fn a_killed_run_started_again_gives_the_same_bytes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // the bake's default sampling, recorded with the tileset
+    let tileset: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(whole.join("tileset.json")).unwrap()).unwrap();
+    let recorded = &tileset["asset"]["extras"]["skylit"];
+    assert_eq!(recorded["rays"], 64);
+    assert_eq!(recorded["sampling"], "3 interleaved global sets");
+    assert_eq!(recorded["direction_sets"], 3);
 
     // the same run, killed once a few tiles are done
     let killed = scratch("tiles-killed");

@@ -4,8 +4,8 @@
 
 use glam::Vec3;
 
-use skylit_geom::hash::{hash_position, splitmix64};
 use crate::{Directions, Sky, SkyError};
+use skylit_geom::hash::{hash_position, splitmix64};
 
 /// How the AO estimator picks its directions, and how many: one value, so
 /// a global set cannot carry a per-point ray count that disagrees with it.

@@ -426,6 +426,11 @@ mod validity {
         let errors = schema_errors(&schema, &tileset);
         assert!(errors.is_empty(), "{errors:#?}");
         assert_eq!(tileset["asset"]["version"], "1.1");
+        // the options the light was baked with, sampling included
+        let recorded = &tileset["asset"]["extras"]["skylit"];
+        assert_eq!(recorded["rays"], 16);
+        assert_eq!(recorded["sampling"], "per-point directions");
+        assert_eq!(recorded["direction_sets"], Value::Null);
 
         // every content with the Khronos validator, and its metadata
         let metadata = shared(
@@ -781,7 +786,7 @@ mod agreement {
         let dir = temp_dir("agreement");
         let mut opts = options(inputs.clone(), &dir, Some(64.0));
         opts.bake.atlas.texel_size_m = Some(1.0);
-        opts.bake.ao.rays = 256;
+        opts.bake.ao.sampling = skylit_sky::Sampling::PerPoint { rays: 256 };
         opts.halo_m = None; // the default halo
         let summary = run(&opts);
         assert!(summary.tiles > 8);

@@ -637,6 +637,11 @@ fn tileset_of(
                     "texel_size_m": bake.atlas.texel_size_m,
                     "halo_m": plan.halo_m,
                     "rays": bake.ao.sampling.rays(),
+                    "sampling": crate::bake::sampling_name(bake.ao.sampling),
+                    "direction_sets": match bake.ao.sampling {
+                        skylit_sky::Sampling::Global { sets, .. } => Some(sets),
+                        skylit_sky::Sampling::PerPoint { .. } => None,
+                    },
                     "sky": bake.ao.sky.name(),
                     "occlusion": bake.occlusion.name(),
                     "look": bake.look.name(),
