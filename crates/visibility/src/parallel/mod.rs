@@ -278,8 +278,9 @@ impl Axes {
         }
     }
 
-    /// [`project`] of 4 points: the same operations in the same order
-    /// (`p.x a.x + p.y a.y + p.z a.z`), so the same values bit for bit.
+    /// [`project`](crate::depthmap::project) of 4 points: the same
+    /// operations in the same order (`p.x a.x + p.y a.y + p.z a.z`), so the
+    /// same values bit for bit.
     #[inline(always)]
     fn project(&self, o: &[f32x4; 3]) -> [f32x4; 3] {
         let dot = |a: &[f32x4; 3]| o[0] * a[0] + o[1] * a[1] + o[2] * a[2];
