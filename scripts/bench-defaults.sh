@@ -22,7 +22,8 @@ trap 'rm -rf "$out"' EXIT
 city=../shared/bench/city.gml
 nrw=../shared/data/nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml
 
-# 1 M probe points over the bench city (fixed seed), every tenth id quoted
+# 1 M probe points over the bench city (fixed seed); the points file has
+# plain fields (no quoting, crates/skylit/src/points.rs)
 python3 - "$out/points.csv" <<'EOF'
 import random, sys
 random.seed(1)
@@ -30,8 +31,7 @@ with open(sys.argv[1], "w") as f:
     f.write("id,x,y,z,nx,ny,nz\n")
     for i in range(1_000_000):
         x, y = 389940 + random.random() * 1720, 5818940 + random.random() * 1120
-        name = f'"p,{i}"' if i % 10 == 0 else f"p{i}"
-        f.write(f"{name},{x:.3f},{y:.3f},36.0,0,0,1\n")
+        f.write(f"p{i},{x:.3f},{y:.3f},36.0,0,0,1\n")
 EOF
 
 printf '| run | wall s | CPU s | peak MB | texel m | texels | rays | visibility |\n'

@@ -630,12 +630,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     say(&format!("skylit: {w}\n"));
                 }
                 say(&format!(
-                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})\n",
+                    "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})\n  time: {}\n",
                     result.estimates.len(),
                     result.triangles,
                     result.rays,
                     result.seconds,
-                    result.visibility
+                    result.visibility,
+                    result.stages.render()
                 ));
             }
             Ok(strict_exit(read.strict, &result.warnings))

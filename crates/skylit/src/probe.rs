@@ -46,21 +46,59 @@ pub struct ProbeResult {
     pub rays: u64,
     /// The visibility backend that answered them (`bvh`, `parallel`, …).
     pub visibility: &'static str,
-    /// Seconds for reading, BVH and tracing.
+    /// Seconds for reading, BVH, tracing and formatting, all stages.
     pub seconds: f64,
+    /// The same seconds by stage.
+    pub stages: ProbeSeconds,
     /// Diagnostics of reading, one line per kind.
     pub warnings: Vec<String>,
+}
+
+/// Seconds of each stage of a probe run: where a large points file spends
+/// its time (reading and writing text, or tracing).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ProbeSeconds {
+    /// Reading and parsing the points file.
+    pub points: f64,
+    /// Reading the models into the scene.
+    pub model: f64,
+    /// The BVH, and the points placed in the local frame.
+    pub setup: f64,
+    /// Tracing (the visibility backend's work).
+    pub trace: f64,
+    /// Formatting the output CSV.
+    pub csv: f64,
+}
+
+impl ProbeSeconds {
+    /// One line for the summary.
+    pub fn render(&self) -> String {
+        format!(
+            "points file {:.2} s, model {:.2} s, BVH and placing {:.2} s, tracing {:.2} s, output CSV {:.2} s",
+            self.points, self.model, self.setup, self.trace, self.csv
+        )
+    }
 }
 
 /// Runs a probe.
 pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeResult, Error> {
     let start = Instant::now();
+    let mut stages = ProbeSeconds::default();
+    let mut lap = Instant::now();
+    let mut took = || {
+        let now = Instant::now();
+        let secs = (now - lap).as_secs_f64();
+        lap = now;
+        secs
+    };
     options.ao.check()?;
     let points = crate::points::read_points(&options.points)?;
+    stages.points = took();
 
     // the scene and its occluders
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
+    stages.model = took();
     let occluders = scene.triangle_corners();
     let (backend, _) = options
         .visibility
@@ -96,18 +134,24 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     warnings.extend(crate::plausible::scene_warnings(&scene));
     warnings.extend(far_points_warning(&scene, &points, &local, &options.points));
 
+    stages.setup = took();
+
     // trace
     progress.stage("probing", 0);
     let estimates = crate::visibility::estimate_many_with(backend, &engine, &local)?;
     progress.done();
+    stages.trace = took();
     let rays = estimates.iter().map(|e| u64::from(e.rays_traced)).sum();
+    let csv = render_csv(&points, &estimates);
+    stages.csv = took();
     Ok(ProbeResult {
         visibility: backend.name(),
-        csv: render_csv(&points, &estimates),
+        csv,
         estimates,
         triangles: scene.triangles.len(),
         rays,
         seconds: start.elapsed().as_secs_f64(),
+        stages,
         warnings,
     })
 }

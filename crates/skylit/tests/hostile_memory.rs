@@ -132,7 +132,7 @@ fn render_text(path: &Path) -> String {
             ..AtlasOptions::default()
         },
         ao: AoSettings {
-            rays: 16,
+            sampling: skylit_sky::Sampling::PerPoint { rays: 16 },
             ..AoSettings::default()
         },
         camera: CameraChoice::Oblique,

@@ -395,7 +395,7 @@ mod probe {
         let dir = temp_dir(&format!("probe-{}", csv.len()));
         let points = dir.join("p.csv");
         std::fs::write(&points, csv).unwrap();
-        skylit::probe::probe(
+        let result = skylit::probe::probe(
             &skylit::probe::ProbeOptions {
                 models,
                 points,
@@ -408,7 +408,13 @@ mod probe {
             },
             &skylit::progress::Quiet,
         )
-        .unwrap()
+        .unwrap();
+        // the stages' seconds are parts of the whole
+        let s = result.stages;
+        let parts = [s.points, s.model, s.setup, s.trace, s.csv];
+        assert!(parts.iter().all(|t| *t >= 0.0), "{s:?}");
+        assert!(parts.iter().sum::<f64>() <= result.seconds + 1e-6, "{s:?}");
+        result
     }
 
     #[test]
@@ -915,7 +921,7 @@ mod plausible {
                 points: points.clone(),
                 read: skylit::ReadOptions::default(),
                 ao: skylit_bake::ao::AoSettings {
-                    rays: 16,
+                    sampling: skylit_sky::Sampling::PerPoint { rays: 16 },
                     ..Default::default()
                 },
                 visibility: Default::default(),
