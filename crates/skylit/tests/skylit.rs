@@ -978,11 +978,14 @@ mod rays_words {
             rays: 27_400,
             rays_per_texel: 32,
             sky: "uniform".into(),
+            sampling: "3 interleaved global sets".into(),
             ..BakeSummary::default()
         };
         let text = render_summary(&texels);
         assert!(
-            text.contains("27400 rays (32 per texel asked, 27.4 traced on average, uniform sky)"),
+            text.contains(
+                "27400 rays (32 per texel asked, 27.4 traced on average, uniform sky, 3 interleaved global sets)"
+            ),
             "{text}"
         );
         let vertices = BakeSummary {
@@ -990,9 +993,13 @@ mod rays_words {
             rays: 16_000,
             rays_per_texel: 32,
             sky: "uniform".into(),
+            sampling: "per-point directions".into(),
             ..BakeSummary::default()
         };
         let text = render_summary(&vertices);
-        assert!(text.contains("(32 per vertex, uniform sky)"), "{text}");
+        assert!(
+            text.contains("(32 per vertex, uniform sky, per-point directions)"),
+            "{text}"
+        );
     }
 }

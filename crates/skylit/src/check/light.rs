@@ -161,7 +161,7 @@ pub fn feet(
     let engine = AoEngine::new(
         Bvh::build(&scene.triangle_corners()),
         AoSettings {
-            rays,
+            sampling: skylit_sky::Sampling::PerPoint { rays },
             ..AoSettings::default()
         },
     )?;
