@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use skylit::bake::BakeOptions;
@@ -97,7 +97,7 @@ pub(crate) fn run(args: ViewArgs) -> Result<ExitCode> {
                 .map(|f| f.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ");
-            (joined, Site::new(bake_in_memory(&args, &interrupt)?))
+            (joined, Site::new(bake_in_memory(&args)?))
         }
     };
 
@@ -140,8 +140,6 @@ struct Interrupt {
     stop: AtomicBool,
     /// The server is running: Ctrl-C only sets `stop`.
     serving: AtomicBool,
-    /// The bake's temporary folder while it exists.
-    temp: Mutex<Option<PathBuf>>,
 }
 
 impl Interrupt {
@@ -150,10 +148,7 @@ impl Interrupt {
         if self.serving.load(Ordering::SeqCst) {
             return;
         }
-        // still baking: the bake cannot be cancelled, so leave nothing behind and go
-        if let Some(dir) = self.temp.lock().ok().and_then(|mut t| t.take()) {
-            let _ = std::fs::remove_dir_all(dir);
-        }
+        // still baking in memory: nothing to leave behind
         eprintln!("skylit view: interrupted");
         std::process::exit(130);
     }
@@ -177,29 +172,12 @@ fn is_glb(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
 }
 
-/// Bakes the inputs as `skylit bake` would, into a private temporary
-/// folder that is removed again, and returns the GLB's bytes.
-fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
-    // a folder of our own (created exclusively, mode 0700), removed on drop
-    let dir = tempfile::Builder::new()
-        .prefix("skylit-view-")
-        .tempdir()
-        .context("creating a temporary folder")?;
-    if let Ok(mut t) = interrupt.temp.lock() {
-        *t = Some(dir.path().to_path_buf());
-    }
-    let stem = args
-        .files
-        .first()
-        .and_then(|f| f.file_name())
-        .and_then(|n| n.to_str())
-        .and_then(|n| n.split('.').next())
-        .filter(|s| !s.is_empty())
-        .unwrap_or("model");
-    let output = dir.path().join(format!("{stem}.glb"));
+/// Bakes the inputs as `skylit bake` would, in memory, and returns the
+/// GLB's bytes (every image embedded; nothing is written).
+fn bake_in_memory(args: &ViewArgs) -> Result<Vec<u8>> {
     let options = BakeOptions {
         inputs: args.files.clone(),
-        output: Some(output.clone()),
+        output: None,
         read: args.read.options(),
         atlas: AtlasOptions {
             texel_size_m: args.texel_size,
@@ -216,21 +194,9 @@ fn bake_in_memory(args: &ViewArgs, interrupt: &Interrupt) -> Result<Vec<u8>> {
         visibility: Default::default(),
     };
     let progress = crate::bar::Bar::new(args.quiet);
-    let summary = skylit::bake::bake(&options, &progress)?;
+    let baked = skylit::bake::bake_in_memory(&options, &progress)?;
     if !args.quiet {
-        // the files it names are gone once the viewer runs; the rest is the bake's summary
-        let text = skylit::bake::render_summary(&summary);
-        for line in text
-            .lines()
-            .filter(|l| !l.trim_start().starts_with("wrote"))
-        {
-            crate::say(&format!("{line}\n"));
-        }
+        crate::say(&skylit::bake::render_summary(&baked.summary));
     }
-    let bytes = std::fs::read(&output)
-        .with_context(|| format!("reading the baked {}", output.display()))?;
-    if let Ok(mut t) = interrupt.temp.lock() {
-        *t = None;
-    }
-    Ok(bytes)
+    Ok(skylit_export::encode_glb(&baked.model)?)
 }
