@@ -139,9 +139,12 @@ fn gap_m(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> f64 {
     dx.hypot(dy)
 }
 
-/// How far `p_local` lies outside the scene's box (metres; 0 inside).
-pub fn outside_m(scene: &Scene, p_local: DVec3) -> f64 {
-    let Some((lo, hi)) = scene.bounds() else {
+/// How far `p_local` lies outside the box `bounds` (metres; 0 inside, and
+/// 0 without a box). The box is the scene's, [`Scene::bounds`], computed
+/// once by the caller: it is a pass over every triangle, and a probe asks
+/// this for each of up to millions of points.
+pub fn outside_m(bounds: Option<(Vec3, Vec3)>, p_local: DVec3) -> f64 {
+    let Some((lo, hi)) = bounds else {
         return 0.0;
     };
     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());

@@ -164,10 +164,11 @@ fn far_points_warning(
     local: &[(Vec3, Vec3)],
     file: &std::path::Path,
 ) -> Option<String> {
+    let bounds = scene.bounds();
     let far: Vec<(usize, f64)> = local
         .iter()
         .enumerate()
-        .map(|(i, (p, _))| (i, crate::plausible::outside_m(scene, p.as_dvec3())))
+        .map(|(i, (p, _))| (i, crate::plausible::outside_m(bounds, p.as_dvec3())))
         .filter(|&(_, d)| d > crate::plausible::FAR_OUTSIDE_M)
         .collect();
     let &(first, distance) = far.first()?;
