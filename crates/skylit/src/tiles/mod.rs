@@ -261,6 +261,7 @@ pub fn tiles(options: &TilesOptions, progress: &dyn Progress) -> Result<TilesSum
         store.path(),
         progress,
     )?;
+    release_free_memory();
     let georef = Georef::new(&plan.frame.crs, geoid)?;
     let mut summary = TilesSummary {
         inputs: bake
@@ -684,6 +685,22 @@ fn default_memory_budget() -> u64 {
             .map(|kb| kb * 1024)
     });
     total.map_or(4 << 30, |t| t / 2)
+}
+
+/// Hands the memory the plan freed back to the system before the tiles are
+/// baked. glibc keeps freed memory in the arena of the thread that freed it
+/// and the bakes allocate in their worker threads' arenas, so without this
+/// the plan's passing peak (the reader's buffers, the grouping) stays
+/// resident beside every tile: for 100 k buildings a peak of 140 MB instead
+/// of 96 MB (docs/bench/2026-12-21-tiles-city-scale.md). The workspace's one
+/// `unsafe` (ADR 0009).
+#[allow(unsafe_code)]
+fn release_free_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim takes no pointers and only returns free pages.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.
