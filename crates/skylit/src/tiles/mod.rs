@@ -691,8 +691,8 @@ fn default_memory_budget() -> u64 {
 /// baked. glibc keeps freed memory in the arena of the thread that freed it
 /// and the bakes allocate in their worker threads' arenas, so without this
 /// the plan's passing peak (the reader's buffers, the grouping) stays
-/// resident beside every tile: for 100 k buildings a peak of 140 MB instead
-/// of 96 MB (docs/bench/2026-12-21-tiles-city-scale.md). The workspace's one
+/// resident beside every tile: for 100 k buildings a peak of 140 MB where
+/// one malloc arena gives 96 MB (docs/bench/2026-12-21-tiles-city-scale.md). The workspace's one
 /// `unsafe` (ADR 0009).
 #[allow(unsafe_code)]
 fn release_free_memory() {
