@@ -5,6 +5,8 @@
 //!   the repository (`../shared`), or `None` with a note when missing — a
 //!   failure instead when `SKYLIT_REQUIRE_DATA` is set (`scripts/test` sets
 //!   it), so that a green run means the real-data tests ran.
+//! - [`python`]: the Python of the test references (pvlib, Dask), the
+//!   virtual environment that `scripts/test` installs.
 //! - [`temp_dir`]: a fresh, unique folder per call, removed when dropped.
 //! - [`Rng`]: a seeded SplitMix64 stream.
 //! - [`synthetic`]: the analytic scenes of `DESIGN.md` with their reference
@@ -73,6 +75,35 @@ pub fn data(rel: &str) -> Option<PathBuf> {
 /// The bench city, `<repo>/../shared/bench/city.gml` (see [`shared`]).
 pub fn bench_city() -> Option<PathBuf> {
     shared("bench/city.gml")
+}
+
+/// The Python interpreter of the tests' PyPI references
+/// (`scripts/requirements-test.txt`): `$SKYLIT_PYTHON` (set by
+/// `scripts/test`), else `<repo>/target/pyenv/bin/python3` where
+/// `scripts/test` puts it, provided it imports every module of `modules`;
+/// `None` with a note otherwise ([`skip`] under [`REQUIRE_DATA`]).
+pub fn python(modules: &[&str]) -> Option<PathBuf> {
+    let python = std::env::var_os("SKYLIT_PYTHON")
+        .filter(|p| !p.is_empty())
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo().join("target/pyenv/bin/python3"));
+    let import = format!("import {}", modules.join(", "));
+    let ok = std::process::Command::new(&python)
+        .args(["-c", &import])
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        Some(python)
+    } else {
+        skip(
+            REQUIRE_DATA,
+            format_args!(
+                "{} cannot `{import}` (scripts/test installs scripts/requirements-test.txt there)",
+                python.display()
+            ),
+        );
+        None
+    }
 }
 
 /// The repository root.
