@@ -308,6 +308,28 @@ mod terminal {
         let text = String::from_utf8_lossy(&info.stdout).into_owned();
         assert!(text.contains("(projected, metres)"), "{text}");
         assert!(!text.contains("Projected {"), "{text}");
+        let json = run(skylit().args(["info", "--json"]).arg(district()));
+        let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+        let crs = &v["crs"];
+        assert_eq!(crs["kind"], "projected", "{crs}");
+        assert_eq!(crs["xy_to_m"], 1.0, "{crs}");
+        assert_eq!(crs["epsg"], 25833, "{crs}");
+        // A file that names no reference system is told so, not that "" is unknown.
+        let bare = dir.join("bare.gml");
+        let gml = std::fs::read_to_string(district()).unwrap();
+        let without = gml.replace(
+            "srsName=\"urn:ogc:def:crs,crs:EPSG::25833,crs:EPSG::7837\"",
+            "",
+        );
+        assert_ne!(gml, without, "the example names its CRS this way");
+        std::fs::write(&bare, without).unwrap();
+        let info = run(skylit().arg("info").arg(&bare));
+        let all = format!("{}{}", String::from_utf8_lossy(&info.stdout), stderr(&info));
+        assert!(
+            all.contains("(none given) (coordinates read as metres)"),
+            "{all}"
+        );
+        assert!(!all.contains("not recognised"), "{all}");
         let bake = run(skylit()
             .args(["bake", "--texel-size", "2", "--rays", "16", "-q", "-o"])
             .arg(dir.join("x.glb"))

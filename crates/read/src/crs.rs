@@ -15,7 +15,12 @@
 use serde::Serialize;
 
 /// What the coordinates mean, as far as the local frame cares.
+///
+/// In JSON it is flattened into its [`Crs`]: `"kind": "projected"` with
+/// `"xy_to_m"` and `"z_to_m"` beside it, or `"geographic"`, `"local"`,
+/// `"unknown"`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
 pub enum CrsKind {
     /// Projected (or local engineering) CRS: x east, y north, z up, scaled to
     /// metres by the factors.
@@ -44,6 +49,7 @@ pub struct Crs {
     /// Vertical EPSG code of a compound CRS.
     pub vertical_epsg: Option<u32>,
     /// How to read the coordinates.
+    #[serde(flatten)]
     pub kind: CrsKind,
 }
 

@@ -285,16 +285,15 @@ impl SceneBuilder {
             }
         };
         if crs.kind == CrsKind::Unknown {
-            self.warn(
-                Level::Warning,
-                "crs-unknown",
-                None,
-                None,
+            let message = if crs.name.trim().is_empty() {
+                "no reference system given: coordinates taken as metres".to_string()
+            } else {
                 format!(
                     "reference system {:?} not recognised: coordinates taken as metres",
                     crs.name
-                ),
-            );
+                )
+            };
+            self.warn(Level::Warning, "crs-unknown", None, None, message);
         }
         let frame = LocalFrame::new(crs, origin);
         let t = frame.transform();

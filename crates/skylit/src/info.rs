@@ -321,6 +321,7 @@ pub fn render_text(r: &InfoReport) -> String {
             }
             CrsKind::Geographic => "geographic: latitude, longitude, height".into(),
             CrsKind::Local => "local, metres".into(),
+            CrsKind::Unknown if crs.name.trim().is_empty() => "coordinates read as metres".into(),
             CrsKind::Unknown => "not recognised; read as metres".into(),
         };
         let _ = writeln!(s, "  crs         {name} ({kind})");
