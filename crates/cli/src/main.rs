@@ -7,13 +7,11 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
+use skylit::options::{AoSettings, AtlasOptions, Sampling, Sky};
 use skylit::probe::ProbeOptions;
 use skylit::tiles::TilesOptions;
 use skylit::visibility::VisibilityChoice;
 use skylit::{Lod, LodChoice, ReadOptions};
-use skylit_atlas::AtlasOptions;
-use skylit_bake::ao::AoSettings;
-use skylit_sky::{Sampling, Sky};
 
 mod bar;
 mod check;
@@ -151,7 +149,7 @@ struct BakeArgs {
     texel_size: Option<f32>,
     /// Texels the automatic texel size aims for (the default is sized for
     /// a district of 1,000 buildings in well under a minute).
-    #[arg(long, default_value_t = skylit_atlas::DEFAULT_TEXEL_BUDGET)]
+    #[arg(long, default_value_t = skylit::options::DEFAULT_TEXEL_BUDGET)]
     texel_budget: u64,
     /// Atlas page size in texels.
     #[arg(long, default_value_t = 4096)]
@@ -348,7 +346,7 @@ impl SkyArgs {
                     directions: self.rays,
                     sets: self
                         .direction_sets
-                        .unwrap_or(skylit_sky::DirectionSets::DEFAULT),
+                        .unwrap_or(skylit::options::DirectionSets::DEFAULT),
                 }
             } else {
                 Sampling::PerPoint { rays: self.rays }
@@ -608,10 +606,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             // the output checked before the work: a CSV, and none of the inputs
             let outputs = match &output {
                 Some(path) => {
-                    let mut outputs = skylit_export::OutputSet::new();
+                    let mut outputs = skylit::output::OutputSet::new();
                     outputs.protect(options.models.iter().chain([&options.points]))?;
                     outputs.check(path)?;
-                    skylit_export::check_extension(path, &["csv"], "CSV")?;
+                    skylit::output::check_extension(path, &["csv"], "CSV")?;
                     Some((outputs, path))
                 }
                 None => None,

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use skylit::bake::BakeOptions;
-use skylit_atlas::AtlasOptions;
+use skylit::options::AtlasOptions;
 use skylit_viewer::{Server, ServerOptions, Site};
 
 /// Flags of `skylit view`.
@@ -198,5 +198,5 @@ fn bake_in_memory(args: &ViewArgs) -> Result<Vec<u8>> {
     if !args.quiet {
         crate::say(&skylit::bake::render_summary(&baked.summary));
     }
-    Ok(skylit_export::encode_glb(&baked.model)?)
+    Ok(skylit::output::encode_glb(&baked.model)?)
 }

@@ -17,6 +17,8 @@
 //! - [`plausible`]: warnings about input that reads but is probably not
 //!   what was meant (coordinates outside the CRS, inputs far apart).
 //! - [`progress`]: how long work reports progress.
+//! - [`options`], [`output`]: the inner crates' option types and output
+//!   helpers, re-exported.
 
 pub mod bake;
 pub mod check;
@@ -31,6 +33,21 @@ pub mod tiles;
 pub mod visibility;
 
 pub use skylit_read::{Level, Lod, LodChoice, ReadLimits, ReadOptions, MIB};
+
+/// The option types of the inner crates that the library's own options
+/// hold, so that a program embedding skylit (and the `skylit` binary)
+/// needs no other crate to fill them in.
+pub mod options {
+    pub use skylit_atlas::{AtlasOptions, DEFAULT_TEXEL_BUDGET};
+    pub use skylit_bake::ao::AoSettings;
+    pub use skylit_sky::{DirectionSets, Sampling, Sky};
+}
+
+/// Writing results: the GLB encoder and the set of outputs that are
+/// created as fresh temporary files and renamed together at the end.
+pub mod output {
+    pub use skylit_export::{check_extension, encode_glb, OutputSet};
+}
 
 /// Why a command failed as a whole.
 #[derive(Debug, thiserror::Error)]

@@ -123,6 +123,31 @@ pub struct BakeOptions {
     pub visibility: crate::visibility::VisibilityChoice,
 }
 
+impl Default for BakeOptions {
+    /// What `skylit bake` does with no options: the automatic texel size,
+    /// [`Sampling::TEXEL_DEFAULT`](skylit_sky::Sampling::TEXEL_DEFAULT)
+    /// under the uniform sky, the automatic visibility backend; no inputs
+    /// yet, and the output named after the first input.
+    fn default() -> Self {
+        BakeOptions {
+            inputs: Vec::new(),
+            output: None,
+            read: ReadOptions::default(),
+            atlas: AtlasOptions::default(),
+            ao: AoSettings {
+                sampling: skylit_sky::Sampling::TEXEL_DEFAULT,
+                ..AoSettings::default()
+            },
+            mode: Mode::default(),
+            max_edge_m: None,
+            occlusion: Occlusion::default(),
+            png16: false,
+            look: LookChoice::default(),
+            visibility: crate::visibility::VisibilityChoice::default(),
+        }
+    }
+}
+
 /// A bake held in memory: the model ready to encode, and what was done.
 #[derive(Debug, Clone)]
 pub struct BakeOutput {
