@@ -48,6 +48,7 @@ mod validate;
 
 pub use chart::{Chart, Piece};
 pub use dilate::dilate;
+pub use pack::Skyline;
 pub use samples::{Sample, TexelRef};
 pub use validate::AtlasStats;
 

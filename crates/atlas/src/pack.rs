@@ -18,9 +18,11 @@ use crate::chart::Chart;
 use crate::texel_size::slot_side;
 use crate::{AtlasOptions, Page, BLOCK_TEXELS};
 
-/// A skyline: the top edge of the packed area, as segments left to right.
+/// A skyline bottom-left packer: the top edge of the packed area, as
+/// segments left to right, in whatever unit the caller packs (blocks here,
+/// aligned texel blocks in the facade atlas).
 #[derive(Debug, Clone)]
-pub(crate) struct Skyline {
+pub struct Skyline {
     width: u32,
     height: u32,
     /// (x, y, width) in blocks; contiguous, covering 0..width.
@@ -29,7 +31,7 @@ pub(crate) struct Skyline {
 
 impl Skyline {
     /// An empty `width × height` page (in blocks).
-    pub(crate) fn new(width: u32, height: u32) -> Skyline {
+    pub fn new(width: u32, height: u32) -> Skyline {
         Skyline {
             width,
             height,
@@ -38,7 +40,7 @@ impl Skyline {
     }
 
     /// Bottom-left position for a w × h rectangle: lowest top, then leftmost.
-    pub(crate) fn find(&self, w: u32, h: u32) -> Option<(u32, u32)> {
+    pub fn find(&self, w: u32, h: u32) -> Option<(u32, u32)> {
         if w > self.width || h > self.height {
             return None;
         }
@@ -65,7 +67,7 @@ impl Skyline {
     }
 
     /// Raises the skyline over `x..x + w` to `y + h`.
-    pub(crate) fn place(&mut self, x: u32, y: u32, w: u32, h: u32) {
+    pub fn place(&mut self, x: u32, y: u32, w: u32, h: u32) {
         let end = x + w;
         let mut out = Vec::with_capacity(self.segs.len() + 2);
         let mut right = Vec::new();
