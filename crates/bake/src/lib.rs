@@ -11,9 +11,12 @@
 //! - [`directional`]: the same bake with a per-direction visibility backend
 //!   and a global direction set ([`directional::bake_lightmaps_directional`]).
 //! - [`vertices`]: the per-vertex bake with adaptive subdivision ([`vertices::bake_vertices`]).
+//! - [`weighted`]: points through a per-direction backend with the
+//!   caller's directions and weights (sun positions, sky patches).
 
 pub mod ao;
 pub mod directional;
 pub mod lightmap;
 pub mod shares;
 pub mod vertices;
+pub mod weighted;

@@ -71,6 +71,8 @@ enum Command {
         #[command(flatten)]
         visibility: VisibilityArgs,
         #[command(flatten)]
+        sun: SunArgs,
+        #[command(flatten)]
         read: ReadArgs,
         /// No progress bar.
         #[arg(short, long)]
@@ -356,6 +358,85 @@ impl SkyArgs {
     }
 }
 
+/// Sun positions and sun hours (probe).
+#[derive(clap::Args)]
+struct SunArgs {
+    /// Sun hours over a period of local standard time: DATE or
+    /// START/END, ISO 8601 dates (whole days) or date-times
+    /// (2026-06-21T06:00); adds a `sun_hours` column: hours in which the
+    /// sun is up, in front of the surface and not blocked.
+    #[arg(long, value_name = "PERIOD", value_parser = parse_period)]
+    sun_hours: Option<skylit::sun::Period>,
+    /// Time step of the sun's path (10m, 5min, 1h, 30s); each step's sun
+    /// position is taken at its middle.
+    #[arg(long, value_parser = parse_step, default_value = "10m")]
+    step: skylit::sun::Step,
+    /// Where the model stands (LAT,LON in degrees, WGS 84); default: its
+    /// origin through its CRS.
+    #[arg(long, value_name = "LAT,LON", value_parser = parse_location, allow_hyphen_values = true)]
+    location: Option<skylit::sun::Location>,
+    /// Offset of local standard time from UTC (±HH:MM, no daylight
+    /// saving); default: UTC.
+    #[arg(long, value_name = "±HH:MM", value_parser = parse_offset, allow_hyphen_values = true)]
+    utc_offset: Option<skylit::sun::UtcOffset>,
+    /// EnergyPlus weather file (EPW): adds direct_kwh_m2, diffuse_kwh_m2
+    /// and global_kwh_m2 over its hours (the sun at each hour's middle;
+    /// the diffuse sky by the Perez all-weather model on sky patches).
+    #[arg(long, value_name = "FILE.epw")]
+    weather: Option<PathBuf>,
+    /// The weather hours to use: START/END (by month, day and time, as a
+    /// typical year mixes years); default: the whole file.
+    #[arg(long, value_name = "PERIOD", value_parser = parse_period)]
+    period: Option<skylit::sun::Period>,
+    /// Sky patches of the diffuse sky: tregenza (145) or reinhart (577).
+    #[arg(long, value_enum, default_value_t = SkyPatchesArg::Tregenza)]
+    sky_patches: SkyPatchesArg,
+    /// Ground albedo of the ground-reflected term (isotropic, unshaded; 0
+    /// turns it off).
+    #[arg(long, default_value_t = skylit::sun::DEFAULT_ALBEDO)]
+    albedo: f64,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SkyPatchesArg {
+    Tregenza,
+    Reinhart,
+}
+
+impl SunArgs {
+    fn options(&self) -> skylit::sun::SunOptions {
+        skylit::sun::SunOptions {
+            location: self.location,
+            utc_offset: self.utc_offset,
+            sun_hours: self.sun_hours,
+            step: self.step,
+            weather: self.weather.clone(),
+            period: self.period,
+            sky_patches: match self.sky_patches {
+                SkyPatchesArg::Tregenza => skylit::sun::SkyPatches::Tregenza,
+                SkyPatchesArg::Reinhart => skylit::sun::SkyPatches::Reinhart,
+            },
+            albedo: self.albedo,
+        }
+    }
+}
+
+fn parse_period(text: &str) -> Result<skylit::sun::Period, String> {
+    skylit::sun::Period::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_step(text: &str) -> Result<skylit::sun::Step, String> {
+    skylit::sun::Step::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_location(text: &str) -> Result<skylit::sun::Location, String> {
+    skylit::sun::Location::parse(text).map_err(|e| e.to_string())
+}
+
+fn parse_offset(text: &str) -> Result<skylit::sun::UtcOffset, String> {
+    skylit::sun::UtcOffset::parse(text).map_err(|e| e.to_string())
+}
+
 /// The visibility backend flag (bake and probe).
 #[derive(clap::Args)]
 struct VisibilityArgs {
@@ -593,6 +674,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             output,
             sky,
             visibility,
+            sun,
             read,
             quiet,
         } => {
@@ -602,12 +684,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 read: read.options(),
                 ao: sky.settings(false),
                 visibility: visibility.choice(),
+                sun: sun.options(),
             };
             // the output checked before the work: a CSV, and none of the inputs
             let outputs = match &output {
                 Some(path) => {
                     let mut outputs = skylit::output::OutputSet::new();
-                    outputs.protect(options.models.iter().chain([&options.points]))?;
+                    outputs.protect(
+                        options
+                            .models
+                            .iter()
+                            .chain([&options.points])
+                            .chain(options.sun.weather.as_ref()),
+                    )?;
                     outputs.check(path)?;
                     skylit::output::check_extension(path, &["csv"], "CSV")?;
                     Some((outputs, path))
@@ -636,6 +725,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     result.visibility,
                     result.stages.render()
                 ));
+                if let Some(sun) = &result.sun {
+                    say(&format!("  {}\n", sun.render()));
+                }
             }
             Ok(strict_exit(read.strict, &result.warnings))
         }

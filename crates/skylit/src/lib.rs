@@ -12,6 +12,8 @@
 //! - [`pipeline`]: read → scene → BVH → atlas → light maps in memory, the
 //!   steps `bake` and `render` share.
 //! - [`bake`]: light maps and GLB (`skylit bake`).
+//! - [`sun`]: sun hours at points: the model's place, the sun's path, a
+//!   per-direction backend.
 //! - [`render`]: PNG views with and without the light (`skylit render`).
 //! - [`points`]: the probe points file.
 //! - [`plausible`]: warnings about input that reads but is probably not
@@ -29,6 +31,7 @@ pub mod points;
 pub mod probe;
 pub mod progress;
 pub mod render;
+pub mod sun;
 pub mod tiles;
 pub mod visibility;
 
@@ -167,6 +170,9 @@ pub enum Error {
     /// The model's CRS cannot be placed on the globe.
     #[error(transparent)]
     Crs(#[from] skylit_crs::CrsError),
+    /// A sun or weather input cannot be used.
+    #[error(transparent)]
+    Sun(#[from] skylit_sun::SunError),
     /// Per-point directions asked of a per-direction backend, which
     /// answers global direction sets only.
     #[error("--visibility {backend} answers global direction sets, not per-point directions (--per-point needs --visibility bvh or auto)")]

@@ -31,6 +31,8 @@ pub struct ProbeOptions {
     pub ao: AoSettings,
     /// Which visibility backend answers the rays (`--visibility`).
     pub visibility: crate::visibility::VisibilityChoice,
+    /// Sun hours (`--sun-hours`, `--step`, `--location`, `--utc-offset`).
+    pub sun: crate::sun::SunOptions,
 }
 
 /// The result: the CSV text and counts for the summary.
@@ -40,6 +42,12 @@ pub struct ProbeResult {
     pub csv: String,
     /// The estimates, in input order.
     pub estimates: Vec<Estimate>,
+    /// Sun hours per point, in input order, with `--sun-hours`.
+    pub sun_hours: Option<Vec<f64>>,
+    /// Irradiation per point, in input order, with `--weather`.
+    pub irradiation: Option<Vec<crate::sun::Irradiation>>,
+    /// The sun's run, for the summary (`--sun-hours`, `--weather`).
+    pub sun: Option<SunSummary>,
     /// Triangles in the scene.
     pub triangles: usize,
     /// Rays traced.
@@ -52,6 +60,45 @@ pub struct ProbeResult {
     pub stages: ProbeSeconds,
     /// Diagnostics of reading, one line per kind.
     pub warnings: Vec<String>,
+}
+
+/// What the sun part of a probe did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SunSummary {
+    /// Where the sun was placed.
+    pub placement: crate::sun::Placement,
+    /// Steps of the period, and the directions with the sun up.
+    pub steps: usize,
+    /// Sun directions traced.
+    pub directions: usize,
+    /// Hours with the sun up over the period.
+    pub hours_up: f64,
+    /// The backend that answered them.
+    pub visibility: &'static str,
+    /// The weather's line, with `--weather`.
+    pub weather: Option<String>,
+}
+
+impl SunSummary {
+    /// One line for the summary.
+    pub fn render(&self) -> String {
+        let l = self.placement.location;
+        let mut line = format!(
+            "sun at {:.5}, {:.5} ({}): {} steps, {} with the sun up ({:.2} h), visibility {}",
+            l.lat_deg(),
+            l.lon_deg(),
+            self.placement.source,
+            self.steps,
+            self.directions,
+            self.hours_up,
+            self.visibility
+        );
+        if let Some(w) = &self.weather {
+            line.push_str("\n  ");
+            line.push_str(w);
+        }
+        line
+    }
 }
 
 /// Seconds of each stage of a probe run: where a large points file spends
@@ -92,6 +139,7 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
         secs
     };
     options.ao.check()?;
+    options.sun.validate()?;
     let points = crate::points::read_points(&options.points)?;
     stages.points = took();
 
@@ -142,12 +190,84 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     progress.done();
     stages.trace = took();
     let rays = estimates.iter().map(|e| u64::from(e.rays_traced)).sum();
-    let csv = render_csv(&points, &estimates);
+
+    // sun hours and irradiation: the period's sun positions and the
+    // weather's hours, each one direction set for all points
+    let (mut sun_hours, mut irradiation, mut sun) = (None, None, None);
+    if options.sun.any() {
+        let weather = match &options.sun.weather {
+            Some(path) => Some(skylit_sun::Weather::read(path)?),
+            None => None,
+        };
+        let placement =
+            crate::sun::place_with_weather(&scene, options.sun.location, weather.as_ref())?;
+        let offset = options
+            .sun
+            .utc_offset
+            .or(weather.as_ref().map(|w| w.utc_offset))
+            .unwrap_or(skylit_sun::UtcOffset::UTC);
+        let backend = crate::sun::sun_backend(options.visibility, engine.bvh(), local.len());
+        let mut summary = SunSummary {
+            placement,
+            steps: 0,
+            directions: 0,
+            hours_up: 0.0,
+            visibility: backend.name(),
+            weather: None,
+        };
+        if let Some(period) = &options.sun.sun_hours {
+            let dirs =
+                crate::sun::SunDirections::new(&placement, offset, period, options.sun.step)?;
+            sun_hours = Some(crate::sun::sun_hours(&*backend, &occluders, &local, &dirs)?);
+            summary.steps = dirs.steps;
+            summary.directions = dirs.len();
+            summary.hours_up = dirs.hours_up;
+        }
+        if let Some(w) = &weather {
+            let sky = crate::sun::WeatherSky::new(
+                &placement,
+                w,
+                offset,
+                options.sun.period.as_ref(),
+                options.sun.sky_patches,
+            )?;
+            irradiation = Some(crate::sun::irradiation(
+                &*backend,
+                &occluders,
+                &local,
+                &sky,
+                options.sun.albedo,
+            )?);
+            summary.weather = Some(format!(
+                "weather {}: {} hours (GHI {:.1}, DNI {:.1}, DHI {:.1} kWh/m²), {} sun directions, {} {} patches, albedo {}",
+                w.file,
+                sky.hours,
+                sky.ghi_kwh,
+                sky.dni_kwh,
+                sky.dhi_kwh,
+                sky.sun_dirs.len(),
+                sky.patch_dirs.len(),
+                sky.patches,
+                options.sun.albedo
+            ));
+        }
+        sun = Some(summary);
+    }
+    stages.trace += took();
+    let csv = render_csv_with(
+        &points,
+        &estimates,
+        sun_hours.as_deref(),
+        irradiation.as_deref(),
+    );
     stages.csv = took();
     Ok(ProbeResult {
         visibility: backend.name(),
         csv,
         estimates,
+        sun_hours,
+        irradiation,
+        sun,
         triangles: scene.triangles.len(),
         rays,
         seconds: start.elapsed().as_secs_f64(),
@@ -187,16 +307,47 @@ fn far_points_warning(
 
 /// The output CSV: input columns as written, then `ao,std_error`.
 pub fn render_csv(points: &PointsFile, estimates: &[Estimate]) -> String {
+    render_csv_with(points, estimates, None, None)
+}
+
+/// The output CSV, with a `sun_hours` column (hours, 4 decimals) where
+/// `sun_hours` is given and `direct_kwh_m2,diffuse_kwh_m2,global_kwh_m2`
+/// (3 decimals) where `irradiation` is.
+pub fn render_csv_with(
+    points: &PointsFile,
+    estimates: &[Estimate],
+    sun_hours: Option<&[f64]>,
+    irradiation: Option<&[crate::sun::Irradiation]>,
+) -> String {
     let mut out = Vec::new();
-    let _ = writeln!(out, "{},ao,std_error", points.header.join(","));
-    for (p, e) in points.points.iter().zip(estimates) {
-        let _ = writeln!(
+    let mut extra = String::new();
+    if sun_hours.is_some() {
+        extra.push_str(",sun_hours");
+    }
+    if irradiation.is_some() {
+        extra.push_str(",direct_kwh_m2,diffuse_kwh_m2,global_kwh_m2");
+    }
+    let _ = writeln!(out, "{},ao,std_error{extra}", points.header.join(","));
+    for (i, (p, e)) in points.points.iter().zip(estimates).enumerate() {
+        let _ = write!(
             out,
             "{},{:.4},{:.4}",
             p.fields.join(","),
             e.value,
             e.std_error
         );
+        if let Some(h) = sun_hours {
+            let _ = write!(out, ",{:.4}", h[i]);
+        }
+        if let Some(r) = irradiation {
+            let r = r[i];
+            let _ = write!(
+                out,
+                ",{:.3},{:.3},{:.3}",
+                r.direct_kwh_m2, r.diffuse_kwh_m2, r.global_kwh_m2
+            );
+        }
+        let _ = writeln!(out);
     }
     String::from_utf8(out).unwrap_or_default()
 }

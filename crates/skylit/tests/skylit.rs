@@ -5,6 +5,7 @@
 
 mod check;
 mod common;
+mod sun;
 
 mod bake {
     use glam::Vec3;
@@ -112,6 +113,7 @@ mod bake {
                     ..options.ao
                 },
                 visibility: Default::default(),
+                sun: Default::default(),
             },
             &skylit::progress::Quiet,
         )
@@ -405,6 +407,7 @@ mod probe {
                     ..Default::default()
                 },
                 visibility: Default::default(),
+                sun: Default::default(),
             },
             &skylit::progress::Quiet,
         )
@@ -925,6 +928,7 @@ mod plausible {
                     ..Default::default()
                 },
                 visibility: Default::default(),
+                sun: Default::default(),
             },
             &skylit::progress::Quiet,
         )

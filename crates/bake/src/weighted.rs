@@ -1,0 +1,47 @@
+//! Points through a per-direction backend with directions and weights of
+//! the caller's own, not a sky's direction set: the sun's positions of a
+//! period (sun hours, direct irradiation) or the centres of sky patches
+//! (diffuse irradiation). One direction is one sun position, so a year's
+//! steps are one global set, traced once for all points (ADR 0006).
+
+use glam::Vec3;
+use skylit_visibility::directional::{
+    DirectionalBackend, DirectionalJob, DirectionalStats, JobError, PointSums,
+};
+use skylit_visibility::offset_ray_origin;
+
+/// Each point's sums over `dirs` (unit, above the horizon) with `weights`
+/// ([`PointSums`]: `Σ w cos` over the free directions in front of the
+/// surface, and their count), against `occluders` through `backend`;
+/// `None` for a point that has no finite place or normal. Points `(p, n)`
+/// lie on their surface; the origins are moved off it here.
+pub fn weighted_sums(
+    backend: &dyn DirectionalBackend,
+    occluders: &[[Vec3; 3]],
+    points: &[(Vec3, Vec3)],
+    dirs: &[Vec3],
+    weights: &[f32],
+) -> Result<(Vec<Option<PointSums>>, DirectionalStats), JobError> {
+    let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
+    for &(p, n) in points {
+        let n = n.normalize_or_zero();
+        if !p.is_finite() || n == Vec3::ZERO {
+            slot.push(None);
+            continue;
+        }
+        slot.push(Some(origins.len()));
+        origins.push(offset_ray_origin(p, n));
+        normals.push(n);
+    }
+    let job = DirectionalJob::new(occluders, &origins, &normals, dirs, weights, f32::INFINITY)?;
+    let mut sums = vec![PointSums::default(); origins.len()];
+    let stats = if dirs.is_empty() || origins.is_empty() {
+        DirectionalStats::default()
+    } else {
+        backend.accumulate(&job, &mut sums)
+    };
+    Ok((
+        slot.into_iter().map(|s| s.map(|k| sums[k])).collect(),
+        stats,
+    ))
+}

@@ -1,0 +1,472 @@
+//! Sun hours and irradiation at points of a scene: where the model stands
+//! on the globe (its CRS through `skylit-crs`, or `--location`), the sun's
+//! path over a period or a weather file's hours (`skylit-sun`), and each
+//! point's hours of unblocked sun in front of its surface, or its direct,
+//! diffuse and global irradiation, through a per-direction backend (ADR
+//! 0012).
+//!
+//! Irradiation, kWh/m² on the surface: direct = Σ DNI × cos(incidence) ×
+//! V(sun) over the hours, the sun at each hour's middle; diffuse = the
+//! Perez all-weather sky on Tregenza or Reinhart patches, Σ_p W_p cos θ_p
+//! V_p (sky only: below the horizon is dark, ADR 0003); ground-reflected
+//! = albedo × GHI × (1 − n_up) / 2, the isotropic view of open ground
+//! below the horizon, unshaded (no ground is traced); global = their sum.
+//!
+//! The local frame's axes are the source CRS's grid axes (ADR 0001), so
+//! the sun's true east-north-up direction is turned into them by the grid
+//! frame at the model's origin ([`skylit_crs::Georef::grid_frame`]: grid
+//! north is not true north). A model whose CRS cannot be placed needs
+//! `--location`; its axes are then taken as east-north-up.
+
+use std::path::PathBuf;
+
+use glam::{DMat3, DVec3, Vec3};
+use skylit_bake::weighted::weighted_sums;
+use skylit_crs::Georef;
+use skylit_scene::Scene;
+use skylit_sun::perez::SkyHour;
+pub use skylit_sun::{Location, Period, Step, UtcOffset};
+use skylit_sun::{PatchSky, Patches, SunPath, Weather};
+use skylit_visibility::directional::{BvhDirectional, DirectionalBackend};
+use skylit_visibility::parallel::ParallelProjection;
+use skylit_visibility::Bvh;
+
+use crate::visibility::{VisibilityChoice, AUTO_PARALLEL_MIN_POINTS};
+use crate::Error;
+
+/// Which sky patches carry the diffuse sky (`--sky-patches`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SkyPatches {
+    /// Tregenza's 145.
+    #[default]
+    Tregenza,
+    /// Reinhart's 577.
+    Reinhart,
+}
+
+impl SkyPatches {
+    /// The patches.
+    pub fn patches(self) -> Patches {
+        match self {
+            SkyPatches::Tregenza => Patches::tregenza(),
+            SkyPatches::Reinhart => Patches::reinhart(),
+        }
+    }
+}
+
+/// Ground albedo of the reflected term unless `--albedo` says otherwise
+/// (Ladybug's default).
+pub const DEFAULT_ALBEDO: f64 = 0.2;
+
+/// What sun work a run does, typed (`--sun-hours`, `--step`,
+/// `--location`, `--utc-offset`, `--weather`, `--period`,
+/// `--sky-patches`, `--albedo`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SunOptions {
+    /// Overrides the location from the model's CRS (`--location LAT,LON`).
+    pub location: Option<Location>,
+    /// Offset of local standard time from UTC (`--utc-offset`); `None`:
+    /// UTC.
+    pub utc_offset: Option<UtcOffset>,
+    /// The period whose sun hours are counted (`--sun-hours`); `None`: no
+    /// sun hours.
+    pub sun_hours: Option<Period>,
+    /// Time step (`--step`, default 10 min).
+    pub step: Step,
+    /// Weather file for irradiation (`--weather FILE.epw`); `None`: no
+    /// irradiation.
+    pub weather: Option<PathBuf>,
+    /// The weather hours used (`--period`); `None`: the whole file. A
+    /// typical year mixes years, so hours are chosen by month, day and time
+    /// (a period of a year or longer takes every hour).
+    pub period: Option<Period>,
+    /// The diffuse sky's patches.
+    pub sky_patches: SkyPatches,
+    /// Ground albedo of the reflected term, 0..=1 (0: none).
+    pub albedo: f64,
+}
+
+impl Default for SunOptions {
+    fn default() -> SunOptions {
+        SunOptions {
+            location: None,
+            utc_offset: None,
+            sun_hours: None,
+            step: Step::default(),
+            weather: None,
+            period: None,
+            sky_patches: SkyPatches::default(),
+            albedo: DEFAULT_ALBEDO,
+        }
+    }
+}
+
+impl SunOptions {
+    /// Whether any sun work is asked for.
+    pub fn any(&self) -> bool {
+        self.sun_hours.is_some() || self.weather.is_some()
+    }
+
+    /// Checks what the types cannot: a period that its step can cover
+    /// in a bounded number of steps (at most a million: about 19 years at
+    /// 10 min).
+    pub fn validate(&self) -> Result<(), Error> {
+        if !(0.0..=1.0).contains(&self.albedo) {
+            return Err(Error::BadOption {
+                what: format!("--albedo {} must lie between 0 and 1", self.albedo),
+            });
+        }
+        if self.period.is_some() && self.weather.is_none() {
+            return Err(Error::BadOption {
+                what: "--period chooses weather hours and needs --weather FILE.epw (sun hours take their period from --sun-hours)".into(),
+            });
+        }
+        if let Some(p) = &self.sun_hours {
+            let steps = p.hours() * 3600.0 / f64::from(self.step.seconds());
+            if steps > MAX_STEPS as f64 {
+                return Err(Error::BadOption {
+                    what: format!(
+                        "--sun-hours {p} at --step {} is {steps:.0} steps; at most {MAX_STEPS} (a longer step, or a shorter period)",
+                        self.step
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The offset in use: `--utc-offset`, else UTC.
+    pub fn offset(&self) -> UtcOffset {
+        self.utc_offset.unwrap_or(UtcOffset::UTC)
+    }
+}
+
+/// Most time steps of one run.
+pub const MAX_STEPS: usize = 1_000_000;
+
+/// Where a scene stands: the sun's place, and the turn from true
+/// east-north-up into the local frame's axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Latitude, longitude, height of the model's origin.
+    pub location: Location,
+    /// ENU → local axes (the grid frame's transpose; the identity where
+    /// the axes are taken as east-north-up).
+    pub enu_to_local: DMat3,
+    /// Where the location came from, for the summary.
+    pub source: &'static str,
+}
+
+impl Placement {
+    /// A unit ENU direction in the local frame.
+    pub fn to_local(&self, enu: DVec3) -> DVec3 {
+        self.enu_to_local * enu
+    }
+}
+
+/// Places `scene` as [`place`] does, with the weather file's `LOCATION`
+/// as the last resort where neither `--location` nor the CRS places it.
+pub fn place_with_weather(
+    scene: &Scene,
+    location: Option<Location>,
+    weather: Option<&Weather>,
+) -> Result<Placement, Error> {
+    match (place(scene, location), weather) {
+        (Err(_), Some(w)) => Ok(Placement {
+            location: Location::new(w.lat_deg, w.lon_deg, w.elevation_m)?,
+            enu_to_local: DMat3::IDENTITY,
+            source: "the weather file's LOCATION, axes taken as east-north-up",
+        }),
+        (placed, _) => placed,
+    }
+}
+
+/// Places `scene`: its origin through its CRS, unless `location` says
+/// where it is (then the CRS, where it can be placed, still turns the
+/// axes; otherwise they are taken as east-north-up).
+pub fn place(scene: &Scene, location: Option<Location>) -> Result<Placement, Error> {
+    let origin = scene.frame.origin;
+    let georef = Georef::new(&scene.frame.crs, None);
+    let turn =
+        |g: &Georef| -> Result<DMat3, Error> { Ok(g.grid_frame(origin)?.grid_to_enu.transpose()) };
+    match (location, georef) {
+        (Some(location), Ok(g)) => Ok(Placement {
+            location,
+            enu_to_local: turn(&g)?,
+            source: "--location, axes from the CRS",
+        }),
+        (Some(location), Err(_)) => Ok(Placement {
+            location,
+            enu_to_local: DMat3::IDENTITY,
+            source: "--location, axes taken as east-north-up",
+        }),
+        (None, Ok(g)) => {
+            let here = g.geodetic(origin)?;
+            Ok(Placement {
+                location: Location::new(here.lat_deg, here.lon_deg, here.h_m)?,
+                enu_to_local: turn(&g)?,
+                source: "the model's CRS",
+            })
+        }
+        (None, Err(e)) => Err(Error::BadOption {
+            what: format!("sun positions need the model's place on the globe: {e}; or give --location LAT,LON"),
+        }),
+    }
+}
+
+/// The sun directions of a period in the local frame, grouped by step
+/// length (every step but perhaps the last has the period's step).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SunDirections {
+    /// Per step length: its hours and the unit local directions of the
+    /// steps of that length with the sun up and above the local horizon.
+    pub groups: Vec<(f64, Vec<Vec3>)>,
+    /// Steps in the period.
+    pub steps: usize,
+    /// Hours of the period with the sun up (an open horizontal point's sun
+    /// hours).
+    pub hours_up: f64,
+}
+
+impl SunDirections {
+    /// The sun over `period` at `step` for `placement`.
+    pub fn new(
+        placement: &Placement,
+        offset: UtcOffset,
+        period: &Period,
+        step: Step,
+    ) -> Result<SunDirections, Error> {
+        let path = SunPath::new(&placement.location, offset, period, step)?;
+        let mut groups: Vec<(f64, Vec<Vec3>)> = Vec::new();
+        for s in &path.samples {
+            let d = placement.to_local(s.enu).as_vec3().normalize();
+            // the turn keeps up; a sun a hair above the horizon can still
+            // round to it in f32, and then lights nothing
+            if d.z <= 0.0 {
+                continue;
+            }
+            let hours = s.step.hours();
+            match groups.iter_mut().find(|(h, _)| *h == hours) {
+                Some((_, dirs)) => dirs.push(d),
+                None => groups.push((hours, vec![d])),
+            }
+        }
+        Ok(SunDirections {
+            groups,
+            steps: path.steps,
+            hours_up: path.hours_up(),
+        })
+    }
+
+    /// Directions in all groups.
+    pub fn len(&self) -> usize {
+        self.groups.iter().map(|(_, d)| d.len()).sum()
+    }
+
+    /// Whether the sun is never up.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The per-direction backend for sun work over `points` points: `bvh`
+/// asked for, or `auto` with few points, traces ray by ray; otherwise the
+/// exact parallel projection (sun hours stay exact: no depth images).
+pub fn sun_backend<'a>(
+    choice: VisibilityChoice,
+    bvh: &'a Bvh,
+    points: usize,
+) -> Box<dyn DirectionalBackend + 'a> {
+    let ray_by_ray = match choice {
+        VisibilityChoice::Bvh => true,
+        VisibilityChoice::Auto => (points as u64) < AUTO_PARALLEL_MIN_POINTS,
+        _ => false,
+    };
+    if ray_by_ray {
+        Box::new(BvhDirectional { bvh })
+    } else {
+        Box::new(ParallelProjection)
+    }
+}
+
+/// Each point's sun hours (`(p, n)` on their surface, local frame): hours
+/// of the steps in which the sun is up, in front of the surface and not
+/// blocked by `occluders`; NaN for a point without a finite place or
+/// normal.
+pub fn sun_hours(
+    backend: &dyn DirectionalBackend,
+    occluders: &[[Vec3; 3]],
+    points: &[(Vec3, Vec3)],
+    sun: &SunDirections,
+) -> Result<Vec<f64>, Error> {
+    let mut hours = vec![0.0f64; points.len()];
+    for (step_h, dirs) in &sun.groups {
+        let weights = vec![1.0f32; dirs.len()];
+        let (sums, _) = weighted_sums(backend, occluders, points, dirs, &weights)?;
+        for (h, s) in hours.iter_mut().zip(sums) {
+            match s {
+                Some(s) => *h += f64::from(s.visible) * step_h,
+                None => *h = f64::NAN,
+            }
+        }
+    }
+    Ok(hours)
+}
+
+/// A weather file's hours as two global direction sets in the local
+/// frame: the sun of each hour with direct light, weighted by its DNI, and
+/// the cumulative Perez sky on its patches.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeatherSky {
+    /// Sun directions (unit, local, above the horizon), one per hour with
+    /// the sun up and DNI > 0.
+    pub sun_dirs: Vec<Vec3>,
+    /// Their DNI, kWh/m².
+    pub sun_kwh: Vec<f32>,
+    /// Patch centres, unit, local.
+    pub patch_dirs: Vec<Vec3>,
+    /// Cumulative patch weights, kWh/m² per unit cosine.
+    pub patch_kwh: Vec<f32>,
+    /// Sums over the hours used: GHI, DNI, DHI, kWh/m².
+    pub ghi_kwh: f64,
+    /// See `ghi_kwh`.
+    pub dni_kwh: f64,
+    /// See `ghi_kwh`.
+    pub dhi_kwh: f64,
+    /// Hours used.
+    pub hours: usize,
+    /// The patches' name.
+    pub patches: &'static str,
+}
+
+impl WeatherSky {
+    /// The hours of `weather` in `period` (by month, day and time; all for
+    /// `None` or a year or longer) at `placement`, their stamps read at
+    /// `offset`.
+    pub fn new(
+        placement: &Placement,
+        weather: &Weather,
+        offset: skylit_sun::UtcOffset,
+        period: Option<&Period>,
+        patches: SkyPatches,
+    ) -> Result<WeatherSky, Error> {
+        let mut sky = PatchSky::new(patches.patches());
+        let (mut sun_dirs, mut sun_kwh) = (Vec::new(), Vec::new());
+        let (mut ghi, mut dni, mut dhi, mut hours) = (0.0, 0.0, 0.0, 0);
+        for h in &weather.hours {
+            if !period.is_none_or(|p| in_season(p, h.start)) {
+                continue;
+            }
+            hours += 1;
+            ghi += h.ghi / 1000.0;
+            dni += h.dni / 1000.0;
+            dhi += h.dhi / 1000.0;
+            let sun = skylit_sun::sun_position(&placement.location, offset, h.middle_s())?;
+            let enu = sun.enu();
+            sky.add_hour(&SkyHour {
+                sun: enu,
+                dni: h.dni,
+                dhi: h.dhi,
+                extra_dni: h.extra_dni,
+            });
+            if sun.is_up() && h.dni > 0.0 {
+                let d = placement.to_local(enu).as_vec3().normalize();
+                if d.z > 0.0 {
+                    sun_dirs.push(d);
+                    sun_kwh.push((h.dni / 1000.0) as f32);
+                }
+            }
+        }
+        let patch_dirs = sky
+            .patches
+            .dirs()
+            .iter()
+            .map(|&d| placement.to_local(d).as_vec3().normalize())
+            .collect();
+        Ok(WeatherSky {
+            sun_dirs,
+            sun_kwh,
+            patch_dirs,
+            patch_kwh: sky.weights_kwh.iter().map(|&w| w as f32).collect(),
+            ghi_kwh: ghi,
+            dni_kwh: dni,
+            dhi_kwh: dhi,
+            hours,
+            patches: sky.patches.name,
+        })
+    }
+}
+
+/// Whether the hour starting at `t` lies in `period` by month, day and
+/// time of day (a typical year's rows come from different years): all
+/// hours for a period of 365 days or more; a period that runs into the
+/// next year wraps.
+fn in_season(period: &Period, t: skylit_sun::LocalTime) -> bool {
+    if period.hours() >= 365.0 * 24.0 {
+        return true;
+    }
+    let key = |t: skylit_sun::LocalTime| {
+        let c = t.civil();
+        (c.month, c.day, c.second_of_day)
+    };
+    let (a, b, k) = (key(period.start()), key(period.end()), key(t));
+    if a < b {
+        a <= k && k < b
+    } else {
+        k >= a || k < b
+    }
+}
+
+/// One point's irradiation over the weather hours, kWh/m².
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Irradiation {
+    /// Direct: Σ DNI cos(incidence) V(sun).
+    pub direct_kwh_m2: f64,
+    /// Diffuse from the sky, plus the ground-reflected term.
+    pub diffuse_kwh_m2: f64,
+    /// The ground-reflected part of `diffuse_kwh_m2`.
+    pub ground_kwh_m2: f64,
+    /// Direct + diffuse.
+    pub global_kwh_m2: f64,
+}
+
+/// Each point's irradiation (`(p, n)` on their surface, local frame) under
+/// `sky` with ground albedo `albedo`; NaN for a point without a finite
+/// place or normal.
+pub fn irradiation(
+    backend: &dyn DirectionalBackend,
+    occluders: &[[Vec3; 3]],
+    points: &[(Vec3, Vec3)],
+    sky: &WeatherSky,
+    albedo: f64,
+) -> Result<Vec<Irradiation>, Error> {
+    let (direct, _) = weighted_sums(backend, occluders, points, &sky.sun_dirs, &sky.sun_kwh)?;
+    let (diffuse, _) = weighted_sums(backend, occluders, points, &sky.patch_dirs, &sky.patch_kwh)?;
+    let total = |s: &skylit_visibility::directional::PointSums| {
+        s.num.iter().map(|&v| f64::from(v)).sum::<f64>()
+    };
+    Ok(points
+        .iter()
+        .zip(direct.iter().zip(&diffuse))
+        .map(|(&(_, n), sums)| match sums {
+            (Some(a), Some(b)) => {
+                let up = f64::from(n.normalize().z);
+                let ground = albedo * sky.ghi_kwh * (1.0 - up) / 2.0;
+                let direct = total(a);
+                let diffuse = total(b) + ground;
+                Irradiation {
+                    direct_kwh_m2: direct,
+                    diffuse_kwh_m2: diffuse,
+                    ground_kwh_m2: ground,
+                    global_kwh_m2: direct + diffuse,
+                }
+            }
+            _ => Irradiation {
+                direct_kwh_m2: f64::NAN,
+                diffuse_kwh_m2: f64::NAN,
+                ground_kwh_m2: f64::NAN,
+                global_kwh_m2: f64::NAN,
+            },
+        })
+        .collect())
+}

@@ -1,0 +1,441 @@
+//! Sun hours at probe points against pvlib (NREL SPA in NumPy, installed by
+//! scripts/test into target/pyenv): the day length of an open horizontal
+//! point, and the floor of a long east-west street canyon, where the sun
+//! counts when tan(elevation) > H / (W/2) × |cos(azimuth)| (DESIGN.md).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use skylit::sun::{Location, Period, Step, SunOptions, UtcOffset};
+
+use super::common::*;
+
+/// Greensboro, North Carolina (the test weather file's place), UTC−5.
+const GREENSBORO: (f64, f64) = (36.1, -79.95);
+
+/// Runs a Python snippet with pvlib; its stdout as lines of numbers.
+/// `None` (with the testkit's skip note, a failure under
+/// SKYLIT_REQUIRE_DATA) where pvlib is missing.
+fn pvlib(script: &str) -> Option<Vec<Vec<f64>>> {
+    let python = skylit_testkit::python(&["pvlib"])?;
+    let out = Command::new(python).args(["-c", script]).output().unwrap();
+    assert!(
+        out.status.success(),
+        "pvlib: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+            .collect(),
+    )
+}
+
+/// An east-west street canyon: street of width `w` along x (y from −w/2 to
+/// w/2), two blocks of height `h`, length `len` and 10 m deep, as CityGML
+/// without a CRS (so the test gives --location).
+fn east_west_canyon(dir: &std::path::Path, w: f64, h: f64, len: f64) -> PathBuf {
+    let gml = boxes_gml(
+        [0.0; 3],
+        &[
+            [-len / 2.0, w / 2.0, len, 10.0, h],
+            [-len / 2.0, -w / 2.0 - 10.0, len, 10.0, h],
+        ],
+    );
+    let path = dir.join("canyon.gml");
+    std::fs::write(&path, gml).unwrap();
+    path
+}
+
+/// Probes `points` (CSV with header) in `models` with `sun`.
+fn probe_sun(
+    dir: &std::path::Path,
+    models: Vec<PathBuf>,
+    points: &str,
+    sun: SunOptions,
+    visibility: skylit::visibility::VisibilityChoice,
+) -> skylit::probe::ProbeResult {
+    let file = dir.join(format!("points-{}.csv", points.len()));
+    std::fs::write(&file, points).unwrap();
+    skylit::probe::probe(
+        &skylit::probe::ProbeOptions {
+            models,
+            points: file,
+            read: skylit::ReadOptions::default(),
+            // global sets, which every backend answers
+            ao: skylit_bake::ao::AoSettings {
+                sampling: skylit_sky::Sampling::Global {
+                    directions: 16,
+                    sets: 1,
+                },
+                ..Default::default()
+            },
+            visibility,
+            sun,
+        },
+        &skylit::progress::Quiet,
+    )
+    .unwrap()
+}
+
+fn greensboro(period: &str, step: &str) -> SunOptions {
+    SunOptions {
+        location: Some(Location::new(GREENSBORO.0, GREENSBORO.1, 0.0).unwrap()),
+        utc_offset: Some(UtcOffset::parse("-05:00").unwrap()),
+        sun_hours: Some(Period::parse(period).unwrap()),
+        step: Step::parse(step).unwrap(),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn open_horizontal_point_gets_the_day_length_from_pvlib() {
+    let dir = temp_dir("sun-open");
+    // a lone block 100 m away: nothing shades the point
+    let model = dir.join("block.gml");
+    std::fs::write(
+        &model,
+        boxes_gml([100.0, 0.0, 0.0], &[[0.0, 0.0, 5.0, 5.0, 5.0]]),
+    )
+    .unwrap();
+    let days = ["2026-06-21", "2026-12-21", "2026-03-10"];
+    let Some(reference) = pvlib(&format!(
+        "import pandas as pd, pvlib\n\
+         for d in {days:?}:\n\
+         \x20   i = pd.DatetimeIndex([pd.Timestamp(d, tz='Etc/GMT+5')])\n\
+         \x20   r = pvlib.solarposition.sun_rise_set_transit_spa(i, {}, {})\n\
+         \x20   print((r['sunset'].iloc[0] - r['sunrise'].iloc[0]).total_seconds() / 3600)\n",
+        GREENSBORO.0, GREENSBORO.1
+    )) else {
+        return;
+    };
+    for (day, r) in days.iter().zip(&reference) {
+        let result = probe_sun(
+            &dir,
+            vec![model.clone()],
+            "id,x,y,z,nx,ny,nz\nopen,0,0,0,0,0,1\n",
+            greensboro(day, "1m"),
+            Default::default(),
+        );
+        let ours = result.sun_hours.as_ref().unwrap()[0];
+        // pvlib's sunrise is the upper limb at -0.833°, ours the centre's
+        // apparent elevation above 0° (ADR 0012): about 2 min apart a side
+        assert!(
+            (ours - r[0]).abs() <= 0.1,
+            "{day}: {ours} h vs pvlib's {} h",
+            r[0]
+        );
+        let sun = result.sun.as_ref().unwrap();
+        assert!((sun.hours_up - ours).abs() < 1e-9, "{sun:?}");
+        assert!(result.csv.lines().next().unwrap().ends_with(",sun_hours"));
+    }
+}
+
+#[test]
+fn east_west_canyon_floor_gets_the_hours_the_sun_clears_the_walls() {
+    let (w, h, len) = (12.0, 10.0, 400.0);
+    let dir = temp_dir("sun-canyon");
+    let model = east_west_canyon(&dir, w, h, len);
+    let points = "id,x,y,z,nx,ny,nz\nfloor,0,0,0,0,0,1\n";
+    for day in ["2026-06-21", "2026-12-21", "2026-04-20"] {
+        // pvlib's positions at the same step middles (5 min, UTC−5)
+        let period = Period::parse(day).unwrap();
+        let step = Step::parse("5m").unwrap();
+        let middles: Vec<i64> = period
+            .steps(step)
+            .map(|s| s.middle_s() as i64 + 5 * 3600)
+            .collect();
+        let Some(reference) = pvlib(&format!(
+            "import pandas as pd, numpy as np, pvlib\n\
+             t = pd.to_datetime({middles:?}, unit='s', utc=True)\n\
+             p = pvlib.solarposition.spa_python(t, {}, {}, pressure=101325, temperature=12)\n\
+             el, az = np.radians(p['apparent_elevation']), np.radians(p['azimuth'])\n\
+             up = el > 0\n\
+             clear = up & (np.tan(el) > {h} / ({w} / 2) * np.abs(np.cos(az)))\n\
+             print(up.sum() * 5 / 60, clear.sum() * 5 / 60)\n",
+            GREENSBORO.0, GREENSBORO.1
+        )) else {
+            return;
+        };
+        let (up, clear) = (reference[0][0], reference[0][1]);
+        let mut answers = Vec::new();
+        for visibility in [
+            skylit::visibility::VisibilityChoice::Bvh,
+            skylit::visibility::VisibilityChoice::Parallel,
+        ] {
+            let r = probe_sun(
+                &dir,
+                vec![model.clone()],
+                points,
+                greensboro(day, "5m"),
+                visibility,
+            );
+            answers.push(r.sun_hours.unwrap()[0]);
+            assert!((r.sun.unwrap().hours_up - up).abs() <= 0.1, "{day}: sun up");
+        }
+        assert!(
+            (answers[0] - clear).abs() <= 0.1,
+            "{day}: canyon floor {} h of sun, the rule with pvlib's positions {clear} h",
+            answers[0]
+        );
+        // the exact backends agree exactly
+        assert_eq!(answers[0], answers[1], "{day}");
+        // a canyon that shades: in winter wholly (the noon sun at 30.5°
+        // stays under the walls' 59°), in summer for hours
+        if day == "2026-06-21" {
+            assert!(clear > 2.0 && clear < up - 2.0, "{day}: {clear} of {up} h");
+        }
+    }
+}
+
+#[test]
+fn the_example_city_is_placed_through_its_crs() {
+    let dir = temp_dir("sun-crs");
+    let z = 34.2 + 0.004 * 310.0 + 0.0025 * 5.0 + 0.01;
+    let points = format!("id,x,y,z\nopen,391310,5820005,{z:.3}\n");
+    let sun = SunOptions {
+        sun_hours: Some(Period::parse("2026-06-21").unwrap()),
+        step: Step::parse("10m").unwrap(),
+        ..Default::default()
+    };
+    let r = probe_sun(&dir, vec![example_gml()], &points, sun, Default::default());
+    let s = r.sun.unwrap();
+    // ETRS89 / UTM 33N at x = 391 km, y = 5820 km: Berlin
+    let l = s.placement.location;
+    assert!(
+        (l.lat_deg() - 52.52).abs() < 0.05 && (l.lon_deg() - 13.40).abs() < 0.05,
+        "{l:?}"
+    );
+    assert_eq!(s.placement.source, "the model's CRS");
+    // 1.6° west of the central meridian grid north is 1.3° off true north:
+    // the turn is no identity
+    assert!(
+        s.placement.enu_to_local.x_axis.y.abs() > 0.01,
+        "{:?}",
+        s.placement
+    );
+    // midsummer at 52.5° N: a day of 16.8 h; the low sun hides behind
+    // the district's buildings for some of it
+    assert!(s.hours_up > 16.6 && s.hours_up < 17.0, "{s:?}");
+    let h = r.sun_hours.unwrap()[0];
+    assert!(h > 12.0 && h <= s.hours_up + 1e-9, "{h}");
+}
+
+#[test]
+fn sun_options_that_cannot_run_are_refused() {
+    let dir = temp_dir("sun-bad");
+    let model = dir.join("block.gml");
+    std::fs::write(&model, boxes_gml([0.0; 3], &[[0.0, 0.0, 5.0, 5.0, 5.0]])).unwrap();
+    let file = dir.join("p.csv");
+    std::fs::write(&file, "id,x,y,z\np,10,10,0\n").unwrap();
+    let run = |sun: SunOptions| {
+        skylit::probe::probe(
+            &skylit::probe::ProbeOptions {
+                models: vec![model.clone()],
+                points: file.clone(),
+                read: skylit::ReadOptions::default(),
+                ao: quick_ao(16),
+                visibility: Default::default(),
+                sun,
+            },
+            &skylit::progress::Quiet,
+        )
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
+    };
+    // no CRS and no --location
+    let e = run(SunOptions {
+        sun_hours: Some(Period::parse("2026-06-21").unwrap()),
+        ..Default::default()
+    });
+    assert!(e.contains("--location"), "{e}");
+    // a century at one second
+    let e = run(SunOptions {
+        sun_hours: Some(Period::parse("2000-01-01/2099-12-31").unwrap()),
+        step: Step::parse("1s").unwrap(),
+        ..greensboro("2026-06-21", "1s")
+    });
+    assert!(e.contains("--step"), "{e}");
+}
+
+/// The test weather file: Greensboro's TMY3 year as EPW.
+fn greensboro_epw() -> Option<PathBuf> {
+    skylit_testkit::data("weather_greensboro_tmy3/USA_NC_Greensboro.723170_TMY3.epw")
+}
+
+/// pvlib's reference for open surfaces (tilt, azimuth) over the EPW's
+/// hours, the sun at each hour's middle (pvlib's `read_epw` stamps a row
+/// with its hour's start, EPW with its end): Σ DNI × cos θ where the sun is up
+/// (direct) and the Perez transposition's sky diffuse (albedo 0), kWh/m².
+fn pvlib_open_surfaces(
+    epw: &std::path::Path,
+    surfaces: &[(f64, f64)],
+    months: &str,
+) -> Option<Vec<Vec<f64>>> {
+    pvlib(&format!(
+        "import pandas as pd, numpy as np, pvlib\n\
+         data, meta = pvlib.iotools.read_epw({epw:?})\n\
+         data = data[data.index.month.isin({months})]\n\
+         t = data.index + pd.Timedelta(minutes=30)\n\
+         p = pvlib.solarposition.spa_python(t, meta['latitude'], meta['longitude'], altitude=meta['altitude'], pressure=101325, temperature=12)\n\
+         up = (p['apparent_elevation'] > 0).values\n\
+         for tilt, az in {surfaces:?}:\n\
+         \x20   aoi = pvlib.irradiance.aoi(tilt, az, p['apparent_zenith'].values, p['azimuth'].values)\n\
+         \x20   direct = np.where(up, data['dni'].values * np.maximum(np.cos(np.radians(aoi)), 0), 0).sum() / 1000\n\
+         \x20   r = pvlib.irradiance.get_total_irradiance(tilt, az, p['apparent_zenith'].values, p['azimuth'].values, data['dni'].values, data['ghi'].values, data['dhi'].values, dni_extra=data['etrn'].values, model='perez', albedo=0)\n\
+         \x20   diffuse = np.nansum(r['poa_sky_diffuse']) / 1000\n\
+         \x20   print(direct, diffuse, direct + diffuse)\n",
+    ))
+}
+
+#[test]
+fn open_surfaces_get_pvlib_perez_irradiation_of_the_greensboro_year() {
+    let Some(epw) = greensboro_epw() else {
+        return;
+    };
+    let dir = temp_dir("sun-irradiation");
+    let model = dir.join("block.gml");
+    std::fs::write(
+        &model,
+        boxes_gml([200.0, 0.0, 0.0], &[[0.0, 0.0, 5.0, 5.0, 5.0]]),
+    )
+    .unwrap();
+    // horizontal, vertical south and east (pvlib: azimuth from north)
+    let surfaces = [(0.0, 180.0), (90.0, 180.0), (90.0, 90.0)];
+    let Some(reference) = pvlib_open_surfaces(&epw, &surfaces, "list(range(1, 13))") else {
+        return;
+    };
+    let sun = SunOptions {
+        weather: Some(epw.clone()),
+        albedo: 0.0,
+        ..Default::default()
+    };
+    let points = "id,x,y,z,nx,ny,nz\nflat,0,0,0,0,0,1\nsouth,0,0,0,0,-1,0\neast,0,0,0,1,0,0\n";
+    let r = probe_sun(&dir, vec![model.clone()], points, sun, Default::default());
+    let ours = r.irradiation.as_ref().unwrap();
+    for ((name, o), p) in ["flat", "south", "east"].iter().zip(ours).zip(&reference) {
+        let (direct, global) = (p[0], p[2]);
+        eprintln!(
+            "{name}: direct {:.1} vs {direct:.1}, diffuse {:.1} vs {:.1}, global {:.1} vs {global:.1} kWh/m²",
+            o.direct_kwh_m2, o.diffuse_kwh_m2, p[1], o.global_kwh_m2
+        );
+        assert!(
+            (o.direct_kwh_m2 / direct - 1.0).abs() <= 0.03,
+            "{name}: direct"
+        );
+        assert!(
+            (o.global_kwh_m2 / global - 1.0).abs() <= 0.05,
+            "{name}: global"
+        );
+        assert_eq!(o.ground_kwh_m2, 0.0);
+    }
+    // open horizontal ground: the file's direct and diffuse horizontal sums
+    let sky_dhi = 682.2;
+    assert!(
+        (ours[0].diffuse_kwh_m2 - sky_dhi).abs() < 0.5,
+        "{}",
+        ours[0].diffuse_kwh_m2
+    );
+    let header = r.csv.lines().next().unwrap();
+    assert!(
+        header.ends_with(",direct_kwh_m2,diffuse_kwh_m2,global_kwh_m2"),
+        "{header}"
+    );
+    // the albedo adds half of GHI × albedo to a wall, nothing to the roof
+    let with_ground = probe_sun(
+        &dir,
+        vec![model],
+        points,
+        SunOptions {
+            weather: Some(epw),
+            ..Default::default()
+        },
+        Default::default(),
+    );
+    let g = with_ground.irradiation.unwrap();
+    assert_eq!(g[0].ground_kwh_m2, 0.0);
+    assert!(
+        (g[1].ground_kwh_m2 - 0.2 * 1566.2 / 2.0).abs() < 0.5,
+        "{}",
+        g[1].ground_kwh_m2
+    );
+}
+
+#[test]
+fn canyon_floor_gets_the_direct_light_of_the_hours_the_sun_clears_the_walls() {
+    let Some(epw) = greensboro_epw() else {
+        return;
+    };
+    let (w, h) = (12.0, 10.0);
+    let dir = temp_dir("sun-canyon-direct");
+    let model = east_west_canyon(&dir, w, h, 400.0);
+    let Some(reference) = pvlib(&format!(
+        "import pandas as pd, numpy as np, pvlib\n\
+         data, meta = pvlib.iotools.read_epw({epw:?})\n\
+         data = data[data.index.month.isin([5, 6])]\n\
+         t = data.index + pd.Timedelta(minutes=30)\n\
+         p = pvlib.solarposition.spa_python(t, meta['latitude'], meta['longitude'], altitude=meta['altitude'], pressure=101325, temperature=12)\n\
+         el, az = np.radians(p['apparent_elevation'].values), np.radians(p['azimuth'].values)\n\
+         clear = (el > 0) & (np.tan(el) > {h} / ({w} / 2) * np.abs(np.cos(az)))\n\
+         print(np.where(clear, data['dni'].values * np.sin(el), 0).sum() / 1000)\n"
+    )) else {
+        return;
+    };
+    let sun = SunOptions {
+        weather: Some(epw),
+        period: Some(Period::parse("2026-05-01/2026-06-30").unwrap()),
+        albedo: 0.0,
+        ..Default::default()
+    };
+    let r = probe_sun(
+        &dir,
+        vec![model],
+        "id,x,y,z,nx,ny,nz\nfloor,0,0,0,0,0,1\n",
+        sun,
+        Default::default(),
+    );
+    let ours = r.irradiation.unwrap()[0].direct_kwh_m2;
+    let clear = reference[0][0];
+    eprintln!("canyon floor, May and June: direct {ours:.2} vs the rule's {clear:.2} kWh/m²");
+    assert!((ours / clear - 1.0).abs() <= 0.03, "{ours} vs {clear}");
+}
+
+#[test]
+fn weather_files_that_do_not_read_name_their_line() {
+    let dir = temp_dir("sun-bad-epw");
+    let model = dir.join("block.gml");
+    std::fs::write(&model, boxes_gml([0.0; 3], &[[0.0, 0.0, 5.0, 5.0, 5.0]])).unwrap();
+    let epw = dir.join("broken.epw");
+    let mut text = String::from("LOCATION,X,,,,0,36.1,-79.95,-5.0,273.0\n");
+    for _ in 0..7 {
+        text.push_str("HEADER,0\n");
+    }
+    text.push_str(
+        "1999,1,1,1,60,x,0,0,77,99300,0,1415,0,0,0,0\n1999,1,1,2,60,x,0,0,77,99300,0,1415,0,0,0\n",
+    );
+    std::fs::write(&epw, text).unwrap();
+    let file = dir.join("p.csv");
+    std::fs::write(&file, "id,x,y,z\np,10,10,0\n").unwrap();
+    let e = skylit::probe::probe(
+        &skylit::probe::ProbeOptions {
+            models: vec![model],
+            points: file,
+            read: skylit::ReadOptions::default(),
+            ao: quick_ao(16),
+            visibility: Default::default(),
+            sun: SunOptions {
+                weather: Some(epw.clone()),
+                ..Default::default()
+            },
+        },
+        &skylit::progress::Quiet,
+    )
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with(&format!("{}:10:", epw.display())), "{e}");
+    assert!(e.contains("15 fields"), "{e}");
+}
