@@ -54,7 +54,7 @@ pub enum SunError {
         height_m: f64,
     },
     /// A weather file that cannot be read.
-    #[error("{file}:{line}: {message}")]
+    #[error("{file}{}: {message}", if *line > 0 { format!(":{line}") } else { String::new() })]
     Weather {
         /// The file.
         file: String,
