@@ -48,6 +48,8 @@ enum Command {
         output: Option<PathBuf>,
         #[command(flatten)]
         bake: BakeArgs,
+        #[command(flatten)]
+        sun: SunArgs,
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
@@ -213,6 +215,7 @@ impl BakeArgs {
                 LookArg::Baked => LookChoice::Baked,
             },
             visibility: self.visibility.choice(),
+            sun: Default::default(),
         }
     }
 }
@@ -358,7 +361,7 @@ impl SkyArgs {
     }
 }
 
-/// Sun positions and sun hours (probe).
+/// Sun positions, sun hours and irradiation (probe, bake).
 #[derive(clap::Args)]
 struct SunArgs {
     /// Sun hours over a period of local standard time: DATE or
@@ -640,10 +643,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             files,
             output,
             bake,
+            sun,
             quiet,
         } => {
             let strict = bake.read.strict;
-            let options = bake.options(files, output);
+            let options = BakeOptions {
+                sun: sun.options(),
+                ..bake.options(files, output)
+            };
             let progress = bar::Bar::new(quiet);
             let summary = skylit::bake::bake(&options, &progress)?;
             say(&skylit::bake::render_summary(&summary));

@@ -192,6 +192,7 @@ fn bake_in_memory(args: &ViewArgs) -> Result<Vec<u8>> {
         png16: false,
         look: Default::default(),
         visibility: Default::default(),
+        sun: Default::default(),
     };
     let progress = crate::bar::Bar::new(args.quiet);
     let baked = skylit::bake::bake_in_memory(&options, &progress)?;

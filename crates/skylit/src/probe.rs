@@ -194,64 +194,17 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     // sun hours and irradiation: the period's sun positions and the
     // weather's hours, each one direction set for all points
     let (mut sun_hours, mut irradiation, mut sun) = (None, None, None);
-    if options.sun.any() {
-        let weather = match &options.sun.weather {
-            Some(path) => Some(skylit_sun::Weather::read(path)?),
-            None => None,
-        };
-        let placement =
-            crate::sun::place_with_weather(&scene, options.sun.location, weather.as_ref())?;
-        let offset = options
-            .sun
-            .utc_offset
-            .or(weather.as_ref().map(|w| w.utc_offset))
-            .unwrap_or(skylit_sun::UtcOffset::UTC);
+    if let Some(job) = crate::sun::SunJob::new(&scene, &options.sun)? {
         let backend = crate::sun::sun_backend(options.visibility, engine.bvh(), local.len());
-        let mut summary = SunSummary {
-            placement,
-            steps: 0,
-            directions: 0,
-            hours_up: 0.0,
+        (sun_hours, irradiation) = job.values(&*backend, &occluders, &local)?;
+        sun = Some(SunSummary {
+            placement: job.placement,
+            steps: job.sun_hours.as_ref().map_or(0, |d| d.steps),
+            directions: job.sun_hours.as_ref().map_or(0, |d| d.len()),
+            hours_up: job.sun_hours.as_ref().map_or(0.0, |d| d.hours_up),
             visibility: backend.name(),
-            weather: None,
-        };
-        if let Some(period) = &options.sun.sun_hours {
-            let dirs =
-                crate::sun::SunDirections::new(&placement, offset, period, options.sun.step)?;
-            sun_hours = Some(crate::sun::sun_hours(&*backend, &occluders, &local, &dirs)?);
-            summary.steps = dirs.steps;
-            summary.directions = dirs.len();
-            summary.hours_up = dirs.hours_up;
-        }
-        if let Some(w) = &weather {
-            let sky = crate::sun::WeatherSky::new(
-                &placement,
-                w,
-                offset,
-                options.sun.period.as_ref(),
-                options.sun.sky_patches,
-            )?;
-            irradiation = Some(crate::sun::irradiation(
-                &*backend,
-                &occluders,
-                &local,
-                &sky,
-                options.sun.albedo,
-            )?);
-            summary.weather = Some(format!(
-                "weather {}: {} hours (GHI {:.1}, DNI {:.1}, DHI {:.1} kWh/m²), {} sun directions, {} {} patches, albedo {}",
-                w.file,
-                sky.hours,
-                sky.ghi_kwh,
-                sky.dni_kwh,
-                sky.dhi_kwh,
-                sky.sun_dirs.len(),
-                sky.patch_dirs.len(),
-                sky.patches,
-                options.sun.albedo
-            ));
-        }
-        sun = Some(summary);
+            weather: job.weather_line(),
+        });
     }
     stages.trace += took();
     let csv = render_csv_with(

@@ -470,3 +470,243 @@ pub fn irradiation(
         })
         .collect())
 }
+
+/// Everything a run's sun work needs once the scene is read: where the
+/// model stands, the sun's steps of `--sun-hours`, the weather's sky.
+#[derive(Debug, Clone)]
+pub struct SunJob {
+    /// Where the sun was placed.
+    pub placement: Placement,
+    /// The sun over `--sun-hours`.
+    pub sun_hours: Option<SunDirections>,
+    /// The weather's hours (`--weather`).
+    pub sky: Option<WeatherSky>,
+    /// The weather file, as given.
+    pub weather_file: Option<String>,
+    /// Ground albedo.
+    pub albedo: f64,
+}
+
+impl SunJob {
+    /// Sets up `options`' sun work for `scene` (`None` where none is asked).
+    pub fn new(scene: &Scene, options: &SunOptions) -> Result<Option<SunJob>, Error> {
+        if !options.any() {
+            return Ok(None);
+        }
+        options.validate()?;
+        let weather = match &options.weather {
+            Some(path) => Some(Weather::read(path)?),
+            None => None,
+        };
+        let placement = place_with_weather(scene, options.location, weather.as_ref())?;
+        let offset = options
+            .utc_offset
+            .or(weather.as_ref().map(|w| w.utc_offset))
+            .unwrap_or(UtcOffset::UTC);
+        let sun_hours = match &options.sun_hours {
+            Some(period) => Some(SunDirections::new(
+                &placement,
+                offset,
+                period,
+                options.step,
+            )?),
+            None => None,
+        };
+        let sky = match &weather {
+            Some(w) => Some(WeatherSky::new(
+                &placement,
+                w,
+                offset,
+                options.period.as_ref(),
+                options.sky_patches,
+            )?),
+            None => None,
+        };
+        Ok(Some(SunJob {
+            placement,
+            sun_hours,
+            sky,
+            weather_file: weather.map(|w| w.file),
+            albedo: options.albedo,
+        }))
+    }
+
+    /// Sun hours and irradiation of `points` through `backend`.
+    #[allow(clippy::type_complexity)]
+    pub fn values(
+        &self,
+        backend: &dyn DirectionalBackend,
+        occluders: &[[Vec3; 3]],
+        points: &[(Vec3, Vec3)],
+    ) -> Result<(Option<Vec<f64>>, Option<Vec<Irradiation>>), Error> {
+        let hours = match &self.sun_hours {
+            Some(d) => Some(sun_hours(backend, occluders, points, d)?),
+            None => None,
+        };
+        let irradiation = match &self.sky {
+            Some(sky) => Some(irradiation(backend, occluders, points, sky, self.albedo)?),
+            None => None,
+        };
+        Ok((hours, irradiation))
+    }
+
+    /// One line for the summary of the weather part.
+    pub fn weather_line(&self) -> Option<String> {
+        let sky = self.sky.as_ref()?;
+        Some(format!(
+            "weather {}: {} hours (GHI {:.1}, DNI {:.1}, DHI {:.1} kWh/m²), {} sun directions, {} {} patches, albedo {}",
+            self.weather_file.as_deref().unwrap_or(""),
+            sky.hours,
+            sky.ghi_kwh,
+            sky.dni_kwh,
+            sky.dhi_kwh,
+            sky.sun_dirs.len(),
+            sky.patch_dirs.len(),
+            sky.patches,
+            self.albedo
+        ))
+    }
+}
+
+/// Sun hours per PNG level of the sun-hours maps (16 bits: up to 6553.5 h,
+/// more than a year of daylight anywhere).
+pub const SUN_HOURS_SCALE: f64 = 0.1;
+
+/// kWh/m² per PNG level of the irradiation maps (16 bits: up to 3276.75
+/// kWh/m², above any annual global irradiation on Earth).
+pub const IRRADIATION_SCALE: f64 = 0.05;
+
+/// Per-texel sun maps of an atlas: one value per texel of each page
+/// (dilated into gutters and empty space, as the light maps are).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SunMaps {
+    /// Sun hours per page, row-major, with `--sun-hours`.
+    pub sun_hours: Option<Vec<Vec<f32>>>,
+    /// Global irradiation (kWh/m²) per page, with `--weather`.
+    pub global_kwh_m2: Option<Vec<Vec<f32>>>,
+    /// Page sizes, `[width, height]`.
+    pub sizes: Vec<[u32; 2]>,
+    /// Sample points traced.
+    pub samples: u64,
+}
+
+/// Sample points per batch of the texel sun bake (about 50 MB of points
+/// and sums).
+const SUN_BATCH_POINTS: usize = 1 << 20;
+
+/// Bakes `job` per texel of `atlas`: every sample of a texel through
+/// `backend`, the texel the mean of its samples.
+pub fn bake_sun_maps(
+    scene: &Scene,
+    atlas: &skylit_atlas::Atlas,
+    backend: &dyn DirectionalBackend,
+    occluders: &[[Vec3; 3]],
+    job: &SunJob,
+) -> Result<SunMaps, Error> {
+    let sizes: Vec<[u32; 2]> = atlas.pages.iter().map(|p| [p.width, p.height]).collect();
+    let blank = || -> Vec<Vec<f32>> {
+        sizes
+            .iter()
+            .map(|s| vec![0.0; (s[0] * s[1]) as usize])
+            .collect()
+    };
+    let mut hours_pages = job.sun_hours.as_ref().map(|_| blank());
+    let mut global_pages = job.sky.as_ref().map(|_| blank());
+    let mut texels: Vec<(skylit_atlas::TexelRef, usize)> = Vec::new();
+    let mut points: Vec<(Vec3, Vec3)> = Vec::new();
+    let mut samples = 0u64;
+    let mut flush = |texels: &mut Vec<(skylit_atlas::TexelRef, usize)>,
+                     points: &mut Vec<(Vec3, Vec3)>|
+     -> Result<(), Error> {
+        let (hours, irr) = job.values(backend, occluders, points)?;
+        for (k, &(t, first)) in texels.iter().enumerate() {
+            let end = texels.get(k + 1).map_or(points.len(), |n| n.1);
+            let n = (end - first).max(1) as f64;
+            let width = sizes[t.page as usize][0];
+            let i = (t.y * width + t.x) as usize;
+            if let (Some(pages), Some(h)) = (hours_pages.as_mut(), hours.as_ref()) {
+                let mean = h[first..end]
+                    .iter()
+                    .map(|v| if v.is_finite() { *v } else { 0.0 })
+                    .sum::<f64>()
+                    / n;
+                pages[t.page as usize][i] = mean as f32;
+            }
+            if let (Some(pages), Some(r)) = (global_pages.as_mut(), irr.as_ref()) {
+                let mean = r[first..end]
+                    .iter()
+                    .map(|v| {
+                        if v.global_kwh_m2.is_finite() {
+                            v.global_kwh_m2
+                        } else {
+                            0.0
+                        }
+                    })
+                    .sum::<f64>()
+                    / n;
+                pages[t.page as usize][i] = mean as f32;
+            }
+        }
+        texels.clear();
+        points.clear();
+        Ok(())
+    };
+    for chart in 0..atlas.charts.len() as u32 {
+        atlas.for_each_texel(scene, chart, |t, s| {
+            texels.push((t, points.len()));
+            points.extend(s.iter().map(|s| (s.p, s.n)));
+        });
+        if points.len() >= SUN_BATCH_POINTS {
+            samples += points.len() as u64;
+            flush(&mut texels, &mut points)?;
+        }
+    }
+    samples += points.len() as u64;
+    flush(&mut texels, &mut points)?;
+    for pages in [hours_pages.as_mut(), global_pages.as_mut()]
+        .into_iter()
+        .flatten()
+    {
+        for (i, page) in pages.iter_mut().enumerate() {
+            atlas.dilate_page(scene, i as u32, page);
+        }
+    }
+    Ok(SunMaps {
+        sun_hours: hours_pages,
+        global_kwh_m2: global_pages,
+        sizes,
+        samples,
+    })
+}
+
+impl SunMaps {
+    /// The maps as 16-bit grey PNGs (value = scale × level,
+    /// [`SUN_HOURS_SCALE`], [`IRRADIATION_SCALE`]), named
+    /// `<stem>_sun_hours_<page>.png` and `<stem>_irradiation_<page>.png`.
+    pub fn pngs(&self, stem: &str) -> Result<Vec<(String, Vec<u8>)>, Error> {
+        use skylit_export::{encode_grey_png, GreyImage, PngDepth};
+        let mut out = Vec::new();
+        for (kind, scale, pages) in [
+            ("sun_hours", SUN_HOURS_SCALE, &self.sun_hours),
+            ("irradiation", IRRADIATION_SCALE, &self.global_kwh_m2),
+        ] {
+            let Some(pages) = pages else { continue };
+            for (i, page) in pages.iter().enumerate() {
+                let levels: Vec<f32> = page
+                    .iter()
+                    .map(|&v| (f64::from(v) / (scale * 65535.0)) as f32)
+                    .collect();
+                let image = GreyImage {
+                    width: self.sizes[i][0],
+                    height: self.sizes[i][1],
+                    values: &levels,
+                };
+                out.push((
+                    format!("{stem}_{kind}_{i}.png"),
+                    encode_grey_png(image, PngDepth::Sixteen)?,
+                ));
+            }
+        }
+        Ok(out)
+    }
+}

@@ -79,6 +79,7 @@ fn bake_error(ao: AoSettings, atlas: AtlasOptions) -> String {
         png16: false,
         look: Default::default(),
         visibility: Default::default(),
+        sun: Default::default(),
     };
     match bake(&options, &Quiet) {
         Ok(_) => "baked without error".into(),

@@ -61,6 +61,7 @@ fn options(inputs: Vec<PathBuf>, out: &Path, tile_m: Option<f64>) -> TilesOption
             png16: false,
             look: LookChoice::Occlusion,
             visibility: Default::default(),
+            sun: Default::default(),
         },
         output_dir: out.to_path_buf(),
         tile_size_m: tile_m,

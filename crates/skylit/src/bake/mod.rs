@@ -121,6 +121,10 @@ pub struct BakeOptions {
     pub look: LookChoice,
     /// Which visibility backend answers the rays (`--visibility`).
     pub visibility: crate::visibility::VisibilityChoice,
+    /// Sun hours and irradiation maps per texel (`--sun-hours`,
+    /// `--weather`; texel mode only), written beside the GLB as 16-bit
+    /// PNGs.
+    pub sun: crate::sun::SunOptions,
 }
 
 impl Default for BakeOptions {
@@ -144,6 +148,7 @@ impl Default for BakeOptions {
             png16: false,
             look: LookChoice::default(),
             visibility: crate::visibility::VisibilityChoice::default(),
+            sun: crate::sun::SunOptions::default(),
         }
     }
 }
@@ -156,6 +161,9 @@ pub struct BakeOutput {
     pub model: ExportModel,
     /// What the bake did; `outputs` stays empty until something is written.
     pub summary: BakeSummary,
+    /// Files beside the GLB that it does not reference (name, bytes): the
+    /// sun-hours and irradiation maps.
+    pub beside: Vec<(String, Vec<u8>)>,
 }
 
 /// Bakes `options.inputs` in memory: [`crate::pipeline::load`], then
@@ -198,6 +206,7 @@ pub fn bake_scene(
         sky: options.ao.sky.name().into(),
         ..BakeSummary::default()
     };
+    let mut beside_files = Vec::new();
     let scene = &loaded.scene;
     summary.objects = scene.objects.iter().filter(|o| !o.occluder_only).count();
     summary.occluder_objects = scene.objects.len() - summary.objects;
@@ -235,6 +244,43 @@ pub fn bake_scene(
             let bake_s = loaded.seconds.get("bake").copied().unwrap_or(0.0);
             summary.rays_per_second = maps.stats.rays as f64 / bake_s.max(1e-9);
             summary.warnings.append(&mut loaded.warnings);
+            // sun hours and irradiation per texel, the same atlas
+            if let Some(job) = crate::sun::SunJob::new(&loaded.scene, &options.sun)? {
+                let t = Instant::now();
+                progress.stage("baking sun", 0);
+                let occluders = baked.bvh.triangles();
+                let samples = summary.samples as usize;
+                let backend = crate::sun::sun_backend(options.visibility, &baked.bvh, samples);
+                let maps =
+                    crate::sun::bake_sun_maps(&loaded.scene, atlas, &*backend, occluders, &job)?;
+                progress.done();
+                let l = job.placement.location;
+                summary.warnings.push(format!(
+                    "sun: at {:.5}, {:.5} ({}); {} sample points, visibility {}{}{}",
+                    l.lat_deg(),
+                    l.lon_deg(),
+                    job.placement.source,
+                    maps.samples,
+                    backend.name(),
+                    job.sun_hours.as_ref().map_or(String::new(), |d| format!(
+                        "; sun hours: {} steps, {} with the sun up ({:.2} h), maps of {} h per level",
+                        d.steps,
+                        d.len(),
+                        d.hours_up,
+                        crate::sun::SUN_HOURS_SCALE
+                    )),
+                    job.weather_line().map_or(String::new(), |w| format!(
+                        "; {w}; global irradiation maps of {} kWh/m² per level",
+                        crate::sun::IRRADIATION_SCALE
+                    )),
+                ));
+                if let Some(stem) = beside {
+                    beside_files = maps.pngs(stem)?;
+                }
+                loaded
+                    .seconds
+                    .insert("sun".into(), t.elapsed().as_secs_f64());
+            }
             model::texel_model(&loaded.scene, atlas, maps, options, beside, &mut summary)?
         }
         Mode::Vertices => {
@@ -273,11 +319,21 @@ pub fn bake_scene(
                 "per-vertex mode: {} source triangles became {}",
                 stats.source_triangles, stats.triangles
             ));
+            if options.sun.any() {
+                summary.warnings.push(
+                    "--sun-hours and --weather bake light maps only (--mode texels); ignored"
+                        .into(),
+                );
+            }
             model::vertex_model(&loaded.scene, &triangles, options, &mut summary)?
         }
     };
     summary.seconds.append(&mut loaded.seconds);
-    Ok(BakeOutput { model, summary })
+    Ok(BakeOutput {
+        model,
+        summary,
+        beside: beside_files,
+    })
 }
 
 /// Notes on options that do not apply to the bake's mode and are ignored
@@ -316,11 +372,19 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     options.ao.check()?;
     let output = output_path(options)?;
     let mut outputs = checked_outputs(&options.inputs, &output, &["glb"], "a binary glTF (GLB)")?;
-    let BakeOutput { model, mut summary } = bake_in_memory(options, progress)?;
+    let BakeOutput {
+        model,
+        mut summary,
+        beside,
+    } = bake_in_memory(options, progress)?;
 
     // write: the images beside, then the GLB, all appearing together
     let t = Instant::now();
     progress.stage("writing", 0);
+    let dir = output.parent().unwrap_or(Path::new(""));
+    for (name, bytes) in &beside {
+        outputs.write(&dir.join(name), bytes)?;
+    }
     skylit_export::add_glb(&mut outputs, &output, &model)?;
     let written = outputs.commit()?;
     summary

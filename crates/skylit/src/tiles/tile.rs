@@ -243,8 +243,9 @@ pub fn bake(
 ) -> Result<PlacedTile, Error> {
     let origin_source = loaded.scene.frame.origin;
     let frame = loaded.scene.frame.transform();
-    let BakeOutput { mut model, summary } =
-        crate::bake::bake_scene(loaded, options, None, progress)?;
+    let BakeOutput {
+        mut model, summary, ..
+    } = crate::bake::bake_scene(loaded, options, None, progress)?;
 
     // the tile frame: east-north-up at the origin; normals turned from grid
     // axes to true ones with the grid's rotation there

@@ -55,6 +55,7 @@ pub fn quick_bake(inputs: Vec<PathBuf>, output: PathBuf, texel_m: f32, rays: u32
         png16: true,
         look: skylit::bake::LookChoice::Occlusion,
         visibility: skylit::visibility::VisibilityChoice::Auto,
+        sun: Default::default(),
     }
 }
 

@@ -439,3 +439,76 @@ fn weather_files_that_do_not_read_name_their_line() {
     assert!(e.starts_with(&format!("{}:10:", epw.display())), "{e}");
     assert!(e.contains("15 fields"), "{e}");
 }
+
+#[test]
+fn bake_writes_sun_hours_and_irradiation_maps_beside_the_glb() {
+    let Some(epw) = greensboro_epw() else {
+        return;
+    };
+    let dir = temp_dir("sun-bake");
+    // one block: its flat roof is open, its walls see half the sky
+    let model = dir.join("block.gml");
+    std::fs::write(&model, boxes_gml([0.0; 3], &[[0.0, 0.0, 8.0, 6.0, 5.0]])).unwrap();
+    let output = dir.join("block.glb");
+    let sun = SunOptions {
+        weather: Some(epw.clone()),
+        period: Some(Period::parse("2026-06-01/2026-06-07").unwrap()),
+        ..greensboro("2026-06-21", "10m")
+    };
+    let options = skylit::bake::BakeOptions {
+        sun: sun.clone(),
+        ..quick_bake(vec![model.clone()], output.clone(), 1.0, 16)
+    };
+    let summary = run_bake(&options);
+    let hours_png = dir.join("block_sun_hours_0.png");
+    let irr_png = dir.join("block_irradiation_0.png");
+    assert!(
+        summary
+            .outputs
+            .iter()
+            .any(|o| o.ends_with("block_sun_hours_0.png")),
+        "{:?}",
+        summary.outputs
+    );
+    if let Some(errors) = gltf_errors(&output) {
+        assert_eq!(errors, 0, "glTF validator");
+    }
+    // the roof's centre through the probe: the same sun, the same sky
+    let probe = probe_sun(
+        &dir,
+        vec![model],
+        "id,x,y,z,nx,ny,nz\nroof,4,3,5,0,0,1\n",
+        sun,
+        Default::default(),
+    );
+    let day = probe.sun.as_ref().unwrap().hours_up;
+    let roof_global = probe.irradiation.as_ref().unwrap()[0].global_kwh_m2;
+    assert!((probe.sun_hours.unwrap()[0] - day).abs() < 1e-9);
+    // 16-bit pages: the roof's texels (the most common largest value) read
+    // back as the open roof's sun hours and global irradiation
+    for (png, scale, expected) in [
+        (&hours_png, skylit::sun::SUN_HOURS_SCALE, day),
+        (&irr_png, skylit::sun::IRRADIATION_SCALE, roof_global),
+    ] {
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(png).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        assert_eq!(reader.info().bit_depth, png::BitDepth::Sixteen);
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let levels: Vec<u16> = buf[..info.buffer_size()]
+            .chunks(2)
+            .map(|c| u16::from_be_bytes([c[0], c[1]]))
+            .collect();
+        let top = *levels.iter().max().unwrap();
+        let value = f64::from(top) * scale;
+        assert!(
+            (value - expected).abs() <= scale,
+            "{}: brightest texel {value}, the open roof {expected}",
+            png.display()
+        );
+        // walls get less than the roof, and some texels are dark or lower
+        assert!(levels
+            .iter()
+            .any(|&l| f64::from(l) * scale < expected * 0.8));
+    }
+}
