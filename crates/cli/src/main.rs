@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
+use serde::{Deserialize, Serialize};
 use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
 use skylit::options::{AoSettings, AtlasOptions, Sampling, Sky};
 use skylit::probe::ProbeOptions;
@@ -55,8 +56,9 @@ enum Command {
         quiet: bool,
     },
     /// Bake a whole city tile by tile into 3D Tiles 1.1 (tileset.json and
-    /// one GLB per tile, placed on the globe), in memory bounded by the tile.
-    Tiles(TilesArgs),
+    /// one GLB per tile, placed on the globe), in memory bounded by the tile;
+    /// or, on many machines, `tiles plan`, `tiles run` per job, `tiles finish`.
+    Tiles(TilesCommand),
     /// AO / sky view factor at points from a CSV file (`x,y,z[,nx,ny,nz]`, optional `id` first).
     Probe {
         /// Model files that form one scene.
@@ -145,7 +147,7 @@ enum Command {
 }
 
 /// The flags of a bake, shared by `bake` and `tiles`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Serialize, Deserialize)]
 struct BakeArgs {
     /// Texel size in metres; default: bake chooses it to fit the texel
     /// budget, tiles take 0.5 m for the whole city.
@@ -220,7 +222,51 @@ impl BakeArgs {
     }
 }
 
-/// Flags of `skylit tiles`.
+/// `skylit tiles`: the one-machine run, or one of its three steps.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct TilesCommand {
+    #[command(subcommand)]
+    step: Option<TilesStep>,
+    #[command(flatten)]
+    city: TilesArgs,
+}
+
+/// The steps of a tiles run on many machines (README, "Baking a country").
+#[derive(Subcommand)]
+enum TilesStep {
+    /// Read the inputs once and write DIR/plan.json and the object store;
+    /// prints "N jobs" on standard output.
+    Plan(TilesArgs),
+    /// Bake job K of DIR's plan (its tiles), keeping what an earlier run
+    /// of it finished; writes only that job's files.
+    Run {
+        /// The tileset folder of `skylit tiles plan`.
+        dir: PathBuf,
+        /// The job, 0 to N-1; default: $SKYLIT_JOB, $JOB_COMPLETION_INDEX
+        /// (Kubernetes Indexed Job) or $SLURM_ARRAY_TASK_ID (Slurm array).
+        #[arg(long)]
+        job: Option<usize>,
+        /// Peak memory to stay under, e.g. 4G or 800M.
+        #[arg(long, value_parser = parse_bytes)]
+        memory_budget: Option<u64>,
+        /// No progress bar.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Check that every job of DIR's plan is done (else name those that
+    /// are not and exit 1), then write tileset.json.
+    Finish {
+        /// The tileset folder.
+        dir: PathBuf,
+        /// Only print the jobs not done, one number a line on standard
+        /// output (for a driver that resubmits them), and write nothing.
+        #[arg(long)]
+        missing: bool,
+    },
+}
+
+/// Flags of `skylit tiles` and `skylit tiles plan`.
 #[derive(clap::Args)]
 struct TilesArgs {
     /// Model files that form one city (a folder's tiles, buildings and
@@ -228,8 +274,26 @@ struct TilesArgs {
     #[arg(required = true)]
     files: Vec<PathBuf>,
     /// The tileset folder (tileset.json, content/).
+    #[arg(short, long, required = true)]
+    output: Option<PathBuf>,
+    /// Tiles baked at the same time (each bake uses every core; the
+    /// one-machine run only).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Peak memory to stay under, e.g. 4G or 800M; default: half the machine's.
+    #[arg(long, value_parser = parse_bytes)]
+    memory_budget: Option<u64>,
+    #[command(flatten)]
+    planned: PlannedArgs,
+    /// No progress bar.
     #[arg(short, long)]
-    output: PathBuf,
+    quiet: bool,
+}
+
+/// The flags that shape the tiles: recorded in plan.json, read back by
+/// every job.
+#[derive(clap::Args, Serialize, Deserialize)]
+struct PlannedArgs {
     /// Leaf tile side in metres; default: split until a tile holds at most
     /// about 16 k triangles and half a 4096² light-map page.
     #[arg(long)]
@@ -237,21 +301,83 @@ struct TilesArgs {
     /// Occluders taken from around each tile, metres.
     #[arg(long)]
     halo: Option<f64>,
-    /// Tiles baked at the same time (each bake uses every core).
-    #[arg(long, default_value_t = 1)]
-    jobs: usize,
-    /// Peak memory to stay under, e.g. 4G or 800M; default: half the machine's.
-    #[arg(long, value_parser = parse_bytes)]
-    memory_budget: Option<u64>,
     /// Geoid model (GTX grid, e.g. /usr/share/proj/egm96_15.gtx): orthometric
     /// heights become ellipsoidal (h = H + N).
     #[arg(long)]
     geoid: Option<PathBuf>,
+    /// Consecutive tiles in one job of the plan.
+    #[arg(long, default_value_t = 1)]
+    tiles_per_job: usize,
     #[command(flatten)]
     bake: BakeArgs,
-    /// No progress bar.
-    #[arg(short, long)]
-    quiet: bool,
+}
+
+impl PlannedArgs {
+    /// The options of a run over `inputs` into `dir`, with these flags
+    /// recorded for the jobs.
+    fn options(
+        mut self,
+        inputs: Vec<PathBuf>,
+        dir: PathBuf,
+        jobs: usize,
+        memory_budget: Option<u64>,
+    ) -> Result<TilesOptions> {
+        if let Some(g) = &self.geoid {
+            // jobs elsewhere find it where the plan says
+            self.geoid = Some(std::path::absolute(g).with_context(|| g.display().to_string())?);
+        }
+        let recorded = serde_json::to_value(&self).context("recording the options")?;
+        Ok(TilesOptions {
+            output_dir: dir,
+            tile_size_m: self.tile_size,
+            halo_m: self.halo,
+            jobs,
+            memory_budget,
+            geoid: self.geoid,
+            tiles_per_job: self.tiles_per_job,
+            recorded,
+            bake: self.bake.options(inputs, None),
+        })
+    }
+
+    /// The options a plan recorded, for its jobs and its finish.
+    fn of_plan(
+        loaded: &skylit::tiles::jobs::LoadedPlan,
+        memory_budget: Option<u64>,
+    ) -> Result<TilesOptions> {
+        let flags: PlannedArgs =
+            serde_json::from_value(loaded.options.clone()).with_context(|| {
+                format!(
+                    "{}: its options are not those of this skylit",
+                    loaded.dir.join(skylit::tiles::jobs::PLAN_FILE).display()
+                )
+            })?;
+        flags.options(
+            skylit::tiles::jobs::plan_inputs(loaded),
+            loaded.dir.clone(),
+            1,
+            memory_budget,
+        )
+    }
+}
+
+/// The job to run: `--job`, else the first of $SKYLIT_JOB,
+/// $JOB_COMPLETION_INDEX and $SLURM_ARRAY_TASK_ID that is set.
+fn job_index(job: Option<usize>) -> Result<usize> {
+    if let Some(k) = job {
+        return Ok(k);
+    }
+    for var in ["SKYLIT_JOB", "JOB_COMPLETION_INDEX", "SLURM_ARRAY_TASK_ID"] {
+        if let Ok(v) = std::env::var(var) {
+            return v
+                .trim()
+                .parse()
+                .with_context(|| format!("${var}={v:?} is not a job number"));
+        }
+    }
+    anyhow::bail!(
+        "which job? give --job K, or set SKYLIT_JOB, JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID"
+    )
 }
 
 /// `800M`, `4G`, `1.5G` or plain bytes (`--memory-budget`).
@@ -307,7 +433,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 /// Flags of the sky and the sampling.
-#[derive(clap::Args)]
+#[derive(clap::Args, Serialize, Deserialize)]
 struct SkyArgs {
     /// Directions per point (per texel in bake).
     #[arg(long, default_value_t = 256)]
@@ -441,7 +567,7 @@ fn parse_offset(text: &str) -> Result<skylit::sun::UtcOffset, String> {
 }
 
 /// The visibility backend flag (bake and probe).
-#[derive(clap::Args)]
+#[derive(clap::Args, Serialize, Deserialize)]
 struct VisibilityArgs {
     /// Who answers "is the sky visible?": auto (chosen by the job; the
     /// summary says which and why), bvh (ray by ray), parallel (exact
@@ -464,7 +590,7 @@ impl VisibilityArgs {
     }
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, ValueEnum, Serialize, Deserialize)]
 enum VisibilityArg {
     Auto,
     Bvh,
@@ -473,7 +599,7 @@ enum VisibilityArg {
     Gpu,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, ValueEnum, Serialize, Deserialize)]
 enum SkyArg {
     /// Uniform sky: the value is the sky view factor.
     Uniform,
@@ -481,26 +607,26 @@ enum SkyArg {
     CieOvercast,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, ValueEnum, Serialize, Deserialize)]
 enum ModeArg {
     Texels,
     Vertices,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, ValueEnum, Serialize, Deserialize)]
 enum LookArg {
     Occlusion,
     Baked,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, ValueEnum, Serialize, Deserialize)]
 enum OcclusionArg {
     Absolute,
     Relative,
 }
 
 /// Flags that choose what is read.
-#[derive(clap::Args)]
+#[derive(clap::Args, Serialize, Deserialize)]
 struct ReadArgs {
     /// Level of detail to use (e.g. 2 or 2.2); default: each object's highest.
     #[arg(long, value_parser = parse_lod)]
@@ -521,7 +647,7 @@ struct ReadArgs {
 }
 
 /// The caps `--limit` can set.
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Serialize, Deserialize)]
 enum Limit {
     TextMib,
     DocumentMib,
@@ -656,25 +782,68 @@ fn run(cli: Cli) -> Result<ExitCode> {
             say(&skylit::bake::render_summary(&summary));
             Ok(strict_exit(strict, &summary.warnings))
         }
-        Command::Tiles(args) => {
-            let strict = args.bake.read.strict;
-            let options = TilesOptions {
-                bake: args.bake.options(args.files, None),
-                output_dir: args.output,
-                tile_size_m: args.tile_size,
-                halo_m: args.halo,
-                jobs: args.jobs,
-                memory_budget: args.memory_budget,
-                geoid: args.geoid,
-            };
-            let progress = bar::Bar::new(args.quiet);
-            let summary = skylit::tiles::tiles(&options, &progress)?;
-            say(&skylit::tiles::render_summary(&summary));
-            if !summary.failed.is_empty() {
-                return Ok(ExitCode::from(2));
+        Command::Tiles(TilesCommand { step, city }) => match (step, city) {
+            (None, args) => {
+                let strict = args.planned.bake.read.strict;
+                let progress = bar::Bar::new(args.quiet);
+                let output = args.output.context("--output DIR is needed")?;
+                let options =
+                    args.planned
+                        .options(args.files, output, args.jobs, args.memory_budget)?;
+                let summary = skylit::tiles::tiles(&options, &progress)?;
+                say(&skylit::tiles::render_summary(&summary));
+                if !summary.failed.is_empty() {
+                    return Ok(ExitCode::from(2));
+                }
+                Ok(strict_exit(strict, &summary.warnings))
             }
-            Ok(strict_exit(strict, &summary.warnings))
-        }
+            (Some(TilesStep::Plan(args)), _) => {
+                let strict = args.planned.bake.read.strict;
+                let progress = bar::Bar::new(args.quiet);
+                let output = args.output.context("--output DIR is needed")?;
+                let options =
+                    args.planned
+                        .options(args.files, output, args.jobs, args.memory_budget)?;
+                let summary = skylit::tiles::jobs::plan(&options, &progress)?;
+                say(&skylit::tiles::jobs::render_plan_summary(&summary));
+                print_out(&format!("{} jobs\n", summary.jobs))?;
+                Ok(strict_exit(strict, &summary.warnings))
+            }
+            (
+                Some(TilesStep::Run {
+                    dir,
+                    job,
+                    memory_budget,
+                    quiet,
+                }),
+                _,
+            ) => {
+                let k = job_index(job)?;
+                let loaded = skylit::tiles::jobs::read_plan(&dir)?;
+                let options = PlannedArgs::of_plan(&loaded, memory_budget)?;
+                let progress = bar::Bar::new(quiet);
+                let summary = skylit::tiles::jobs::run_job(&loaded, k, &options, &progress)?;
+                say(&skylit::tiles::jobs::render_job_summary(&summary));
+                Ok(if summary.failed.is_empty() {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(2)
+                })
+            }
+            (Some(TilesStep::Finish { dir, missing }), _) => {
+                let loaded = skylit::tiles::jobs::read_plan(&dir)?;
+                if missing {
+                    let jobs = skylit::tiles::jobs::missing_jobs(&loaded);
+                    let text: String = jobs.keys().map(|k| format!("{k}\n")).collect();
+                    print_out(&text)?;
+                    return Ok(ExitCode::SUCCESS);
+                }
+                let options = PlannedArgs::of_plan(&loaded, None)?;
+                let summary = skylit::tiles::jobs::finish(&loaded, &options, false)?;
+                say(&skylit::tiles::render_summary(&summary));
+                Ok(ExitCode::SUCCESS)
+            }
+        },
         Command::Probe {
             models,
             points,

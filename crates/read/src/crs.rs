@@ -12,14 +12,14 @@
 //! foot-based codes that city models use; every other EPSG code is taken as a
 //! projected CRS in metres.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the coordinates mean, as far as the local frame cares.
 ///
 /// In JSON it is flattened into its [`Crs`]: `"kind": "projected"` with
 /// `"xy_to_m"` and `"z_to_m"` beside it, or `"geographic"`, `"local"`,
 /// `"unknown"`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum CrsKind {
     /// Projected (or local engineering) CRS: x east, y north, z up, scaled to
@@ -40,7 +40,7 @@ pub enum CrsKind {
 }
 
 /// A reference system: the name as written and what it means.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Crs {
     /// The name exactly as the file wrote it ("" when the file gave none).
     pub name: String,

@@ -7,12 +7,12 @@
 //! finally [`ModelSink::finish`]. Nothing here holds the whole document.
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::crs::Crs;
 
 /// Which file format a model came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Format {
     /// OGC CityGML (XML).
     CityGml,
@@ -34,7 +34,7 @@ impl Format {
 }
 
 /// An axis-aligned box in the source CRS (in its axis order).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Envelope {
     /// Smallest coordinates.
     pub min: DVec3,
@@ -68,7 +68,7 @@ impl Envelope {
 }
 
 /// What a reader knows before the first object: format, version, CRS, extent.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Header {
     /// The format of the file.
     pub format: Format,
@@ -88,7 +88,7 @@ pub struct Header {
 /// writes refined ones such as "2.2".
 ///
 /// Ordered: 1 < 1.2 < 2 < 2.2 < 3.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Lod {
     /// 0 to 4.
     pub major: u8,
@@ -325,7 +325,7 @@ impl CityObject {
 }
 
 /// An X3DMaterial or CityJSON material.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     /// Appearance theme.
     pub theme: String,
@@ -336,7 +336,7 @@ pub struct Material {
 }
 
 /// Whether a texture image could be used.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum TextureStatus {
     /// The image exists at `path`.
     Found,
@@ -347,7 +347,7 @@ pub enum TextureStatus {
 }
 
 /// A texture image referenced by the model.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Texture {
     /// Appearance theme.
     pub theme: String,
@@ -361,7 +361,7 @@ pub struct Texture {
 }
 
 /// Where an accepted texture image lives.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum TextureLocation {
     /// A file below the input's folder.
     File(std::path::PathBuf),

@@ -151,6 +151,29 @@ pub enum Error {
         /// The first failure.
         first: String,
     },
+    /// `plan.json` is unreadable, of another version, or does not fit the
+    /// options or the folder.
+    #[error("{file}: {message}")]
+    Plan {
+        /// The plan file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// `skylit tiles finish` found jobs not done.
+    #[error("{dir}: {missing} of {jobs} jobs not done (the first: job {first}); run them with skylit tiles run {dir} --job K, then finish again:\n  {list}")]
+    JobsMissing {
+        /// The tileset folder.
+        dir: String,
+        /// Jobs not done.
+        missing: usize,
+        /// Jobs of the plan.
+        jobs: usize,
+        /// The first job not done.
+        first: usize,
+        /// One line per job not done: its tiles and what each reported.
+        list: String,
+    },
     /// The tile plan's object store could not be read back.
     #[error("{file}: {message}")]
     Store {

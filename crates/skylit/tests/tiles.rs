@@ -69,6 +69,8 @@ fn options(inputs: Vec<PathBuf>, out: &Path, tile_m: Option<f64>) -> TilesOption
         jobs: 1,
         memory_budget: None,
         geoid: None,
+        tiles_per_job: 1,
+        recorded: serde_json::Value::Null,
     }
 }
 

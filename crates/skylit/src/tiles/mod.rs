@@ -16,8 +16,14 @@
 //! 4. `tileset.json` joins the leaves under the quadtree's inner tiles.
 //!
 //! A tile that fails is reported with its objects and the others go on.
-//! Output folder layout: `tileset.json`, `content/`, `.skylit/done/`.
+//! Output folder layout: `tileset.json`, `plan.json`, `content/`,
+//! `.skylit/` (the object store, `done/`, `failed/`).
+//!
+//! The same steps run as separate commands, one job at a time on any
+//! engine, in [`jobs`]: [`tiles`] is [`jobs::plan`], every job and
+//! [`jobs::finish`] on one machine, and writes the same bytes.
 
+pub mod jobs;
 pub mod plan;
 pub mod spill;
 pub mod tile;
@@ -30,13 +36,13 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use skylit_crs::{Geoid, Georef};
+use skylit_crs::Georef;
 use skylit_export::tileset::{self, BoundingVolume, Content, Tile, Tileset, TilesetAsset};
 
 use crate::bake::BakeOptions;
 use crate::progress::{Progress, Quiet};
 use crate::Error;
-use plan::{LeafLimits, Plan, PlanTile};
+use plan::{Plan, PlanTile};
 
 /// A tile's place in the quadtree: level 0 is the root; x grows east, y
 /// north.
@@ -109,6 +115,12 @@ pub struct TilesOptions {
     pub memory_budget: Option<u64>,
     /// A geoid model (GTX) that lifts orthometric heights to the ellipsoid.
     pub geoid: Option<PathBuf>,
+    /// Consecutive tiles in one job of the plan; 0 or 1: one.
+    pub tiles_per_job: usize,
+    /// The options as the caller gave them (the command line records its
+    /// flags), written into `plan.json` for the jobs to read back; the
+    /// library does not read it.
+    pub recorded: serde_json::Value,
 }
 
 impl TilesOptions {
@@ -150,7 +162,7 @@ impl TilesOptions {
 }
 
 /// A tile that could not be baked.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FailedTile {
     /// The tile.
     pub tile: String,
@@ -206,6 +218,8 @@ pub struct TilesSummary {
 /// What `.skylit/done/<tile>.json` records of a finished tile.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct DoneRecord {
+    /// The content hash of the plan it was baked for.
+    plan: String,
     /// Hash of everything that went into the tile.
     inputs: String,
     /// Length and hash of the GLB written.
@@ -222,187 +236,134 @@ struct DoneRecord {
     rays: u64,
 }
 
-/// Runs `skylit tiles`.
+/// A failed tile's report in `.skylit/failed/`, for the plan it ran for.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct FailedRecord {
+    /// The content hash of the plan.
+    plan: String,
+    /// What failed.
+    #[serde(flatten)]
+    failed: FailedTile,
+}
+
+/// Runs `skylit tiles`: the plan, every job (`jobs` tiles at a time within
+/// the memory budget) and the finish on this machine; the same bytes as
+/// [`jobs::plan`], [`jobs::run_job`] for every job and [`jobs::finish`].
 pub fn tiles(options: &TilesOptions, progress: &dyn Progress) -> Result<TilesSummary, Error> {
     let total = Instant::now();
     options.validate()?;
-    let mut bake = options.bake.clone();
-    bake.atlas.texel_size_m = Some(bake.atlas.texel_size_m.unwrap_or(DEFAULT_TEXEL_M));
-    let texel_size_m = bake.atlas.texel_size_m.unwrap_or(DEFAULT_TEXEL_M);
-    let halo_m = options.halo_m.unwrap_or(DEFAULT_HALO_M);
-    let geoid = options
-        .geoid
-        .as_deref()
-        .map(Geoid::from_gtx)
-        .transpose()
-        .map_err(skylit_crs::CrsError::from)?;
     let dir = &options.output_dir;
-    let io = |file: &Path| {
-        let file = file.display().to_string();
-        move |source| Error::Io { file, source }
-    };
-    std::fs::create_dir_all(dir.join(".skylit/done")).map_err(io(dir))?;
+    std::fs::create_dir_all(dir.join(".skylit/done")).map_err(|source| Error::Io {
+        file: dir.display().to_string(),
+        source,
+    })?;
     let _lock = RunLock::take(dir)?;
 
-    // 1. the plan, with the object store in a fresh file of the folder
-    let t = Instant::now();
-    let store = WorkFile::create(dir, "objects")?;
-    let limits = LeafLimits {
-        triangles: LEAF_TRIANGLES,
-        texels: LEAF_TEXELS,
-        texel_size_m: f64::from(texel_size_m),
-        tile_size_m: options.tile_size_m,
-    };
-    let plan = plan::partition(
-        &bake.inputs,
-        &bake.read,
-        &limits,
-        halo_m,
-        store.path(),
-        progress,
-    )?;
-    release_free_memory();
-    let georef = Georef::new(&plan.frame.crs, geoid)?;
-    let mut summary = TilesSummary {
-        inputs: bake
-            .inputs
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect(),
-        output_dir: dir.display().to_string(),
-        objects: plan.objects,
-        tiles: plan.tiles.len(),
-        levels: plan.levels,
-        texel_size_m,
-        halo_m,
-        heights: georef.height_note(),
-        warnings: crate::diagnostic_lines(&plan.diagnostics)
-            .into_iter()
-            .chain(crate::bake::ignored_options(&bake))
-            .collect(),
-        ..TilesSummary::default()
-    };
-    summary
-        .seconds
-        .insert("plan".into(), t.elapsed().as_secs_f64());
-    if plan.tiles.is_empty() {
-        return Err(Error::NothingToBake {
-            inputs: summary.inputs.join(", "),
-        });
-    }
-
-    // a tileset.json of an earlier run goes first: it may name tiles that change
-    let tileset_path = dir.join("tileset.json");
-    if tileset_path.exists() {
-        std::fs::remove_file(&tileset_path).map_err(io(&tileset_path))?;
-    }
+    // 1. the plan, written and read back as a job reads it
+    let planned = jobs::plan_locked(options, progress)?;
+    let loaded = jobs::read_plan(dir)?;
+    let mut run_options = options.clone();
+    run_options.bake.inputs = jobs::plan_inputs(&loaded);
+    let georef = jobs::check_options(&loaded, &run_options)?;
+    let bake = jobs::tile_bake_options(&run_options);
+    let plan = &loaded.plan;
 
     // 2. the leaves, `jobs` at a time, within the memory budget
     let t = Instant::now();
     let budget = options.memory_budget.unwrap_or_else(default_memory_budget);
-    summary.memory_budget_bytes = budget;
-    let jobs = options.jobs.max(1);
+    let threads = options.jobs.max(1);
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<DoneRecord, FailedTile>>>> =
-        Mutex::new(vec![None; plan.tiles.len()]);
     let kept = AtomicUsize::new(0);
     let gate = MemoryGate::new(budget);
     progress.stage("tiles", plan.tiles.len() as u64);
     std::thread::scope(|scope| {
-        for _ in 0..jobs {
+        for _ in 0..threads {
             scope.spawn(|| {
                 let mut store = None;
+                let ctx = TileRun {
+                    plan,
+                    bake: &bake,
+                    georef: &georef,
+                    dir,
+                    plan_hash: &loaded.hash,
+                    gate: &gate,
+                    kept: &kept,
+                };
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(tile) = plan.tiles.get(i) else {
                         break;
                     };
-                    let outcome =
-                        run_tile(&plan, tile, &bake, &georef, dir, &mut store, &gate, &kept);
-                    results.lock().expect("no panics while held")[i] = Some(outcome);
+                    // a failure is on disk (`.skylit/failed/`) for the finish
+                    let _ = run_tile(&ctx, tile, &mut store);
                     progress.set(finished.fetch_add(1, Ordering::Relaxed) as u64 + 1);
                 }
             });
         }
     });
     progress.done();
-    summary
-        .seconds
-        .insert("tiles".into(), t.elapsed().as_secs_f64());
-    summary.tiles_kept = kept.load(Ordering::Relaxed);
+    let tiles_s = t.elapsed().as_secs_f64();
 
     // 3. the tileset of what was baked
-    let mut done = BTreeMap::new();
-    for (tile, outcome) in plan
-        .tiles
-        .iter()
-        .zip(results.into_inner().expect("threads joined"))
-    {
-        match outcome {
-            Some(Ok(record)) => {
-                summary.triangles += record.triangles;
-                summary.texels += record.texels;
-                summary.rays += record.rays;
-                summary.content_bytes += record.glb_bytes;
-                done.insert(tile.key, record);
-            }
-            Some(Err(failed)) => summary.failed.push(failed),
-            None => {}
-        }
-    }
-    if done.is_empty() {
-        let first = summary.failed.first();
-        return Err(Error::NoTileBaked {
-            tiles: summary.failed.len(),
-            first: first
-                .map(|f| format!("tile {}: {}", f.tile, f.error))
-                .unwrap_or_default(),
-        });
-    }
-    let tileset = tileset_of(&plan, &done, &bake, &georef);
-    let json = serde_json::to_vec_pretty(&tileset).map_err(skylit_export::ExportError::from)?;
-    skylit_export::write_atomic(&tileset_path, &json)?;
-    summary.outputs.push(tileset_path.display().to_string());
+    let mut summary = jobs::finish(&loaded, &run_options, true)?;
+    summary.tiles_kept = kept.load(Ordering::Relaxed);
+    summary.memory_budget_bytes = budget;
+    summary.seconds.insert("plan".into(), planned.seconds);
+    summary.seconds.insert("tiles".into(), tiles_s);
     summary
         .seconds
         .insert("total".into(), total.elapsed().as_secs_f64());
     summary.peak_memory_bytes = peak_memory_bytes();
-    drop(store);
     Ok(summary)
 }
 
-/// Bakes one leaf, or keeps it from an earlier run; a failure is data.
-#[allow(clippy::too_many_arguments)]
+/// What every tile of a run shares.
+struct TileRun<'a> {
+    plan: &'a Plan,
+    bake: &'a BakeOptions,
+    georef: &'a Georef,
+    dir: &'a Path,
+    plan_hash: &'a str,
+    gate: &'a MemoryGate,
+    kept: &'a AtomicUsize,
+}
+
+/// Bakes one leaf, or keeps it from an earlier run (then `Ok(None)`); a
+/// failure is data, also written to `.skylit/failed/` for the finish.
 fn run_tile(
-    plan: &Plan,
+    ctx: &TileRun<'_>,
     tile: &PlanTile,
-    bake: &BakeOptions,
-    georef: &Georef,
-    dir: &Path,
     store: &mut Option<tile::Store>,
-    gate: &MemoryGate,
-    kept: &AtomicUsize,
-) -> Result<DoneRecord, FailedTile> {
-    let fail = |error: String| FailedTile {
-        tile: tile.key.to_string(),
-        objects: Vec::new(),
-        error,
-    };
-    let mut attempt = || -> Result<DoneRecord, Error> {
+) -> Result<Option<DoneRecord>, FailedTile> {
+    let TileRun {
+        plan,
+        bake,
+        georef,
+        dir,
+        plan_hash,
+        gate,
+        kept,
+    } = *ctx;
+    let glb_path = dir.join(tile.key.content_uri());
+    let record_path = jobs::record_path(dir, tile);
+    let failed_path = jobs::failed_path(dir, tile);
+    let mut attempt = || -> Result<Option<DoneRecord>, Error> {
         if store.is_none() {
             *store = Some(tile::Store::open(plan)?);
         }
         let store = store.as_mut().expect("opened above");
         let inputs = tile_hash(plan, tile, bake, georef, store)?;
-        let glb_path = dir.join(tile.key.content_uri());
-        let record_path = dir.join(format!(
-            ".skylit/done/{}-{}-{}.json",
-            tile.key.level, tile.key.x, tile.key.y
-        ));
-        if let Some(record) = kept_record(&record_path, &glb_path, &inputs) {
+        if let Some(mut record) = kept_record(&record_path, &glb_path, &inputs) {
             kept.fetch_add(1, Ordering::Relaxed);
-            return Ok(record);
+            if record.plan != plan_hash {
+                // the same tile in a new plan: its record says so
+                record.plan = plan_hash.to_string();
+                let json =
+                    serde_json::to_vec_pretty(&record).map_err(skylit_export::ExportError::from)?;
+                skylit_export::write_atomic(&record_path, &json)?;
+            }
+            return Ok(None);
         }
         let _memory = gate.enter(estimate_bytes(plan, tile, bake));
         let Some(loaded) = tile::load(plan, tile, store)? else {
@@ -419,6 +380,7 @@ fn run_tile(
             })?;
         }
         let record = DoneRecord {
+            plan: plan_hash.to_string(),
             inputs,
             glb_bytes: glb.len() as u64,
             glb_hash: hex(fnv1a(&glb)),
@@ -436,13 +398,35 @@ fn run_tile(
         outputs.write(&glb_path, &glb)?;
         outputs.write(&record_path, &json)?;
         outputs.commit()?;
-        Ok(record)
+        Ok(Some(record))
     };
-    attempt().map_err(|e| {
-        let mut failed = fail(e.to_string());
-        failed.objects = object_ids(plan, tile, store.as_mut(), 5);
-        failed
-    })
+    let outcome = attempt();
+    match outcome {
+        Ok(record) => {
+            if failed_path.exists() {
+                let _ = std::fs::remove_file(&failed_path);
+            }
+            Ok(record)
+        }
+        Err(e) => {
+            let failed = FailedTile {
+                tile: tile.key.to_string(),
+                objects: object_ids(plan, tile, store.as_mut(), 5),
+                error: e.to_string(),
+            };
+            let record = FailedRecord {
+                plan: plan_hash.to_string(),
+                failed: failed.clone(),
+            };
+            if let Ok(json) = serde_json::to_vec_pretty(&record) {
+                if let Some(parent) = failed_path.parent() {
+                    let _ = std::fs::create_dir_all(parent);
+                }
+                let _ = skylit_export::write_atomic(&failed_path, &json);
+            }
+            Err(failed)
+        }
+    }
 }
 
 /// The record of an earlier run, when it was made from the same inputs
@@ -469,9 +453,16 @@ fn object_ids(
     tile.content
         .iter()
         .take(n)
-        .filter_map(|&i| match store.record(plan.items[i as usize].span) {
-            Ok(spill::Record::Object(o)) => Some(o.id),
-            _ => None,
+        .map(|&i| {
+            let span = plan.items[i as usize].span;
+            match store.record(span) {
+                Ok(spill::Record::Object(o)) => o.id,
+                _ => format!(
+                    "object {i} (store bytes {}..{}, damaged)",
+                    span.offset,
+                    span.offset + u64::from(span.len)
+                ),
+            }
         })
         .collect()
 }
@@ -875,10 +866,27 @@ impl WorkFile {
     fn path(&self) -> &Path {
         &self.path
     }
+
+    /// Syncs the file and renames it to `to`: it is kept.
+    fn persist(mut self, to: &Path) -> Result<(), Error> {
+        let io = |file: &Path| {
+            let file = file.display().to_string();
+            move |source| Error::Io { file, source }
+        };
+        std::fs::File::open(&self.path)
+            .and_then(|f| f.sync_all())
+            .map_err(io(&self.path))?;
+        std::fs::rename(&self.path, to).map_err(io(to))?;
+        self.path = PathBuf::new();
+        Ok(())
+    }
 }
 
 impl Drop for WorkFile {
     fn drop(&mut self) {
+        if self.path.as_os_str().is_empty() {
+            return; // persisted
+        }
         let _ = std::fs::remove_file(&self.path);
     }
 }

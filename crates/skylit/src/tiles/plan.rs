@@ -48,7 +48,7 @@ pub const BASE_CELL_M: f64 = 32.0;
 pub const PIECE_MIN_M: f64 = 2.0 * BASE_CELL_M;
 
 /// Where a record lies in the object store.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Span {
     /// Byte offset.
     pub offset: u64,
@@ -57,7 +57,7 @@ pub struct Span {
 }
 
 /// A stored object, or a piece of a large ground object.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Item {
     /// Index of its input file.
     pub file: u32,
@@ -65,9 +65,11 @@ pub struct Item {
     pub span: Span,
     /// Late appearances that target its polygons.
     pub late: Vec<Span>,
-    /// Box in the city frame, metres.
+    /// Box in the city frame, metres (+∞ for an object without points).
+    #[serde(with = "corner_min")]
     pub min: DVec3,
-    /// Box in the city frame, metres.
+    /// Box in the city frame, metres (−∞ for an object without points).
+    #[serde(with = "corner_max")]
     pub max: DVec3,
     /// Triangles it will have (polygon vertices − 2, + 2 per hole).
     pub triangles: u32,
@@ -76,6 +78,35 @@ pub struct Item {
     /// For pieces: the serial of the object they were cut from (pieces of
     /// one object in one tile are merged back into one object).
     pub piece_of: Option<u32>,
+}
+
+/// A box corner in `plan.json`: JSON has no infinities, so the corner of
+/// an empty box (an object without points) is written as `null`.
+mod corner {
+    use glam::DVec3;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &DVec3, s: S) -> Result<S::Ok, S::Error> {
+        v.is_finite().then_some(*v).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D, empty: f64) -> Result<DVec3, D::Error> {
+        Ok(Option::<DVec3>::deserialize(d)?.unwrap_or(DVec3::splat(empty)))
+    }
+}
+
+mod corner_min {
+    pub use super::corner::serialize;
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<glam::DVec3, D::Error> {
+        super::corner::deserialize(d, f64::INFINITY)
+    }
+}
+
+mod corner_max {
+    pub use super::corner::serialize;
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<glam::DVec3, D::Error> {
+        super::corner::deserialize(d, f64::NEG_INFINITY)
+    }
 }
 
 /// Limits of a leaf tile.
@@ -92,7 +123,7 @@ pub struct LeafLimits {
 }
 
 /// One input file as the plan keeps it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PlanFile {
     /// The path.
     pub path: PathBuf,
@@ -107,7 +138,7 @@ pub struct PlanFile {
 }
 
 /// A leaf tile: its square and its objects.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PlanTile {
     /// Where it sits in the quadtree.
     pub key: TileKey,

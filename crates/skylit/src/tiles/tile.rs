@@ -73,7 +73,11 @@ impl Store {
         let bytes = self.bytes(span)?;
         Decoder::new(&bytes).record().map_err(|e| Error::Store {
             file: self.name.clone(),
-            message: e.to_string(),
+            message: format!(
+                "bytes {}..{}: {e}",
+                span.offset,
+                span.offset + u64::from(span.len)
+            ),
         })
     }
 }
