@@ -58,7 +58,7 @@ enum Command {
     /// Bake a whole city tile by tile into 3D Tiles 1.1 (tileset.json and
     /// one GLB per tile, placed on the globe), in memory bounded by the tile;
     /// or, on many machines, `tiles plan`, `tiles run` per job, `tiles finish`.
-    Tiles(TilesCommand),
+    Tiles(Box<TilesCommand>),
     /// AO / sky view factor at points from a CSV file (`x,y,z[,nx,ny,nz]`, optional `id` first).
     Probe {
         /// Model files that form one scene.
@@ -237,7 +237,7 @@ struct TilesCommand {
 enum TilesStep {
     /// Read the inputs once and write DIR/plan.json and the object store;
     /// prints "N jobs" on standard output.
-    Plan(TilesArgs),
+    Plan(Box<TilesArgs>),
     /// Bake job K of DIR's plan (its tiles), keeping what an earlier run
     /// of it finished; writes only that job's files.
     Run {
@@ -782,7 +782,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             say(&skylit::bake::render_summary(&summary));
             Ok(strict_exit(strict, &summary.warnings))
         }
-        Command::Tiles(TilesCommand { step, city }) => match (step, city) {
+        Command::Tiles(tiles) => match (tiles.step, tiles.city) {
             (None, args) => {
                 let strict = args.planned.bake.read.strict;
                 let progress = bar::Bar::new(args.quiet);
