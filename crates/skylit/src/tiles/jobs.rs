@@ -1,6 +1,6 @@
 //! Plan, job, finish: `skylit tiles` cut into commands that any engine
 //! (Dask, a Kubernetes Indexed Job, a Slurm array, a shell loop) can call,
-//! with no scheduler of skylit's own (ADR 0012).
+//! with no scheduler of skylit's own (ADR 0013).
 //!
 //! - [`plan()`] streams the inputs once, writes the object store
 //!   (`.skylit/objects-<hash>.bin`) and `plan.json`: the inputs with their
