@@ -83,6 +83,7 @@ mod scenes {
                 material: None,
                 texture: None,
                 triangles: start..self.scene.triangles.len() as u32,
+                source: None,
             });
         }
 

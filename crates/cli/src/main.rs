@@ -44,9 +44,18 @@ enum Command {
         /// Model files that form one scene (e.g. buildings and terrain).
         #[arg(required = true)]
         files: Vec<PathBuf>,
-        /// Output GLB; default: the first input's name with .glb.
+        /// Output GLB; default: the first input's name with .glb. With
+        /// several formats, its name without extension is every output's.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// What to write, comma-separated: glb (the default), citygml (the
+        /// CityGML input copied with the light as an appearance and
+        /// skylit_sky_view attributes).
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "glb")]
+        format: Vec<FormatArg>,
+        /// Theme of the appearance written with --format citygml.
+        #[arg(long, default_value = "skylit")]
+        light_theme: String,
         #[command(flatten)]
         bake: BakeArgs,
         #[command(flatten)]
@@ -264,6 +273,15 @@ enum TilesStep {
         #[arg(long)]
         missing: bool,
     },
+}
+
+/// `skylit bake --format`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FormatArg {
+    /// Binary glTF with the light map as occlusion texture.
+    Glb,
+    /// The CityGML input with the light written back.
+    Citygml,
 }
 
 /// Flags of `skylit tiles` and `skylit tiles plan`.
@@ -768,6 +786,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Bake {
             files,
             output,
+            format,
+            light_theme,
             bake,
             sun,
             quiet,
@@ -777,8 +797,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 sun: sun.options(),
                 ..bake.options(files, output)
             };
+            let formats = skylit::bake::Formats {
+                glb: format.contains(&FormatArg::Glb),
+                citygml: format.contains(&FormatArg::Citygml),
+                theme: light_theme,
+            };
             let progress = bar::Bar::new(quiet);
-            let summary = skylit::bake::bake(&options, &progress)?;
+            let summary = skylit::bake::bake_to(&options, &formats, &progress)?;
             say(&skylit::bake::render_summary(&summary));
             Ok(strict_exit(strict, &summary.warnings))
         }

@@ -109,6 +109,18 @@ pub fn read_path(
     read_input(&open::open_input(path)?, options, sink)
 }
 
+/// A fresh stream over a model file's text as the readers see it
+/// (decompressed from `.gz`, the model member of a `.zip`), from its
+/// first byte: byte offsets such as [`Polygon::source`] count in it.
+pub fn open_text(path: &Path) -> Result<Box<dyn std::io::BufRead>, ReadError> {
+    open::open_input(path)?
+        .open()
+        .map_err(|source| ReadError::Io {
+            file: path.to_path_buf(),
+            source,
+        })
+}
+
 /// Reads model text held in memory into `sink`, as [`read_path`] reads a
 /// plain file named `name` (its extension, else the first byte, tells the
 /// format). Texture URIs resolve below `texture_dir`.

@@ -258,6 +258,12 @@ pub struct Polygon {
     pub texture: Option<u32>,
     /// Source line of the polygon's start, for diagnostics.
     pub line: u32,
+    /// Where the polygon is in its file, for writers that copy the file
+    /// and insert into it: in CityGML the byte offset just past the
+    /// polygon's start tag (its `>`) in the decompressed input. `None` for
+    /// CityJSON and polygons made in memory. A polygon an xlink shares
+    /// keeps the offset of its one definition.
+    pub source: Option<u64>,
 }
 
 /// A thematic surface (or a group of untyped polygons of one geometry).

@@ -356,6 +356,7 @@ impl<'a> Reader<'a> {
                 material: None,
                 texture: None,
                 triangles: triangle..triangle + 1,
+                source: None,
             });
             scene.triangles.push(Triangle { p, polygon });
             let texture = colour_uv.map(|(t, uv)| (t, c.map(|i| uv[i])));

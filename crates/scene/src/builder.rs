@@ -460,6 +460,7 @@ impl SceneBuilder {
                 None
             },
             triangles: first..end,
+            source: polygon.source,
         });
     }
 

@@ -119,6 +119,9 @@ pub struct ScenePolygon {
     pub texture: Option<u32>,
     /// Its triangles: a contiguous range of [`Scene::triangles`].
     pub triangles: Range<u32>,
+    /// Where it is in its input file ([`skylit_read::Polygon::source`]):
+    /// the byte offset past its start tag in CityGML, `None` elsewhere.
+    pub source: Option<u64>,
 }
 
 /// One triangle in the local frame, counter-clockwise seen from the side its

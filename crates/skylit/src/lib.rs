@@ -34,6 +34,7 @@ pub mod render;
 pub mod sun;
 pub mod tiles;
 pub mod visibility;
+pub mod writeback;
 
 pub use skylit_read::{Level, Lod, LodChoice, ReadLimits, ReadOptions, MIB};
 
@@ -203,6 +204,9 @@ pub enum Error {
         /// The backend asked for.
         backend: &'static str,
     },
+    /// The light could not be written back into the city model.
+    #[error(transparent)]
+    WriteBack(#[from] writeback::WriteBackError),
     /// The inputs hold no surface that gets light.
     #[error("{inputs}: no surface to bake (no roofs, walls, terrain or other outer surfaces)")]
     NothingToBake {

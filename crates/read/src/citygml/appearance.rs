@@ -38,6 +38,10 @@ pub(crate) enum AppRole {
     TexTarget,
     TexCoordList,
     TexCoords,
+    /// 3.0 `target` whose URI is its text (the schema's anyURI).
+    TargetUri,
+    /// 3.0 `ring` whose URI is its text.
+    RingUri,
     TexGen,
     WorldToTexture,
 }
@@ -74,8 +78,9 @@ struct TextureBuild {
     target: Option<String>,
     /// 2.0: the ring of the coordinates being read.
     ring: Option<String>,
-    /// 3.0: coordinates waiting for their `ring` element.
-    coords: Option<Vec<[f32; 2]>>,
+    /// 3.0: coordinates waiting for their `ring` elements, in order (the
+    /// schema puts every `textureCoordinates` before the `ring`s).
+    coords: std::collections::VecDeque<Vec<[f32; 2]>>,
 }
 
 /// Appearance state of one read.
@@ -187,13 +192,14 @@ impl Parser<'_> {
             (A::Texture, "textureParameterization") => A::TexParam,
             (A::TexParam, "TextureAssociation") => A::TexTarget,
             (A::TexTarget, "target") => {
-                // 3.0: <target xlink:href="#polygon"/>
+                // 3.0: <target>#polygon</target> (or xlink:href="#polygon")
                 let a = self.attrs_with_srs(e);
                 if let Some(t) = a.href.or(a.uri) {
                     self.app.texture.target = Some(strip_hash(&t));
+                    self.skip_subtree();
+                    return false;
                 }
-                self.skip_subtree();
-                return false;
+                A::TargetUri
             }
             (A::TexTarget, "textureParameterization") => A::TexTarget,
             (A::TexTarget, "TexCoordList") => A::TexCoordList,
@@ -204,13 +210,16 @@ impl Parser<'_> {
                 A::TexCoords
             }
             (A::TexCoordList, "ring") => {
-                // 3.0: the ring of the coordinates just read
+                // 3.0: the ring of the next coordinates read, as text (or xlink:href)
                 let a = self.attrs_with_srs(e);
-                if let (Some(ring), Some(uv)) = (a.href, self.app.texture.coords.take()) {
-                    self.texcoords_for(strip_hash(&ring), uv);
+                if let Some(ring) = a.href {
+                    if let Some(uv) = self.app.texture.coords.pop_front() {
+                        self.texcoords_for(strip_hash(&ring), uv);
+                    }
+                    self.skip_subtree();
+                    return false;
                 }
-                self.skip_subtree();
-                return false;
+                A::RingUri
             }
             (A::TexGen, "worldToTexture") => A::WorldToTexture,
             _ => {
@@ -227,6 +236,8 @@ impl Parser<'_> {
                 | A::MaterialTarget
                 | A::ImageUri
                 | A::TexCoords
+                | A::TargetUri
+                | A::RingUri
                 | A::WorldToTexture
         ) {
             self.start_text();
@@ -259,6 +270,8 @@ impl Parser<'_> {
                 | A::MaterialTarget
                 | A::ImageUri
                 | A::TexCoords
+                | A::TargetUri
+                | A::RingUri
                 | A::WorldToTexture
         );
         if text_role {
@@ -306,7 +319,19 @@ impl Parser<'_> {
                     .collect();
                 match self.app.texture.ring.take() {
                     Some(ring) => self.texcoords_for(ring, uv),
-                    None => self.app.texture.coords = Some(uv),
+                    None => self.app.texture.coords.push_back(uv),
+                }
+            }
+            A::TargetUri => {
+                let t = self.text.trim();
+                if !t.is_empty() {
+                    self.app.texture.target = Some(strip_hash(t));
+                }
+            }
+            A::RingUri => {
+                let ring = strip_hash(self.text.trim());
+                if let Some(uv) = self.app.texture.coords.pop_front() {
+                    self.texcoords_for(ring, uv);
                 }
             }
             A::WorldToTexture => {

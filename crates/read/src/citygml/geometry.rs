@@ -50,11 +50,12 @@ impl Parser<'_> {
         match local {
             "Polygon" | "Triangle" | "PolygonPatch" | "Rectangle" => {
                 frame.role = Role::Polygon;
-                let line = self.line;
+                let (line, source) = (self.line, self.tag_end);
                 let obj = self.objects.last_mut().expect("in object");
                 obj.polys.push(PolyBuild {
                     id: a.id,
                     line,
+                    source,
                     exterior: None,
                     interiors: Vec::new(),
                     exterior_failed: false,
@@ -355,6 +356,7 @@ impl Parser<'_> {
             material: None,
             texture: None,
             line: p.line,
+            source: Some(p.source),
         };
         if frame.reversed {
             reverse_polygon(&mut poly);

@@ -29,6 +29,8 @@ const MAX_XLINK_DEPTH: u32 = 32;
 pub(crate) struct PolyBuild {
     pub id: Option<String>,
     pub line: u32,
+    /// Offset just past the start tag (see [`crate::Polygon::source`]).
+    pub source: u64,
     pub exterior: Option<Ring>,
     pub interiors: Vec<Ring>,
     /// The exterior ring was broken (already reported).

@@ -152,6 +152,9 @@ pub(super) struct Parser<'a> {
     pub syntax: CoordinateSyntax,
     /// Line of the current element's start.
     pub line: u32,
+    /// Byte offset just past the current start tag (its `>`) in the
+    /// decompressed input: where [`crate::Polygon::source`] points.
+    pub tag_end: u64,
     // header
     pub header_sent: bool,
     pub version: Option<u8>,
@@ -208,6 +211,7 @@ impl<'a> Parser<'a> {
             collecting: false,
             syntax: CoordinateSyntax::default(),
             line: 1,
+            tag_end: 0,
             header_sent: false,
             version: None,
             first_srs: None,
@@ -320,12 +324,14 @@ impl<'a> Parser<'a> {
                     self.scopes.open(&e);
                     let ns = self.scopes.resolve(e.name().as_ref());
                     self.line = line_after.saturating_sub(count_newlines(e.as_bytes()) as u32);
+                    self.tag_end = reader.buffer_position();
                     self.on_start(ns, &e)?;
                 }
                 Ok(Event::Empty(e)) => {
                     self.scopes.open(&e);
                     let ns = self.scopes.resolve(e.name().as_ref());
                     self.line = line_after.saturating_sub(count_newlines(e.as_bytes()) as u32);
+                    self.tag_end = reader.buffer_position();
                     self.on_start(ns, &e)?;
                     self.on_end();
                     self.scopes.close();

@@ -12,9 +12,11 @@
 //! - [`bake_in_memory`]: the inputs → the same (`skylit view` shows it).
 //! - [`bake`]: [`bake_in_memory`], then the files.
 
+mod formats;
 mod model;
 mod summary;
 
+pub use formats::{bake_to, Formats};
 pub use model::semantic_colour;
 pub use summary::{render_summary, sampling_name, BakeSummary};
 
@@ -195,11 +197,29 @@ pub fn bake_in_memory(options: &BakeOptions, progress: &dyn Progress) -> Result<
 /// the model. `beside` is the stem of image files written next to the GLB
 /// (`<stem>_lightmap_0.png`); `None` embeds every image only.
 pub fn bake_scene(
-    mut loaded: Loaded,
+    loaded: Loaded,
     options: &BakeOptions,
     beside: Option<&str>,
     progress: &dyn Progress,
 ) -> Result<BakeOutput, Error> {
+    bake_scene_keeping(loaded, options, beside, progress).map(|(out, _)| out)
+}
+
+/// A texel bake's scene, atlas and light maps, kept after the export
+/// model was made (for writing the light back into the city model).
+pub(crate) struct KeptTexels {
+    pub scene: skylit_scene::Scene,
+    pub bake: crate::pipeline::TexelBake,
+}
+
+/// [`bake_scene`], keeping the scene, atlas and light maps of a texel bake.
+pub(crate) fn bake_scene_keeping(
+    mut loaded: Loaded,
+    options: &BakeOptions,
+    beside: Option<&str>,
+    progress: &dyn Progress,
+) -> Result<(BakeOutput, Option<KeptTexels>), Error> {
+    let mut kept = None;
     let mut summary = BakeSummary {
         rays_per_texel: options.ao.sampling.rays(),
         sampling: summary::sampling_name(options.ao.sampling),
@@ -281,7 +301,10 @@ pub fn bake_scene(
                     .seconds
                     .insert("sun".into(), t.elapsed().as_secs_f64());
             }
-            model::texel_model(&loaded.scene, atlas, maps, options, beside, &mut summary)?
+            let model =
+                model::texel_model(&loaded.scene, atlas, maps, options, beside, &mut summary)?;
+            kept = Some(baked);
+            model
         }
         Mode::Vertices => {
             let bvh = crate::pipeline::occluders(&mut loaded, progress);
@@ -329,11 +352,18 @@ pub fn bake_scene(
         }
     };
     summary.seconds.append(&mut loaded.seconds);
-    Ok(BakeOutput {
-        model,
-        summary,
-        beside: beside_files,
-    })
+    let kept = kept.map(|bake| KeptTexels {
+        scene: loaded.scene,
+        bake,
+    });
+    Ok((
+        BakeOutput {
+            model,
+            summary,
+            beside: beside_files,
+        },
+        kept,
+    ))
 }
 
 /// Notes on options that do not apply to the bake's mode and are ignored

@@ -50,6 +50,9 @@ pub struct BakeSummary {
     pub texel_note: Option<String>,
     /// Files written.
     pub outputs: Vec<String>,
+    /// What writing the light back into the city model did, one line each
+    /// (`--format citygml`).
+    pub model_notes: Vec<String>,
     /// Warnings and diagnostics, one line each (counts per kind).
     pub warnings: Vec<String>,
 }
@@ -141,6 +144,9 @@ pub fn render_summary(s: &BakeSummary) -> String {
     );
     for o in &s.outputs {
         let _ = writeln!(out, "  wrote        {o}");
+    }
+    for m in &s.model_notes {
+        let _ = writeln!(out, "  model        {m}");
     }
     for w in &s.warnings {
         let _ = writeln!(out, "  note         {w}");

@@ -780,6 +780,7 @@ fn clip_to_cells(
                     material: p.material,
                     texture: p.texture,
                     line: p.line,
+                    source: None,
                 },
             ));
         }

@@ -302,6 +302,7 @@ impl<'a> Decoder<'a> {
             material,
             texture,
             line,
+            source: None,
         })
     }
     fn surface(&mut self) -> Result<Surface, SpillError> {
@@ -397,6 +398,7 @@ mod tests {
                         material: Some(3),
                         texture: None,
                         line: 812,
+                        source: None,
                     }],
                 })
                 .collect(),
