@@ -319,7 +319,29 @@ impl Cluster {
         for _ in 0..workers {
             cluster.add_worker();
         }
+        cluster.wait_for_workers(python, workers);
         cluster
+    }
+
+    /// Waits until `n` workers are registered with the scheduler, so that
+    /// every one of them gets jobs.
+    fn wait_for_workers(&self, python: &Path, n: usize) {
+        let out = Command::new(python)
+            .args([
+                "-c",
+                "import sys; from distributed import Client; \
+                 c = Client(scheduler_file=sys.argv[1]); \
+                 c.wait_for_workers(int(sys.argv[2]), timeout=120); c.close()",
+            ])
+            .arg(&self.scheduler_file)
+            .arg(n.to_string())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 
     /// One more worker: one thread, no nanny (the process started is the
@@ -394,6 +416,7 @@ fn dask_cluster_bakes_every_job_through_killed_workers_drivers_and_bad_input() {
     skylit_testkit::tree::assert_same_files(&whole, &dir, "Dask, a worker killed mid-job");
     cluster.workers.remove(0);
     cluster.add_worker();
+    cluster.wait_for_workers(&python, 2);
 
     // 2. the driver killed and started again: what was done is not redone
     let dir = scratch("dask-killed-driver");
