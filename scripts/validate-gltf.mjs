@@ -81,7 +81,9 @@ async function main() {
             `infos: ${issues.numInfos}, hints: ${issues.numHints}`
         );
     }
-    process.exit(issues.numErrors > 0 ? 1 : 0);
+    // exitCode, not exit(): a report larger than the pipe's buffer is
+    // still being written, and exit() would cut it off
+    process.exitCode = issues.numErrors > 0 ? 1 : 0;
 }
 
 main();

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde::{Deserialize, Serialize};
 use skylit::bake::{BakeOptions, LookChoice, Mode, Occlusion};
-use skylit::options::{AoSettings, AtlasOptions, Sampling, Sky};
+use skylit::options::{AoSettings, AtlasOptions, FacadeOptions, Sampling, Sky};
 use skylit::probe::ProbeOptions;
 use skylit::tiles::TilesOptions;
 use skylit::visibility::VisibilityChoice;
@@ -188,6 +188,22 @@ struct BakeArgs {
     /// into the base colour of untextured surfaces, for every viewer).
     #[arg(long, value_enum, default_value_t = LookArg::Occlusion)]
     look: LookArg,
+    /// Keep every facade image as its own material instead of re-packing
+    /// the parts that polygons use onto shared atlas pages.
+    #[arg(long)]
+    no_facade_atlas: bool,
+    /// Facade atlas: the finest facade texel kept, metres on the surface
+    /// (finer photographs are averaged down by powers of two); default:
+    /// the source's density.
+    #[arg(long)]
+    facade_texel: Option<f32>,
+    /// Facade atlas page size in texels (a power of two).
+    #[arg(long, default_value_t = 4096)]
+    facade_page_size: u32,
+    /// Facade atlas: mip levels that sample no neighbouring facade (the
+    /// gutters and alignment grow as 2^levels).
+    #[arg(long, default_value_t = 2)]
+    facade_mip_levels: u32,
     #[command(flatten)]
     sky: SkyArgs,
     #[command(flatten)]
@@ -227,6 +243,12 @@ impl BakeArgs {
             },
             visibility: self.visibility.choice(),
             sun: Default::default(),
+            facade: (!self.no_facade_atlas).then(|| FacadeOptions {
+                page_side: self.facade_page_size,
+                mip_levels: self.facade_mip_levels,
+                facade_texel_m: self.facade_texel,
+                ..FacadeOptions::default()
+            }),
         }
     }
 }

@@ -193,6 +193,7 @@ fn bake_in_memory(args: &ViewArgs) -> Result<Vec<u8>> {
         look: Default::default(),
         visibility: Default::default(),
         sun: Default::default(),
+        facade: Some(Default::default()),
     };
     let progress = crate::bar::Bar::new(args.quiet);
     let baked = skylit::bake::bake_in_memory(&options, &progress)?;

@@ -25,6 +25,14 @@ pub enum FacadeError {
         /// Page side.
         side: u32,
     },
+    /// A page could not be encoded.
+    #[error("facade page {page}: {what}")]
+    Encode {
+        /// The page.
+        page: u32,
+        /// What the encoder said.
+        what: String,
+    },
     /// The unroll limit or texel size is not a positive finite number.
     #[error("facade option {name} = {value}: needs a positive finite number")]
     NotPositive {

@@ -44,6 +44,7 @@ pub use skylit_read::{Level, Lod, LodChoice, ReadLimits, ReadOptions, MIB};
 pub mod options {
     pub use skylit_atlas::{AtlasOptions, DEFAULT_TEXEL_BUDGET};
     pub use skylit_bake::ao::AoSettings;
+    pub use skylit_facade::FacadeOptions;
     pub use skylit_sky::{DirectionSets, Sampling, Sky};
 }
 
@@ -68,6 +69,9 @@ pub enum Error {
     /// The atlas could not be built.
     #[error(transparent)]
     Atlas(#[from] skylit_atlas::AtlasError),
+    /// The facade atlas options are invalid or a page did not encode.
+    #[error(transparent)]
+    Facade(#[from] skylit_facade::FacadeError),
     /// The AO settings are invalid.
     #[error(transparent)]
     Ao(#[from] skylit_bake::ao::AoError),

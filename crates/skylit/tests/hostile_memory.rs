@@ -80,6 +80,7 @@ fn bake_error(ao: AoSettings, atlas: AtlasOptions) -> String {
         look: Default::default(),
         visibility: Default::default(),
         sun: Default::default(),
+        facade: Some(Default::default()),
     };
     match bake(&options, &Quiet) {
         Ok(_) => "baked without error".into(),

@@ -395,7 +395,7 @@ mod glb {
             city.scene.frame, back.scene.frame,
             "{name}: same local frame"
         );
-        assert_eq!(city.looks.textures.len(), back.looks.textures.len());
+        // the GLB holds the facade atlas's pages, the city its source images
         // the city objects came back from EXT_structural_metadata
         let ids = |p: &skylit::render::Prepared| -> Vec<String> {
             p.scene.objects.iter().map(|o| o.id.clone()).collect()
@@ -445,8 +445,9 @@ mod glb {
         else {
             return;
         };
+        // the picture from the atlas equals the one from the source images
         let textures = round_trip(input, "plateau", 1.0, 16);
-        assert_eq!(textures, 3, "the three PLATEAU facade textures");
+        assert_eq!(textures, 1, "the three PLATEAU facade textures on one atlas page");
     }
 
     #[test]

@@ -5,6 +5,7 @@
 
 mod check;
 mod common;
+mod facade;
 mod sun;
 
 mod bake {

@@ -62,6 +62,7 @@ fn options(inputs: Vec<PathBuf>, out: &Path, tile_m: Option<f64>) -> TilesOption
             look: LookChoice::Occlusion,
             visibility: Default::default(),
             sun: Default::default(),
+            facade: Some(Default::default()),
         },
         output_dir: out.to_path_buf(),
         tile_size_m: tile_m,
@@ -1033,7 +1034,9 @@ mod textures {
             "data/plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
         );
         let dir = temp_dir("textures");
-        let o = options(vec![file], &dir, Some(128.0));
+        let mut o = options(vec![file], &dir, Some(128.0));
+        // the source images themselves, not per-tile atlas pages, are compared
+        o.bake.facade = None;
         let summary = run(&o);
         assert!(summary.failed.is_empty(), "{:?}", summary.failed);
         let whole = skylit::bake::bake_in_memory(&o.bake, &Quiet).unwrap();

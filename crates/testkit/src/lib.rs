@@ -19,6 +19,7 @@
 
 pub mod bench;
 pub mod synthetic;
+pub mod textured;
 pub mod tree;
 pub mod world;
 

@@ -18,7 +18,7 @@ mod summary;
 
 pub use formats::{bake_to, Formats};
 pub use model::semantic_colour;
-pub use summary::{render_summary, sampling_name, BakeSummary};
+pub use summary::{render_summary, sampling_name, BakeSummary, FacadeSummary};
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -127,6 +127,9 @@ pub struct BakeOptions {
     /// `--weather`; texel mode only), written beside the GLB as 16-bit
     /// PNGs.
     pub sun: crate::sun::SunOptions,
+    /// Facade textures re-packed onto shared atlas pages; `None` keeps
+    /// every source image as its own material (`--no-facade-atlas`).
+    pub facade: Option<skylit_facade::FacadeOptions>,
 }
 
 impl Default for BakeOptions {
@@ -151,6 +154,7 @@ impl Default for BakeOptions {
             look: LookChoice::default(),
             visibility: crate::visibility::VisibilityChoice::default(),
             sun: crate::sun::SunOptions::default(),
+            facade: Some(skylit_facade::FacadeOptions::default()),
         }
     }
 }

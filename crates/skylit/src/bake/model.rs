@@ -1,6 +1,6 @@
 //! The export model of a bake: one primitive per atlas page, look
-//! (facade texture, material, semantic colour, or the baked base-colour
-//! atlas) and surface type (`extras.skylit.surface`), materials with the light map as `occlusionTexture` (ADR 0004),
+//! (facade atlas page, repeating facade texture, material, semantic colour,
+//! or the baked base-colour atlas) and surface type (`extras.skylit.surface`), materials with the light map as `occlusionTexture` (ADR 0004),
 //! feature ids per vertex and one property-table row per baked city object
 //! with its area-weighted mean light.
 
@@ -12,8 +12,9 @@ use skylit_bake::lightmap::LightMaps;
 use skylit_bake::vertices::VertexTriangle;
 use skylit_export::{
     ExportModel, Feature, Generator, GreyImage, ImageDef, ImageMime, MaterialDef, PngDepth,
-    Primitive, TextureRef,
+    Primitive, TextureRef, Wrap,
 };
+use skylit_facade::{FacadeAtlas, PolygonLook};
 use skylit_read::{SurfaceType, TextureLocation, TextureStatus};
 use skylit_scene::Scene;
 
@@ -40,11 +41,15 @@ pub fn semantic_colour(kind: SurfaceType) -> [f32; 4] {
     }
 }
 
-/// How a triangle looks: its facade texture, its material, or its semantic colour.
+/// How a triangle looks: its facade atlas page, its facade texture, its
+/// material, or its semantic colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Look {
     /// Untextured surfaces of one page with the light in a base-colour atlas.
     BakedPage,
+    /// A page of the facade atlas.
+    FacadePage(u32),
+    /// A facade texture kept whole (repeating, or no facade atlas).
     Texture(u32),
     Material(u32),
     Semantic(SurfaceType),
@@ -81,10 +86,10 @@ pub(super) fn texel_model(
             uri_beside: beside.map(|stem| format!("{stem}_lightmap_{i}.png")),
         });
     }
-    let texture_image = facade_images(scene, &mut images, summary);
+    let facades = Facades::new(scene, options, beside, &mut images, summary)?;
     let colour_pages = match options.look {
         LookChoice::Occlusion => Vec::new(),
-        LookChoice::Baked => colour_atlas(scene, atlas, maps, &texture_image, beside, &mut images)?,
+        LookChoice::Baked => colour_atlas(scene, atlas, maps, &facades, beside, &mut images)?,
     };
 
     // group baked triangles by page, look and surface type
@@ -94,8 +99,8 @@ pub(super) fn texel_model(
         let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
             continue;
         };
-        let look = match look_of(scene, tri.polygon, &texture_image) {
-            Look::Texture(t) => Look::Texture(t),
+        let look = match look_of(scene, tri.polygon, &facades) {
+            textured @ (Look::Texture(_) | Look::FacadePage(_)) => textured,
             _ if options.look == LookChoice::Baked => Look::BakedPage,
             other => other,
         };
@@ -107,7 +112,15 @@ pub(super) fn texel_model(
             uv_light: Some(uv_light[k]),
             ao: None,
         });
-        push_triangle(scene, &features, prim, tri.polygon, look, &corners);
+        push_triangle(
+            scene,
+            &features,
+            &facades,
+            prim,
+            tri.polygon,
+            look,
+            &corners,
+        );
     }
     let groups = groups
         .into_iter()
@@ -117,7 +130,7 @@ pub(super) fn texel_model(
         groups,
         images,
         looks: Looks {
-            texture_image: &texture_image,
+            facades: &facades,
             colour_pages: &colour_pages,
         },
         features: &features,
@@ -134,7 +147,7 @@ fn colour_atlas(
     scene: &Scene,
     atlas: &Atlas,
     maps: &LightMaps,
-    texture_image: &BTreeMap<u32, u32>,
+    facades: &Facades,
     beside: Option<&str>,
     images: &mut Vec<ImageDef>,
 ) -> Result<Vec<u32>, Error> {
@@ -148,8 +161,8 @@ fn colour_atlas(
                 continue;
             };
             let polygon = scene.triangles[first as usize].polygon;
-            let colour = match look_of(scene, polygon, texture_image) {
-                Look::Texture(_) | Look::BakedPage => continue,
+            let colour = match look_of(scene, polygon, facades) {
+                Look::Texture(_) | Look::FacadePage(_) | Look::BakedPage => continue,
                 Look::Material(m) => scene.materials[m as usize].diffuse,
                 Look::Semantic(kind) => {
                     let [r, g, b, _] = semantic_colour(kind);
@@ -189,13 +202,13 @@ pub(super) fn vertex_model(
     summary: &mut BakeSummary,
 ) -> Result<ExportModel, Error> {
     let mut images = Vec::new();
-    let texture_image = facade_images(scene, &mut images, summary);
+    let facades = Facades::new(scene, options, None, &mut images, summary)?;
     let features = FeatureTable::new(scene);
     let mut sky_view = SkyViewSums::new(&features);
     let mut groups: BTreeMap<(Look, SurfaceType), Primitive> = BTreeMap::new();
     for vt in triangles {
         let tri = &scene.triangles[vt.source as usize];
-        let look = look_of(scene, tri.polygon, &texture_image);
+        let look = look_of(scene, tri.polygon, &facades);
         let prim = groups
             .entry((look, scene.surface_of(tri).kind))
             .or_default();
@@ -212,7 +225,15 @@ pub(super) fn vertex_model(
                 ao: Some(vt.ao[k]),
             }
         });
-        push_triangle(scene, &features, prim, tri.polygon, look, &corners);
+        push_triangle(
+            scene,
+            &features,
+            &facades,
+            prim,
+            tri.polygon,
+            look,
+            &corners,
+        );
         let object = scene.surfaces[scene.polygons[tri.polygon as usize].surface as usize].object;
         sky_view.add(
             object,
@@ -228,7 +249,7 @@ pub(super) fn vertex_model(
         groups,
         images,
         looks: Looks {
-            texture_image: &texture_image,
+            facades: &facades,
             colour_pages: &[],
         },
         features: &features,
@@ -251,22 +272,27 @@ struct Corner {
 fn push_triangle(
     scene: &Scene,
     features: &FeatureTable,
+    facades: &Facades,
     prim: &mut Primitive,
-    polygon: u32,
+    polygon_index: u32,
     look: Look,
     corners: &[Corner; 3],
 ) {
-    let polygon = &scene.polygons[polygon as usize];
+    let polygon = &scene.polygons[polygon_index as usize];
     let object = scene.surfaces[polygon.surface as usize].object;
     let base = prim.positions_local.len() as u32;
     for c in corners {
         prim.positions_local.push(c.p.to_array());
         prim.normals_local.push(polygon.normal.to_array());
-        if let Look::Texture(_) = look {
+        if let Look::Texture(_) | Look::FacadePage(_) = look {
             // CityGML and CityJSON put v = 0 at the image's bottom; glTF at the top.
-            prim.uv0
-                .get_or_insert_with(Vec::new)
-                .push([c.uv_texture[0], 1.0 - c.uv_texture[1]]);
+            let uv = match facades.atlas.as_ref() {
+                Some(a) if matches!(look, Look::FacadePage(_)) => a
+                    .map_uv(polygon_index, c.uv_texture)
+                    .map_or([0.0; 2], |(_, uv)| uv),
+                _ => [c.uv_texture[0], 1.0 - c.uv_texture[1]],
+            };
+            prim.uv0.get_or_insert_with(Vec::new).push(uv);
             if let Some(l) = c.uv_light {
                 prim.uv1.get_or_insert_with(Vec::new).push(l);
             }
@@ -299,29 +325,123 @@ fn barycentric(p: &[Vec3; 3], q: Vec3) -> [f32; 3] {
     [1.0 - v - w, v, w]
 }
 
-/// How a polygon looks: its facade texture when the image could be
-/// loaded, else its material, else its semantic colour.
-fn look_of(scene: &Scene, polygon: u32, texture_image: &BTreeMap<u32, u32>) -> Look {
-    let polygon = &scene.polygons[polygon as usize];
+/// How a polygon looks: its facade atlas page or its facade texture when
+/// the image could be loaded, else its material, else its semantic colour.
+fn look_of(scene: &Scene, polygon: u32, facades: &Facades) -> Look {
+    let atlas_look = facades.atlas.as_ref().map(|a| a.look(polygon));
+    let p = &scene.polygons[polygon as usize];
+    let texture = match atlas_look {
+        Some(PolygonLook::Atlas(r)) => {
+            let page = facades
+                .atlas
+                .as_ref()
+                .map_or(0, |a| a.regions[r as usize].page);
+            return Look::FacadePage(page);
+        }
+        Some(PolygonLook::Repeating(t)) => Some(t),
+        Some(PolygonLook::Untextured) => None,
+        None => p.texture,
+    };
     match (
-        polygon.texture.filter(|t| texture_image.contains_key(t)),
-        polygon.material,
+        texture.filter(|t| facades.texture_image.contains_key(t)),
+        p.material,
     ) {
         (Some(t), _) => Look::Texture(t),
         (None, Some(m)) => Look::Material(m),
-        (None, None) => Look::Semantic(scene.surfaces[polygon.surface as usize].kind),
+        (None, None) => Look::Semantic(scene.surfaces[p.surface as usize].kind),
     }
 }
 
-/// Copies the facade textures that exist into `images`; returns scene
-/// texture index → image index.
+/// The facade images of a model: the facade atlas's pages (when the bake
+/// asks for one) and the source images kept whole (repeating textures, or
+/// every texture without an atlas).
+struct Facades {
+    atlas: Option<FacadeAtlas>,
+    /// Image index per atlas page.
+    page_image: Vec<u32>,
+    /// Scene texture index → image index of textures kept whole.
+    texture_image: BTreeMap<u32, u32>,
+}
+
+impl Facades {
+    /// Lays out the facade atlas and paints its pages one at a time (each
+    /// encoded as PNG before the next is painted), or copies the source
+    /// images; problems become warnings.
+    fn new(
+        scene: &Scene,
+        options: &BakeOptions,
+        beside: Option<&str>,
+        images: &mut Vec<ImageDef>,
+        summary: &mut BakeSummary,
+    ) -> Result<Facades, Error> {
+        let Some(facade_options) = options.facade else {
+            let texture_image = facade_images(scene, |_| true, images, summary);
+            return Ok(Facades {
+                atlas: None,
+                page_image: Vec::new(),
+                texture_image,
+            });
+        };
+        let start = std::time::Instant::now();
+        let atlas = FacadeAtlas::build(scene, &facade_options)?;
+        summary.warnings.extend(atlas.problems.iter().cloned());
+        let mut page_image = Vec::with_capacity(atlas.pages.len());
+        for page in 0..atlas.pages.len() as u32 {
+            let (pixels, problems) = atlas.paint_page(scene, page);
+            summary.warnings.extend(problems);
+            let bytes = skylit_facade::decode::encode_png(&pixels)
+                .map_err(|what| Error::Facade(skylit_facade::FacadeError::Encode { page, what }))?;
+            page_image.push(images.len() as u32);
+            images.push(ImageDef {
+                name: format!("facade_{page}"),
+                mime: ImageMime::Png,
+                bytes,
+                uri_beside: beside.map(|stem| format!("{stem}_facade_{page}.png")),
+            });
+        }
+        let mut repeating = vec![false; scene.textures.len()];
+        for look in &atlas.polygons {
+            if let PolygonLook::Repeating(t) = *look {
+                repeating[t as usize] = true;
+            }
+        }
+        let texture_image = facade_images(scene, |t| repeating[t as usize], images, summary);
+        let st = atlas.stats;
+        summary.facade =
+            (st.images + st.broken_images > 0).then(|| super::summary::FacadeSummary {
+                images: st.images,
+                broken_images: st.broken_images,
+                source_texels: st.source_texels,
+                polygons: st.polygons,
+                regions: atlas.regions.len(),
+                pages: atlas.pages.iter().map(|p| [p.width, p.height]).collect(),
+                occupancy: st.occupancy(),
+                shrunk_regions: st.shrunk_regions,
+                repeating_polygons: st.repeating_polygons,
+                repeating_images: texture_image.len(),
+                seconds: start.elapsed().as_secs_f64(),
+            });
+        Ok(Facades {
+            atlas: Some(atlas),
+            page_image,
+            texture_image,
+        })
+    }
+}
+
+/// Copies the facade textures that exist and `keep` into `images`;
+/// returns scene texture index → image index.
 fn facade_images(
     scene: &Scene,
+    keep: impl Fn(u32) -> bool,
     images: &mut Vec<ImageDef>,
     summary: &mut BakeSummary,
 ) -> BTreeMap<u32, u32> {
     let mut texture_image = BTreeMap::new();
     for (ti, tex) in scene.textures.iter().enumerate() {
+        if !keep(ti as u32) {
+            continue;
+        }
         let Some(location) = tex
             .location
             .as_ref()
@@ -330,7 +450,7 @@ fn facade_images(
             continue;
         };
         match load_texture(location) {
-            Some((bytes, mime)) => {
+            Ok((bytes, mime)) => {
                 texture_image.insert(ti as u32, images.len() as u32);
                 images.push(ImageDef {
                     name: tex.uri.clone(),
@@ -339,10 +459,9 @@ fn facade_images(
                     uri_beside: None,
                 });
             }
-            None => summary.warnings.push(format!(
-                "texture {}: not a PNG or JPEG image, drawn without it",
-                tex.uri
-            )),
+            Err(what) => summary
+                .warnings
+                .push(format!("texture {}: {what}; drawn without it", tex.uri)),
         }
     }
     texture_image
@@ -350,8 +469,8 @@ fn facade_images(
 
 /// The images that looks refer to.
 struct Looks<'a> {
-    /// Scene texture index → image index of the facade textures.
-    texture_image: &'a BTreeMap<u32, u32>,
+    /// The facade atlas pages and the textures kept whole.
+    facades: &'a Facades,
     /// Per atlas page, the image index of its base-colour atlas (`--look baked`).
     colour_pages: &'a [u32],
 }
@@ -406,8 +525,17 @@ where
                 m.base_color_texture = Some(TextureRef::color(image, 0));
                 m
             }
+            Look::FacadePage(p) => {
+                let image = looks.facades.page_image[p as usize];
+                let mut m = MaterialDef::textured(&format!("facade_{p}{page}"), image, light);
+                // atlas pages are clamped: nothing beyond their edges belongs to them
+                if let Some(t) = m.base_color_texture.as_mut() {
+                    t.wrap = Wrap::ClampToEdge;
+                }
+                m
+            }
             Look::Texture(t) => {
-                let image = looks.texture_image[&t];
+                let image = looks.facades.texture_image[&t];
                 MaterialDef::textured(&format!("texture_{t}{page}"), image, light)
             }
             Look::Material(m) => {
@@ -578,11 +706,15 @@ fn triangle_area(p: &[Vec3; 3]) -> f64 {
     f64::from((p[1] - p[0]).cross(p[2] - p[0]).length()) * 0.5
 }
 
-/// Reads an accepted texture image (from disk or the input's zip archive).
-fn load_texture(location: &TextureLocation) -> Option<(Vec<u8>, ImageMime)> {
-    let bytes = skylit_read::input::read_texture_bytes(location).ok()?;
-    [ImageMime::Png, ImageMime::Jpeg]
+/// Reads an accepted texture image (from disk or the input's zip archive)
+/// and checks that it decodes: a broken file copied into the GLB would
+/// make it invalid.
+fn load_texture(location: &TextureLocation) -> Result<(Vec<u8>, ImageMime), String> {
+    let bytes = skylit_read::input::read_texture_bytes(location).map_err(|e| e.to_string())?;
+    let mime = [ImageMime::Png, ImageMime::Jpeg]
         .into_iter()
         .find(|m| m.matches(&bytes))
-        .map(|m| (bytes, m))
+        .ok_or_else(|| "not a PNG or JPEG image".to_string())?;
+    skylit_facade::decode::decode(&bytes)?;
+    Ok((bytes, mime))
 }

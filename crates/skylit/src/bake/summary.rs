@@ -55,6 +55,35 @@ pub struct BakeSummary {
     pub model_notes: Vec<String>,
     /// Warnings and diagnostics, one line each (counts per kind).
     pub warnings: Vec<String>,
+    /// The facade atlas, when the model has textures and one was asked for.
+    pub facade: Option<FacadeSummary>,
+}
+
+/// What the facade atlas did.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct FacadeSummary {
+    /// Source images that decoded.
+    pub images: usize,
+    /// Source images that did not (named in the warnings).
+    pub broken_images: usize,
+    /// Texels of the source images.
+    pub source_texels: u64,
+    /// Polygons on the atlas pages.
+    pub polygons: usize,
+    /// Regions (crops) on the pages.
+    pub regions: usize,
+    /// Page sizes in texels, `[width, height]`.
+    pub pages: Vec<[u32; 2]>,
+    /// Share of the page texels covered by regions, gutters included.
+    pub occupancy: f64,
+    /// Regions averaged down (`--facade-texel`, or larger than a page).
+    pub shrunk_regions: usize,
+    /// Polygons whose texture repeats beyond the unroll limit.
+    pub repeating_polygons: usize,
+    /// Images kept whole for them, each its own material.
+    pub repeating_images: usize,
+    /// Seconds to lay out, paint and encode the pages.
+    pub seconds: f64,
 }
 
 /// How `sampling` reads in the summary.
@@ -142,6 +171,22 @@ pub fn render_summary(s: &BakeSummary) -> String {
         s.rays_per_second / 1e6,
         secs("write")
     );
+    if let Some(f) = &s.facade {
+        let sizes: Vec<String> = f.pages.iter().map(|[w, h]| format!("{w}×{h}")).collect();
+        let _ = writeln!(
+            out,
+            "  facades      {} images, {} polygons in {} regions on {} pages ({}), {:.1} % occupied, \
+             {} repeating images kept whole, {:.2} s",
+            f.images,
+            f.polygons,
+            f.regions,
+            f.pages.len(),
+            sizes.join(", "),
+            f.occupancy * 100.0,
+            f.repeating_images,
+            f.seconds
+        );
+    }
     for o in &s.outputs {
         let _ = writeln!(out, "  wrote        {o}");
     }

@@ -56,6 +56,7 @@ pub fn quick_bake(inputs: Vec<PathBuf>, output: PathBuf, texel_m: f32, rays: u32
         look: skylit::bake::LookChoice::Occlusion,
         visibility: skylit::visibility::VisibilityChoice::Auto,
         sun: Default::default(),
+        facade: Some(Default::default()),
     }
 }
 
