@@ -447,7 +447,10 @@ mod glb {
         };
         // the picture from the atlas equals the one from the source images
         let textures = round_trip(input, "plateau", 1.0, 16);
-        assert_eq!(textures, 1, "the three PLATEAU facade textures on one atlas page");
+        assert_eq!(
+            textures, 1,
+            "the three PLATEAU facade textures on one atlas page"
+        );
     }
 
     #[test]

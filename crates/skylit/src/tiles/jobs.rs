@@ -217,7 +217,7 @@ pub(super) fn tile_bake_options(options: &TilesOptions) -> BakeOptions {
 fn options_fingerprint(options: &TilesOptions) -> String {
     let bake = tile_bake_options(options);
     format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|tile {:?}|halo {:?}|geoid {:?}|per job {}",
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|facade {:?}|tile {:?}|halo {:?}|geoid {:?}|per job {}",
         bake.read,
         bake.atlas,
         bake.ao,
@@ -227,6 +227,7 @@ fn options_fingerprint(options: &TilesOptions) -> String {
         bake.png16,
         bake.look,
         bake.visibility,
+        bake.facade,
         options.tile_size_m,
         options.halo_m.unwrap_or(DEFAULT_HALO_M),
         options.geoid,
