@@ -204,6 +204,9 @@ struct BakeArgs {
     /// gutters and alignment grow as 2^levels).
     #[arg(long, default_value_t = 2)]
     facade_mip_levels: u32,
+    /// Facade atlas pages as JPEG of this quality (1 to 100) instead of PNG.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=100))]
+    facade_jpeg_quality: Option<u8>,
     #[command(flatten)]
     sky: SkyArgs,
     #[command(flatten)]
@@ -247,6 +250,7 @@ impl BakeArgs {
                 page_side: self.facade_page_size,
                 mip_levels: self.facade_mip_levels,
                 facade_texel_m: self.facade_texel,
+                jpeg_quality: self.facade_jpeg_quality,
                 ..FacadeOptions::default()
             }),
         }

@@ -153,6 +153,25 @@ pub fn encode_png(image: &Rgb8) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// Encodes 8-bit sRGB RGB pixels as a baseline JPEG of `quality` (1 to
+/// 100), 4:4:4 (no chroma subsampling: facade edges stay sharp); the same
+/// pixels give the same bytes. JPEG's 8 × 8 blocks cross region borders, so
+/// texels near a border carry a little of the neighbour's error.
+pub fn encode_jpeg(image: &Rgb8, quality: u8) -> Result<Vec<u8>, String> {
+    let (w, h) = (
+        u16::try_from(image.width).map_err(|_| "JPEG: page too wide".to_string())?,
+        u16::try_from(image.height).map_err(|_| "JPEG: page too tall".to_string())?,
+    );
+    let mut out = Vec::new();
+    let mut encoder = jpeg_encoder::Encoder::new(&mut out, quality.clamp(1, 100));
+    encoder.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_4_4);
+    let flat: Vec<u8> = image.pixels.iter().flatten().copied().collect();
+    encoder
+        .encode(&flat, w, h, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| format!("JPEG: {e}"))?;
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,5 +196,30 @@ mod tests {
         assert!(decode(b"GIF89a").is_err());
         assert!(decode(&bytes[..bytes.len() / 2]).is_err());
         assert!(decode(&[0xFF, 0xD8, 0xFF, 0xE0, 0, 0]).is_err());
+    }
+
+    #[test]
+    fn jpeg_pages_decode_close_to_their_pixels() {
+        let (width, height) = (64, 40);
+        let pixels = (0..width * height)
+            .map(|i| [(i % 64 * 4) as u8, (i / 64 * 6) as u8, 128])
+            .collect();
+        let image = Rgb8 {
+            width,
+            height,
+            pixels,
+        };
+        let bytes = encode_jpeg(&image, 95).unwrap();
+        assert_eq!(bytes, encode_jpeg(&image, 95).unwrap());
+        let back = decode(&bytes).unwrap();
+        assert_eq!((back.width, back.height), (width, height));
+        let mean = image
+            .pixels
+            .iter()
+            .zip(&back.pixels)
+            .flat_map(|(a, b)| (0..3).map(move |k| (f64::from(a[k]) - f64::from(b[k])).abs()))
+            .sum::<f64>()
+            / (3 * width * height) as f64;
+        assert!(mean < 2.0, "mean |Δ| {mean}");
     }
 }

@@ -62,6 +62,8 @@ pub struct FacadeOptions {
     /// Finest facade texel kept, metres on the surface; finer sources are
     /// averaged down by powers of two. `None`: the source's density.
     pub facade_texel_m: Option<f32>,
+    /// Pages written as JPEG of this quality (1 to 100); `None`: PNG.
+    pub jpeg_quality: Option<u8>,
 }
 
 impl Default for FacadeOptions {
@@ -71,6 +73,7 @@ impl Default for FacadeOptions {
             mip_levels: 2,
             unroll_limit: 2.0,
             facade_texel_m: None,
+            jpeg_quality: None,
         }
     }
 }

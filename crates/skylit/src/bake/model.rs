@@ -389,14 +389,26 @@ impl Facades {
         for page in 0..atlas.pages.len() as u32 {
             let (pixels, problems) = atlas.paint_page(scene, page);
             summary.warnings.extend(problems);
-            let bytes = skylit_facade::decode::encode_png(&pixels)
+            let (bytes, mime, ext) = match facade_options.jpeg_quality {
+                Some(q) => (
+                    skylit_facade::decode::encode_jpeg(&pixels, q),
+                    ImageMime::Jpeg,
+                    "jpg",
+                ),
+                None => (
+                    skylit_facade::decode::encode_png(&pixels),
+                    ImageMime::Png,
+                    "png",
+                ),
+            };
+            let bytes = bytes
                 .map_err(|what| Error::Facade(skylit_facade::FacadeError::Encode { page, what }))?;
             page_image.push(images.len() as u32);
             images.push(ImageDef {
                 name: format!("facade_{page}"),
-                mime: ImageMime::Png,
+                mime,
                 bytes,
-                uri_beside: beside.map(|stem| format!("{stem}_facade_{page}.png")),
+                uri_beside: beside.map(|stem| format!("{stem}_facade_{page}.{ext}")),
             });
         }
         let mut repeating = vec![false; scene.textures.len()];

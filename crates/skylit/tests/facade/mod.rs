@@ -119,6 +119,32 @@ fn hundreds_of_facade_images_bake_in_a_few_draw_calls() {
 }
 
 #[test]
+fn jpeg_facade_pages_validate() {
+    let dir = temp_dir("facade-city-jpeg");
+    let city = textured_city(&dir, 12, 4);
+    let out = dir.join("jpeg.glb");
+    let mut options = quick_bake(vec![city.path.clone()], out.clone(), 2.0, 4);
+    if let Some(f) = options.facade.as_mut() {
+        f.jpeg_quality = Some(90);
+    }
+    run_bake(&options);
+    assert!(dir.join("jpeg_facade_0.jpg").exists());
+    if let Some(errors) = gltf_errors(&out) {
+        assert_eq!(errors, 0);
+    }
+    let doc = glb_json(&out);
+    assert!(
+        doc["images"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|i| i["mimeType"] == "image/jpeg"),
+        "{}",
+        doc["images"]
+    );
+}
+
+#[test]
 fn vertex_mode_maps_facades_onto_the_atlas_too() {
     let dir = temp_dir("facade-city-vertices");
     let city = textured_city(&dir, 12, 9);
