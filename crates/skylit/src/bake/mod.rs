@@ -279,8 +279,8 @@ pub(crate) fn bake_scene_keeping(
                     crate::sun::bake_sun_maps(&loaded.scene, atlas, &*backend, occluders, &job)?;
                 progress.done();
                 let l = job.placement.location;
-                summary.warnings.push(format!(
-                    "sun: at {:.5}, {:.5} ({}); {} sample points, visibility {}{}{}",
+                summary.sun = Some(format!(
+                    "at {:.5}, {:.5} ({}); {} sample points, visibility {}{}{}",
                     l.lat_deg(),
                     l.lon_deg(),
                     job.placement.source,

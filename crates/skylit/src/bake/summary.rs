@@ -48,6 +48,9 @@ pub struct BakeSummary {
     /// How the texel size was chosen and how to ask for finer texels
     /// (`None` for a texel size asked for, or per-vertex mode).
     pub texel_note: Option<String>,
+    /// The sun maps' run (`--sun-hours`, `--weather`): place, steps,
+    /// weather, scales.
+    pub sun: Option<String>,
     /// Files written.
     pub outputs: Vec<String>,
     /// What writing the light back into the city model did, one line each
@@ -186,6 +189,9 @@ pub fn render_summary(s: &BakeSummary) -> String {
             f.repeating_images,
             f.seconds
         );
+    }
+    if let Some(sun) = &s.sun {
+        let _ = writeln!(out, "  sun          {sun} ({:.2} s)", secs("sun"));
     }
     for o in &s.outputs {
         let _ = writeln!(out, "  wrote        {o}");
