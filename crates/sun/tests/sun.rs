@@ -49,19 +49,24 @@ fn sun_positions_agree_with_pvlib_spa_python_within_a_hundredth_of_a_degree() {
         }
     }
     let mut script = String::from(
-        "import pandas as pd, pvlib\n\
+        "import numpy as np, pandas as pd, pvlib\n\
          cases = [\n",
     );
     for &(lat, lon, h, t) in &cases {
         let dt = delta_t_s(t as f64).unwrap();
         script.push_str(&format!("({lat}, {lon}, {h}, {t}, {dt}),\n"));
     }
+    // one spa_python call per place, all its times at once
     script.push_str(
         "]\n\
-         for lat, lon, h, t, dt in cases:\n\
-         \x20   i = pd.DatetimeIndex([pd.Timestamp(t, unit='s', tz='UTC')])\n\
+         import itertools\n\
+         for (lat, lon, h), group in itertools.groupby(cases, key=lambda c: c[:3]):\n\
+         \x20   group = list(group)\n\
+         \x20   i = pd.DatetimeIndex([pd.Timestamp(c[3], unit='s', tz='UTC') for c in group])\n\
+         \x20   dt = np.array([c[4] for c in group])\n\
          \x20   p = pvlib.solarposition.spa_python(i, lat, lon, altitude=h, pressure=101325, temperature=12, delta_t=dt)\n\
-         \x20   print(p['azimuth'].iloc[0], p['elevation'].iloc[0], p['apparent_elevation'].iloc[0])\n",
+         \x20   for k in range(len(group)):\n\
+         \x20       print(p['azimuth'].iloc[k], p['elevation'].iloc[k], p['apparent_elevation'].iloc[k])\n",
     );
     let Some(reference) = pvlib(&script) else {
         return;
