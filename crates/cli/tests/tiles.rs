@@ -274,6 +274,19 @@ fn children_of(pid: u32) -> Vec<u32> {
     out
 }
 
+/// How many `skylit tiles run` processes `pid` has started and that still run.
+fn tile_jobs_of(pid: u32) -> usize {
+    children_of(pid)
+        .into_iter()
+        .filter(|child| {
+            std::fs::read(format!("/proc/{child}/cmdline")).is_ok_and(|cmd| {
+                let args: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+                args.windows(2).any(|w| w == [&b"tiles"[..], &b"run"[..]])
+            })
+        })
+        .count()
+}
+
 /// Waits until `ready` holds, at most `secs` seconds.
 fn wait_for(what: &str, secs: u64, mut ready: impl FnMut() -> bool) {
     let start = Instant::now();
@@ -444,6 +457,11 @@ fn dask_cluster_bakes_every_job_through_killed_workers_drivers_and_bad_input() {
     );
     assert_eq!(done_at_start + submitted, jobs, "{first}");
     assert_eq!(out.1.matches(": job ").count(), submitted, "{}", out.1);
+    // a job the killed driver started may still run on a worker (Dask lets
+    // a running task finish): compare once every job process has ended
+    wait_for("the killed driver's jobs to end", 300, || {
+        cluster.workers.iter().all(|w| tile_jobs_of(w.0.id()) == 0)
+    });
     skylit_testkit::tree::assert_same_files(&whole, &dir, "Dask, the driver started again");
 
     // 3. a damaged object: its jobs fail, named with tile and objects; the others finish
