@@ -46,11 +46,12 @@ row() {
     }
     read -r wall user sys rss <"$out/time"
     local texel texels rays vis
-    texel="$(grep -o 'texel [0-9.]* m' "$log" | head -1 | awk '{print $2}')"
-    texels="$(grep -o '[0-9]* texels,' "$log" | head -1 | awk '{print $1}')"
-    rays="$(grep -oE '[0-9]+ rays' "$log" | head -1 | awk '{print $1}')"
-    vis="$(grep -oE 'visibility +[a-z-]+' "$log" | head -1 | awk '{print $2}')"
-    [ -n "$vis" ] || vis="$(grep -oE 'visibility [a-z-]+\)' "$log" | head -1 | tr -d ')' | awk '{print $2}')"
+    # a probe's summary has no texels: a grep that finds nothing is no failure
+    texel="$(grep -o 'texel [0-9.]* m' "$log" | head -1 | awk '{print $2}' || true)"
+    texels="$(grep -oE '[0-9]+ texels,' "$log" | head -1 | awk '{print $1}' || true)"
+    rays="$(grep -oE '[0-9]+ rays' "$log" | head -1 | awk '{print $1}' || true)"
+    vis="$(grep -oE 'visibility +[a-z-]+' "$log" | head -1 | awk '{print $2}' || true)"
+    [ -n "$vis" ] || vis="$(grep -oE 'visibility [a-z-]+\)' "$log" | head -1 | tr -d ')' | awk '{print $2}' || true)"
     printf '| %s | %.1f | %.1f | %d | %s | %s | %s | %s |\n' "$name" "$wall" \
         "$(awk "BEGIN{print $user + $sys}")" "$((rss / 1024))" "${texel:--}" "${texels:--}" "${rays:--}" "${vis:--}"
 }
