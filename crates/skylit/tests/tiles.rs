@@ -1061,3 +1061,22 @@ mod textures {
         assert!(got == expected, "facade image bytes differ");
     }
 }
+
+/// A tile finished with one facade layout is not kept when the run is
+/// started again with another: the facade options are part of every
+/// tile's record, as of the plan's fingerprint.
+#[test]
+fn a_run_started_again_with_other_facade_options_rebakes_its_tiles() {
+    let dir = temp_dir("facade-rerun");
+    let city = skylit_testkit::textured::textured_city(&dir.join("city"), 6, 3);
+    let out = dir.join("tiles");
+    let with_atlas = options(vec![city.path.clone()], &out, None);
+    run(&with_atlas);
+    let mut without = with_atlas.clone();
+    without.bake.facade = None;
+    run(&without); // the same folder, other facade options
+    let fresh = dir.join("fresh");
+    without.output_dir = fresh.clone();
+    run(&without);
+    skylit_testkit::tree::assert_same_files(&fresh, &out, "started again without the atlas");
+}

@@ -215,19 +215,9 @@ pub(super) fn tile_bake_options(options: &TilesOptions) -> BakeOptions {
 
 /// Everything in the options that changes a byte of the output, as text.
 fn options_fingerprint(options: &TilesOptions) -> String {
-    let bake = tile_bake_options(options);
     format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|facade {:?}|tile {:?}|halo {:?}|geoid {:?}|per job {}",
-        bake.read,
-        bake.atlas,
-        bake.ao,
-        bake.mode,
-        bake.max_edge_m,
-        bake.occlusion,
-        bake.png16,
-        bake.look,
-        bake.visibility,
-        bake.facade,
+        "{}|tile {:?}|halo {:?}|geoid {:?}|per job {}",
+        super::bake_fingerprint(&tile_bake_options(options)),
         options.tile_size_m,
         options.halo_m.unwrap_or(DEFAULT_HALO_M),
         options.geoid,

@@ -467,6 +467,26 @@ fn object_ids(
         .collect()
 }
 
+/// Every bake option that can change a byte of a tile, as text: shared by
+/// the tile records' hashes and the plan's options fingerprint, so that an
+/// option added to one is never missing from the other.
+pub(super) fn bake_fingerprint(bake: &BakeOptions) -> String {
+    format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|facade {:?}|sun {:?}",
+        bake.read,
+        bake.atlas,
+        bake.ao,
+        bake.mode,
+        bake.max_edge_m,
+        bake.occlusion,
+        bake.png16,
+        bake.look,
+        bake.visibility,
+        bake.facade,
+        bake.sun,
+    )
+}
+
 /// Everything a tile's bytes depend on, hashed: the program, the bake
 /// options, the tile's place and frame, the stored records of its content
 /// and halo and the appearance tables and texture bytes they use.
@@ -479,21 +499,7 @@ fn tile_hash(
 ) -> Result<String, Error> {
     let mut h = Fnv::default();
     h.write(concat!("skylit-tiles 1 ", env!("CARGO_PKG_VERSION")).as_bytes());
-    h.write(
-        format!(
-            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-            bake.read,
-            bake.atlas,
-            bake.ao,
-            bake.mode,
-            bake.max_edge_m,
-            bake.occlusion,
-            bake.png16,
-            bake.look,
-            bake.visibility
-        )
-        .as_bytes(),
-    );
+    h.write(bake_fingerprint(bake).as_bytes());
     h.write(
         format!(
             "{}|{:?}|{:?}",
