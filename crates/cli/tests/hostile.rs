@@ -70,6 +70,43 @@ mod outputs {
     }
 
     #[test]
+    fn issue_20_bake_format_writes_the_citygml_copy_with_the_glb_or_alone() {
+        let dir = scratch("formats");
+        let model = dir.join("d.gml");
+        std::fs::copy(district(), &model).unwrap();
+        let before = std::fs::read(&model).unwrap();
+        let bake = |args: &[&str], output: Option<&Path>| {
+            let mut cmd = skylit();
+            cmd.args(["bake", "--texel-size", "2", "--rays", "16", "-q"])
+                .args(args);
+            if let Some(o) = output {
+                cmd.arg("-o").arg(o);
+            }
+            run(cmd.arg(&model))
+        };
+        // both: every output named after -o
+        let out = bake(&["--format", "glb,citygml"], Some(&dir.join("both/x.glb")));
+        assert!(out.status.success(), "{}", stderr(&out));
+        for f in ["x.glb", "x.gml", "x_lightmap_0.png"] {
+            assert!(dir.join("both").join(f).is_file(), "{f}");
+        }
+        let copy = std::fs::read_to_string(dir.join("both/x.gml")).unwrap();
+        assert!(copy.contains("<app:theme>skylit</app:theme>"));
+        assert!(copy.contains("skylit_sky_view"));
+        // the copy alone, without -o: beside the input, never over it, no GLB
+        let out = bake(&["--format", "citygml", "--light-theme", "light"], None);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let copy = std::fs::read_to_string(dir.join("d_skylit.gml")).unwrap();
+        assert!(copy.contains("<app:theme>light</app:theme>"));
+        assert!(!dir.join("d.glb").exists() && !dir.join("d_skylit.glb").exists());
+        // a copy named like its input is refused before anything is written
+        let out = bake(&["--format", "citygml"], Some(&model));
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("is an input"), "{}", stderr(&out));
+        assert_eq!(std::fs::read(&model).unwrap(), before);
+    }
+
+    #[test]
     fn issue_14_5_probe_refuses_to_write_over_its_inputs() {
         let dir = scratch("probe_over_input");
         let points = dir.join("p.csv");
