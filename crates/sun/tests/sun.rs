@@ -1,29 +1,13 @@
 //! skylit-sun against an independent reference: pvlib's `spa_python`
 //! (NREL SPA in NumPy), installed by scripts/test into target/pyenv.
 
-use std::process::Command;
-
 use skylit_sun::position::{delta_t_s, sun_position_utc};
 use skylit_sun::{LocalTime, Location, Period, Step, SunPath, UtcOffset};
 
-/// Runs a Python snippet with pvlib and returns its stdout lines as
-/// whitespace-separated numbers; `None` (with the testkit's skip note, a
-/// failure under SKYLIT_REQUIRE_DATA) where pvlib is missing.
+/// Runs a Python snippet with pvlib; its stdout as lines of numbers
+/// (`None` with the testkit's note where pvlib is missing).
 fn pvlib(script: &str) -> Option<Vec<Vec<f64>>> {
-    let python = skylit_testkit::python(&["pvlib"])?;
-    let out = Command::new(python).args(["-c", script]).output().unwrap();
-    assert!(
-        out.status.success(),
-        "pvlib: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    Some(
-        String::from_utf8(out.stdout)
-            .unwrap()
-            .lines()
-            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-            .collect(),
-    )
+    skylit_testkit::python_numbers(&["pvlib"], script)
 }
 
 #[test]

@@ -107,6 +107,34 @@ pub fn python(modules: &[&str]) -> Option<PathBuf> {
     }
 }
 
+/// Runs a Python `script` with the tests' interpreter ([`python`]), which
+/// must import every module of `modules`, and returns its stdout as lines
+/// of whitespace-separated numbers; `None` with [`python`]'s note where
+/// the modules are missing. Panics when the script fails.
+pub fn python_numbers(modules: &[&str], script: &str) -> Option<Vec<Vec<f64>>> {
+    let python = python(modules)?;
+    let out = std::process::Command::new(python)
+        .args(["-c", script])
+        .output()
+        .expect("the tests' Python runs");
+    assert!(
+        out.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(
+        String::from_utf8(out.stdout)
+            .expect("UTF-8 output")
+            .lines()
+            .map(|l| {
+                l.split_whitespace()
+                    .map(|v| v.parse().unwrap_or_else(|e| panic!("{v:?}: {e}")))
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).to_path_buf()

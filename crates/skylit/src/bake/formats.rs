@@ -172,17 +172,7 @@ pub fn bake_to(
     }
     summary.model_notes.extend(report.notes);
 
-    let written = outputs.commit()?;
-    summary
-        .outputs
-        .extend(written.files.iter().map(|p| p.display().to_string()));
-    summary
-        .seconds
-        .insert("write".into(), t.elapsed().as_secs_f64());
-    summary
-        .seconds
-        .insert("total".into(), total.elapsed().as_secs_f64());
-    Ok(summary)
+    super::commit_outputs(outputs, summary, t, total)
 }
 
 /// The GLB's and the CityGML copy's paths: `-o` with each extension, or

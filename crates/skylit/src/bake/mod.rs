@@ -408,7 +408,7 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
     let mut outputs = checked_outputs(&options.inputs, &output, &["glb"], "a binary glTF (GLB)")?;
     let BakeOutput {
         model,
-        mut summary,
+        summary,
         beside,
     } = bake_in_memory(options, progress)?;
 
@@ -420,13 +420,25 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         outputs.write(&dir.join(name), bytes)?;
     }
     skylit_export::add_glb(&mut outputs, &output, &model)?;
+    commit_outputs(outputs, summary, t, total)
+}
+
+/// Renames a bake's outputs into place together and completes its summary:
+/// the files written, the seconds of writing (since `write`) and in all
+/// (since `total`). Shared by every format a bake writes.
+pub(crate) fn commit_outputs(
+    outputs: skylit_export::OutputSet,
+    mut summary: BakeSummary,
+    write: Instant,
+    total: Instant,
+) -> Result<BakeSummary, Error> {
     let written = outputs.commit()?;
     summary
         .outputs
         .extend(written.files.iter().map(|p| p.display().to_string()));
     summary
         .seconds
-        .insert("write".into(), t.elapsed().as_secs_f64());
+        .insert("write".into(), write.elapsed().as_secs_f64());
     summary
         .seconds
         .insert("total".into(), total.elapsed().as_secs_f64());

@@ -4,7 +4,6 @@
 //! counts when tan(elevation) > H / (W/2) × |cos(azimuth)| (DESIGN.md).
 
 use std::path::PathBuf;
-use std::process::Command;
 
 use skylit::sun::{Location, Period, Step, SunOptions, UtcOffset};
 
@@ -13,24 +12,10 @@ use super::common::*;
 /// Greensboro, North Carolina (the test weather file's place), UTC−5.
 const GREENSBORO: (f64, f64) = (36.1, -79.95);
 
-/// Runs a Python snippet with pvlib; its stdout as lines of numbers.
-/// `None` (with the testkit's skip note, a failure under
-/// SKYLIT_REQUIRE_DATA) where pvlib is missing.
+/// Runs a Python snippet with pvlib; its stdout as lines of numbers
+/// (`None` with the testkit's note where pvlib is missing).
 fn pvlib(script: &str) -> Option<Vec<Vec<f64>>> {
-    let python = skylit_testkit::python(&["pvlib"])?;
-    let out = Command::new(python).args(["-c", script]).output().unwrap();
-    assert!(
-        out.status.success(),
-        "pvlib: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    Some(
-        String::from_utf8(out.stdout)
-            .unwrap()
-            .lines()
-            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
-            .collect(),
-    )
+    skylit_testkit::python_numbers(&["pvlib"], script)
 }
 
 /// An east-west street canyon: street of width `w` along x (y from −w/2 to
