@@ -140,6 +140,33 @@ pub fn compare_page(
     pixels: &Rgb8,
     level: u32,
 ) -> Comparison {
+    compare(atlas, scene, page, pixels, level, None)
+}
+
+/// Compares a page of the baked look ([`FacadeAtlas::bake_light`] with
+/// `light`) with the source images times `light(triangle, barycentric)`
+/// at the same surface points, at mip level `level` (the source's level
+/// times the light at the point: exact at level 0, close where the light
+/// varies little across a texel of the level).
+pub fn compare_baked_page(
+    atlas: &FacadeAtlas,
+    scene: &Scene,
+    page: u32,
+    pixels: &Rgb8,
+    level: u32,
+    light: &dyn Fn(u32, [f64; 3]) -> f32,
+) -> Comparison {
+    compare(atlas, scene, page, pixels, level, Some(light))
+}
+
+fn compare(
+    atlas: &FacadeAtlas,
+    scene: &Scene,
+    page: u32,
+    pixels: &Rgb8,
+    level: u32,
+    light: Option<&dyn Fn(u32, [f64; 3]) -> f32>,
+) -> Comparison {
     let page_level = PageLevel::new(pixels, level);
     let size = atlas.pages[page as usize];
     let scale = f64::from(1u32 << level);
@@ -194,9 +221,13 @@ pub fn compare_page(
                     w[0] * src_px[0][c] + w[1] * src_px[1][c] + w[2] * src_px[2][c]
                 });
                 let a = bilinear(q[0] / scale, q[1] / scale, |x, y| page_level.texel(x, y));
-                let b = bilinear(s[0] / src_scale, s[1] / src_scale, |x, y| {
+                let mut b = bilinear(s[0] / src_scale, s[1] / src_scale, |x, y| {
                     source_texel(image, src_level, x, y)
                 });
+                if let Some(light) = light {
+                    let f = light(t, w).max(0.0);
+                    b = b.map(|c| c * f);
+                }
                 for k in 0..3 {
                     let d = f64::from((linear_to_srgb(a[k]) - linear_to_srgb(b[k])).abs());
                     sum += d;

@@ -78,7 +78,8 @@ fn check_options(o: &FacadeOptions) -> Result<(), FacadeError> {
             side: o.page_side,
         });
     }
-    if !(o.unroll_limit.is_finite() && o.unroll_limit > 0.0) {
+    // infinity is allowed: every repeating polygon unrolled
+    if o.unroll_limit.is_nan() || o.unroll_limit <= 0.0 {
         return Err(FacadeError::NotPositive {
             name: "unroll_limit",
             value: o.unroll_limit,
@@ -192,10 +193,17 @@ pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtla
         });
     }
 
-    // merge the overlapping crops of one image
+    // merge the overlapping crops of one image (of one layer of it, when
+    // every polygon needs texels of its own)
     let mut regions_todo: Vec<Crop> = Vec::new();
     for list in crops {
-        regions_todo.extend(merge_overlapping(list, levels, options.page_side));
+        if options.unique_texels {
+            for layer in layers(scene, list, &sizes) {
+                regions_todo.extend(merge_overlapping(layer, levels, options.page_side));
+            }
+        } else {
+            regions_todo.extend(merge_overlapping(list, levels, options.page_side));
+        }
     }
 
     // pack: tallest first, first page that fits
@@ -397,6 +405,75 @@ fn fits(rect: &[i64; 4], shrink: u32, page_side: u32) -> Option<[u32; 2]> {
         .then_some([w as u32, h as u32])
 }
 
+/// A triangle in source pixels.
+type Tri2 = [[f64; 2]; 3];
+
+/// Splits the crops of one image into layers in which no two polygons'
+/// texture triangles overlap (by more than half a source pixel: neighbours
+/// that share an edge stay together), each polygon in the first layer it
+/// fits; a layer's crops may then share a region without sharing texels.
+fn layers(scene: &Scene, list: Vec<Crop>, sizes: &[Option<[u32; 2]>]) -> Vec<Vec<Crop>> {
+    let triangles = |c: &Crop| -> Vec<Tri2> {
+        let [w, h] = sizes[c.texture as usize].unwrap_or([1, 1]);
+        c.polygons
+            .iter()
+            .flat_map(|&p| scene.polygons[p as usize].triangles.clone())
+            .map(|t| {
+                scene.uvs[t as usize].map(|[s, tt]| {
+                    [
+                        f64::from(s) * f64::from(w),
+                        (1.0 - f64::from(tt)) * f64::from(h),
+                    ]
+                })
+            })
+            .collect()
+    };
+    let mut out: Vec<Vec<(Crop, Vec<Tri2>)>> = Vec::new();
+    for crop in list {
+        let tris = triangles(&crop);
+        let clash = |layer: &Vec<(Crop, Vec<Tri2>)>| {
+            layer.iter().any(|(c, other)| {
+                overlaps(&c.rect, &crop.rect)
+                    && other
+                        .iter()
+                        .any(|a| tris.iter().any(|b| triangles_overlap(a, b, 0.5)))
+            })
+        };
+        match out.iter().position(|layer| !clash(layer)) {
+            Some(k) => out[k].push((crop, tris)),
+            None => out.push(vec![(crop, tris)]),
+        }
+    }
+    out.into_iter()
+        .map(|layer| layer.into_iter().map(|(c, _)| c).collect())
+        .collect()
+}
+
+/// Whether two triangles overlap by more than `tolerance` along every
+/// separating axis candidate (their edge normals).
+fn triangles_overlap(a: &[[f64; 2]; 3], b: &[[f64; 2]; 3], tolerance: f64) -> bool {
+    for tri in [a, b] {
+        for k in 0..3 {
+            let (p, q) = (tri[k], tri[(k + 1) % 3]);
+            let n = [q[1] - p[1], p[0] - q[0]];
+            let len = (n[0] * n[0] + n[1] * n[1]).sqrt();
+            if len < 1e-12 {
+                continue;
+            }
+            let project = |t: &[[f64; 2]; 3]| {
+                let d = t.map(|v| (v[0] * n[0] + v[1] * n[1]) / len);
+                (d[0].min(d[1]).min(d[2]), d[0].max(d[1]).max(d[2]))
+            };
+            let (a0, a1) = project(a);
+            let (b0, b1) = project(b);
+            if a1.min(b1) - a0.max(b0) <= tolerance {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 fn overlaps(a: &[i64; 4], b: &[i64; 4]) -> bool {
     a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
 }
@@ -455,6 +532,18 @@ mod tests {
         assert_eq!(align([10.0, 10.0, 20.0, 13.0], 2, 1), [0, 0, 24, 24]);
         assert_eq!(fits(&[0, 0, 32, 24], 1, 64), Some([16, 12]));
         assert_eq!(fits(&[0, 0, 256, 24], 1, 64), None);
+    }
+
+    #[test]
+    fn triangles_that_share_an_edge_do_not_overlap_and_stacked_ones_do() {
+        let a = [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]];
+        let b = [[10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
+        assert!(!triangles_overlap(&a, &b, 0.5));
+        assert!(triangles_overlap(&a, &a, 0.5));
+        let shifted = [[3.0, 3.0], [13.0, 3.0], [3.0, 13.0]];
+        assert!(triangles_overlap(&a, &shifted, 0.5));
+        let far = [[20.0, 0.0], [30.0, 0.0], [20.0, 10.0]];
+        assert!(!triangles_overlap(&a, &far, 0.5));
     }
 
     #[test]

@@ -12,6 +12,8 @@
 //! Map of the crate:
 //! - `layout`: footprints, gutters, repeating textures, regions, packing.
 //! - `paint`: page pixels from the source images.
+//! - `light`: the baked look: page pixels times the light of the surface
+//!   point each texel shows ([`FacadeAtlas::bake_light`]).
 //! - [`decode`]: PNG / JPEG to 8-bit sRGB RGB, and the page PNG.
 //! - [`check`]: how closely the pages reproduce the sources at the texel
 //!   centres and the promised mip levels (tests and benchmarks).
@@ -42,6 +44,7 @@
 pub mod check;
 pub mod decode;
 mod layout;
+mod light;
 mod paint;
 
 use skylit_scene::Scene;
@@ -64,6 +67,11 @@ pub struct FacadeOptions {
     pub facade_texel_m: Option<f32>,
     /// Pages written as JPEG of this quality (1 to 100); `None`: PNG.
     pub jpeg_quality: Option<u8>,
+    /// Every polygon gets texels of its own: polygons of one image whose
+    /// texture triangles overlap are cropped apart (the image's texels
+    /// copied once per polygon) instead of sharing a region. The baked look
+    /// needs it, since each texel then carries its own surface's light.
+    pub unique_texels: bool,
 }
 
 impl Default for FacadeOptions {
@@ -74,6 +82,7 @@ impl Default for FacadeOptions {
             unroll_limit: 2.0,
             facade_texel_m: None,
             jpeg_quality: None,
+            unique_texels: false,
         }
     }
 }
@@ -228,5 +237,22 @@ impl FacadeAtlas {
     /// decodes leaves its regions grey and is named in the returned list.
     pub fn paint_page(&self, scene: &Scene, page: u32) -> (decode::Rgb8, Vec<String>) {
         paint::paint_page(self, scene, page)
+    }
+
+    /// Multiplies the painted pixels of page `page` by the light of the
+    /// surface point each texel shows: `light(triangle, barycentric)` for
+    /// the texel centres inside a triangle of the page's polygons (at least
+    /// one texel per triangle), the nearest such value for the other texels
+    /// of a region (its gutters), in linear light. The layout should have
+    /// been built with [`FacadeOptions::unique_texels`], or polygons
+    /// sharing texels share one light.
+    pub fn bake_light(
+        &self,
+        scene: &Scene,
+        page: u32,
+        pixels: &mut decode::Rgb8,
+        light: &dyn Fn(u32, [f64; 3]) -> f32,
+    ) {
+        light::bake_light(self, scene, page, pixels, light)
     }
 }

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use skylit_facade::check::{assert_well_formed, compare_page};
+use skylit_facade::check::{assert_well_formed, compare_baked_page, compare_page};
 use skylit_facade::{FacadeAtlas, FacadeOptions, PolygonLook};
 use skylit_scene::Scene;
 
@@ -191,5 +191,124 @@ mod generated {
             encode_png(&pixels).unwrap()
         };
         assert_eq!(png(&scene), png(&load(&city.path)));
+    }
+}
+
+mod baked {
+    //! The baked look: pages times a light that varies across every wall
+    //! (a smooth function of the surface point), against the sources times
+    //! the same light at the texel centres and the promised mip levels.
+
+    use super::*;
+    use skylit_testkit::data;
+    use skylit_testkit::textured::textured_city;
+
+    /// A light that differs between walls facing east-west (about 1) and
+    /// north-south (about 0.35) and changes smoothly over some metres.
+    fn light_of(scene: &Scene) -> impl Fn(u32, [f64; 3]) -> f32 + '_ {
+        |t, w| {
+            let tri = &scene.triangles[t as usize];
+            let p = tri.p;
+            let q = p[0] * w[0] as f32 + p[1] * w[1] as f32 + p[2] * w[2] as f32;
+            let n = scene.polygons[tri.polygon as usize].normal;
+            (0.35 + 0.65 * n.x.abs()) * (0.8 + 0.2 * (0.3 * (q.x + q.y + q.z)).sin())
+        }
+    }
+
+    fn baked_options() -> FacadeOptions {
+        FacadeOptions {
+            unique_texels: true,
+            unroll_limit: f32::INFINITY,
+            ..FacadeOptions::default()
+        }
+    }
+
+    /// Worst (mean, max, samples) per level of every baked page.
+    fn compare_baked(atlas: &FacadeAtlas, scene: &Scene) -> Vec<(f64, f64, u64)> {
+        let light = light_of(scene);
+        let mut worst = vec![(0.0f64, 0.0f64, 0u64); atlas.options.mip_levels as usize + 1];
+        for page in 0..atlas.pages.len() as u32 {
+            let (mut pixels, problems) = atlas.paint_page(scene, page);
+            assert!(problems.is_empty(), "{problems:?}");
+            atlas.bake_light(scene, page, &mut pixels, &light);
+            for (level, w) in worst.iter_mut().enumerate() {
+                let c = compare_baked_page(atlas, scene, page, &pixels, level as u32, &light);
+                w.0 = w.0.max(c.mean_abs);
+                w.1 = w.1.max(c.max_abs);
+                w.2 += c.samples;
+            }
+        }
+        worst
+    }
+
+    fn assert_baked_faithful(name: &str, atlas: &FacadeAtlas, scene: &Scene) {
+        assert_well_formed(atlas);
+        let worst = compare_baked(atlas, scene);
+        eprintln!(
+            "{name} baked: {} regions on {} pages, occupancy {:.1} %; per level (mean, max |Δ|, samples): {worst:?}",
+            atlas.regions.len(),
+            atlas.pages.len(),
+            100.0 * atlas.stats.occupancy()
+        );
+        for (level, &(mean, _, samples)) in worst.iter().enumerate() {
+            assert!(samples > 0, "{name}: level {level} compared nothing");
+            let bound = if level == 0 { 2.0 } else { 4.0 };
+            assert!(
+                mean <= bound,
+                "{name}: level {level}: mean |Δ| {mean} > {bound}"
+            );
+        }
+    }
+
+    #[test]
+    fn plateau_baked_pages_are_the_sources_times_the_light() {
+        let Some(path) =
+            data("plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml")
+        else {
+            return;
+        };
+        let scene = load(&path);
+        let atlas = FacadeAtlas::build(&scene, &baked_options()).unwrap();
+        assert_eq!(atlas.stats.repeating_polygons, 0);
+        assert_baked_faithful("PLATEAU", &atlas, &scene);
+    }
+
+    #[test]
+    fn shared_images_get_texels_of_their_own_for_their_own_light() {
+        let dir = skylit_testkit::temp_dir("facade-city-baked");
+        let city = textured_city(&dir, 40, 13);
+        let scene = load(&city.path);
+        let shared = FacadeAtlas::build(&scene, &FacadeOptions::default()).unwrap();
+        let atlas = FacadeAtlas::build(&scene, &baked_options()).unwrap();
+        // every polygon its own texels: more regions, nothing kept repeating
+        assert!(
+            atlas.regions.len() > shared.regions.len(),
+            "{} vs {}",
+            atlas.regions.len(),
+            shared.regions.len()
+        );
+        assert_eq!(atlas.stats.repeating_polygons, 0);
+        assert_eq!(
+            atlas.stats.polygons,
+            shared.stats.polygons + shared.stats.repeating_polygons
+        );
+        assert_baked_faithful("generated 40", &atlas, &scene);
+        // the shared layout cannot hold two walls' light in one texel: the
+        // comparison sees it where walls share an image
+        let light = light_of(&scene);
+        let worst = |atlas: &FacadeAtlas| {
+            let mut worst = 0.0f64;
+            for page in 0..atlas.pages.len() as u32 {
+                let (mut pixels, _) = atlas.paint_page(&scene, page);
+                atlas.bake_light(&scene, page, &mut pixels, &light);
+                worst =
+                    worst.max(compare_baked_page(atlas, &scene, page, &pixels, 0, &light).max_abs);
+            }
+            worst
+        };
+        let (own, shared_max) = (worst(&atlas), worst(&shared));
+        eprintln!("max |Δ| at level 0: own texels {own:.1}, shared {shared_max:.1}");
+        assert!(own <= 4.0, "{own}");
+        assert!(shared_max > 20.0, "shared texels gave max |Δ| {shared_max}");
     }
 }

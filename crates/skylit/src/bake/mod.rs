@@ -62,9 +62,12 @@ pub enum LookChoice {
     #[default]
     Occlusion,
     /// Also multiply the light into the base colour of untextured surfaces
-    /// (a base-colour atlas per page), so that every viewer shows it, even
-    /// one that ignores occlusion. Those materials then carry no occlusion
-    /// texture, or viewers that use it would darken twice.
+    /// (a base-colour atlas per page) and into the facade atlas pages of
+    /// textured ones (facade colour × light per facade texel, every polygon
+    /// with texels of its own, repeating textures unrolled), so that every
+    /// viewer shows it, even one that ignores occlusion. Those materials
+    /// then carry no occlusion texture, or viewers that use it would darken
+    /// twice. Textures kept whole (`--no-facade-atlas`) keep the light map.
     Baked,
 }
 

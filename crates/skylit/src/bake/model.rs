@@ -49,6 +49,8 @@ enum Look {
     BakedPage,
     /// A page of the facade atlas.
     FacadePage(u32),
+    /// A page of the facade atlas with the light multiplied in (`--look baked`).
+    BakedFacade(u32),
     /// A facade texture kept whole (repeating, or no facade atlas).
     Texture(u32),
     Material(u32),
@@ -86,7 +88,8 @@ pub(super) fn texel_model(
             uri_beside: beside.map(|stem| format!("{stem}_lightmap_{i}.png")),
         });
     }
-    let facades = Facades::new(scene, options, beside, &mut images, summary)?;
+    let light = (options.look == LookChoice::Baked).then_some((atlas, maps));
+    let facades = Facades::new(scene, options, beside, light, &mut images, summary)?;
     let colour_pages = match options.look {
         LookChoice::Occlusion => Vec::new(),
         LookChoice::Baked => colour_atlas(scene, atlas, maps, &facades, beside, &mut images)?,
@@ -94,22 +97,26 @@ pub(super) fn texel_model(
 
     // group baked triangles by page, look and surface type
     let features = FeatureTable::new(scene);
-    let mut groups: BTreeMap<(u32, Look, SurfaceType), Primitive> = BTreeMap::new();
+    // (the baked facade pages hold their light: no light page of their own)
+    let mut groups: BTreeMap<(Option<u32>, Look, SurfaceType), Primitive> = BTreeMap::new();
     for (ti, tri) in scene.triangles.iter().enumerate() {
         let Some((page, uv_light)) = atlas.triangle_uv(ti as u32) else {
             continue;
         };
+        let baked = options.look == LookChoice::Baked;
         let look = match look_of(scene, tri.polygon, &facades) {
+            Look::FacadePage(p) if baked => Look::BakedFacade(p),
             textured @ (Look::Texture(_) | Look::FacadePage(_)) => textured,
-            _ if options.look == LookChoice::Baked => Look::BakedPage,
+            _ if baked => Look::BakedPage,
             other => other,
         };
+        let light_page = (!matches!(look, Look::BakedFacade(_))).then_some(page);
         let kind = scene.surface_of(tri).kind;
-        let prim = groups.entry((page, look, kind)).or_default();
+        let prim = groups.entry((light_page, look, kind)).or_default();
         let corners = std::array::from_fn(|k| Corner {
             p: tri.p[k],
             uv_texture: scene.uvs[ti][k],
-            uv_light: Some(uv_light[k]),
+            uv_light: light_page.map(|_| uv_light[k]),
             ao: None,
         });
         push_triangle(
@@ -124,7 +131,7 @@ pub(super) fn texel_model(
     }
     let groups = groups
         .into_iter()
-        .map(|((page, look, kind), prim)| (look, Some(page), kind, prim));
+        .map(|((page, look, kind), prim)| (look, page, kind, prim));
     let sky_view = texel_sky_view(scene, atlas, maps, &features);
     let parts = Parts {
         groups,
@@ -162,7 +169,9 @@ fn colour_atlas(
             };
             let polygon = scene.triangles[first as usize].polygon;
             let colour = match look_of(scene, polygon, facades) {
-                Look::Texture(_) | Look::FacadePage(_) | Look::BakedPage => continue,
+                Look::Texture(_) | Look::FacadePage(_) | Look::BakedFacade(_) | Look::BakedPage => {
+                    continue
+                }
                 Look::Material(m) => scene.materials[m as usize].diffuse,
                 Look::Semantic(kind) => {
                     let [r, g, b, _] = semantic_colour(kind);
@@ -202,7 +211,7 @@ pub(super) fn vertex_model(
     summary: &mut BakeSummary,
 ) -> Result<ExportModel, Error> {
     let mut images = Vec::new();
-    let facades = Facades::new(scene, options, None, &mut images, summary)?;
+    let facades = Facades::new(scene, options, None, None, &mut images, summary)?;
     let features = FeatureTable::new(scene);
     let mut sky_view = SkyViewSums::new(&features);
     let mut groups: BTreeMap<(Look, SurfaceType), Primitive> = BTreeMap::new();
@@ -284,10 +293,10 @@ fn push_triangle(
     for c in corners {
         prim.positions_local.push(c.p.to_array());
         prim.normals_local.push(polygon.normal.to_array());
-        if let Look::Texture(_) | Look::FacadePage(_) = look {
+        if let Look::Texture(_) | Look::FacadePage(_) | Look::BakedFacade(_) = look {
             // CityGML and CityJSON put v = 0 at the image's bottom; glTF at the top.
             let uv = match facades.atlas.as_ref() {
-                Some(a) if matches!(look, Look::FacadePage(_)) => a
+                Some(a) if matches!(look, Look::FacadePage(_) | Look::BakedFacade(_)) => a
                     .map_uv(polygon_index, c.uv_texture)
                     .map_or([0.0; 2], |(_, uv)| uv),
                 _ => [c.uv_texture[0], 1.0 - c.uv_texture[1]],
@@ -366,15 +375,19 @@ struct Facades {
 impl Facades {
     /// Lays out the facade atlas and paints its pages one at a time (each
     /// encoded as PNG before the next is painted), or copies the source
-    /// images; problems become warnings.
+    /// images; problems become warnings. With `light` (`--look baked`)
+    /// every polygon gets texels of its own, repeating textures are
+    /// unrolled (a repeated texel is lit differently at each repetition),
+    /// and each page is multiplied by the light maps' light.
     fn new(
         scene: &Scene,
         options: &BakeOptions,
         beside: Option<&str>,
+        light: Option<(&Atlas, &LightMaps)>,
         images: &mut Vec<ImageDef>,
         summary: &mut BakeSummary,
     ) -> Result<Facades, Error> {
-        let Some(facade_options) = options.facade else {
+        let Some(mut facade_options) = options.facade else {
             let texture_image = facade_images(scene, |_| true, images, summary);
             return Ok(Facades {
                 atlas: None,
@@ -382,13 +395,21 @@ impl Facades {
                 texture_image,
             });
         };
+        if light.is_some() {
+            facade_options.unique_texels = true;
+            facade_options.unroll_limit = f32::INFINITY;
+        }
         let start = std::time::Instant::now();
         let atlas = FacadeAtlas::build(scene, &facade_options)?;
         summary.warnings.extend(atlas.problems.iter().cloned());
         let mut page_image = Vec::with_capacity(atlas.pages.len());
         for page in 0..atlas.pages.len() as u32 {
-            let (pixels, problems) = atlas.paint_page(scene, page);
+            let (mut pixels, problems) = atlas.paint_page(scene, page);
             summary.warnings.extend(problems);
+            if let Some((light_atlas, maps)) = light {
+                let at = |t: u32, w: [f64; 3]| light_at(light_atlas, maps, t, w);
+                atlas.bake_light(scene, page, &mut pixels, &at);
+            }
             let (bytes, mime, ext) = match facade_options.jpeg_quality {
                 Some(q) => (
                     skylit_facade::decode::encode_jpeg(&pixels, q),
@@ -439,6 +460,35 @@ impl Facades {
             texture_image,
         })
     }
+}
+
+/// The light of the light maps at barycentric point `w` of scene triangle
+/// `triangle`: bilinear between texel centres, clamped at the page's edge,
+/// as a viewer samples the occlusion texture; 1 for triangles not baked.
+pub(crate) fn light_at(atlas: &Atlas, maps: &LightMaps, triangle: u32, w: [f64; 3]) -> f32 {
+    let Some((page, uv)) = atlas.triangle_uv(triangle) else {
+        return 1.0;
+    };
+    let Some(page) = maps.pages.get(page as usize) else {
+        return 1.0;
+    };
+    let at = |c: usize| {
+        w[0] * f64::from(uv[0][c]) + w[1] * f64::from(uv[1][c]) + w[2] * f64::from(uv[2][c])
+    };
+    let (x, y) = (
+        at(0) * f64::from(page.width) - 0.5,
+        at(1) * f64::from(page.height) - 0.5,
+    );
+    let (x0, y0) = (x.floor(), y.floor());
+    let (ax, ay) = ((x - x0) as f32, (y - y0) as f32);
+    let texel = |x: f64, y: f64| {
+        let x = x.clamp(0.0, f64::from(page.width) - 1.0) as usize;
+        let y = y.clamp(0.0, f64::from(page.height) - 1.0) as usize;
+        page.values[y * page.width as usize + x]
+    };
+    let top = texel(x0, y0) + (texel(x0 + 1.0, y0) - texel(x0, y0)) * ax;
+    let bottom = texel(x0, y0 + 1.0) + (texel(x0 + 1.0, y0 + 1.0) - texel(x0, y0 + 1.0)) * ax;
+    top + (bottom - top) * ay
 }
 
 /// Copies the facade textures that exist and `keep` into `images`;
@@ -541,6 +591,15 @@ where
                 let image = looks.facades.page_image[p as usize];
                 let mut m = MaterialDef::textured(&format!("facade_{p}{page}"), image, light);
                 // atlas pages are clamped: nothing beyond their edges belongs to them
+                if let Some(t) = m.base_color_texture.as_mut() {
+                    t.wrap = Wrap::ClampToEdge;
+                }
+                m
+            }
+            // the light is in the page: no occlusion, or viewers darken twice
+            Look::BakedFacade(p) => {
+                let image = looks.facades.page_image[p as usize];
+                let mut m = MaterialDef::textured(&format!("baked_facade_{p}"), image, None);
                 if let Some(t) = m.base_color_texture.as_mut() {
                     t.wrap = Wrap::ClampToEdge;
                 }
