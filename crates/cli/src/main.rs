@@ -48,12 +48,12 @@ enum Command {
         /// several formats, its name without extension is every output's.
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// What to write, comma-separated: glb (the default), citygml (the
-        /// CityGML input copied with the light as an appearance and
-        /// skylit_sky_view attributes).
+        /// What to write, comma-separated: glb (the default), citygml or
+        /// cityjson (the input, in its own format, copied with the light as
+        /// an appearance and skylit_sky_view attributes).
         #[arg(long, value_enum, value_delimiter = ',', default_value = "glb")]
         format: Vec<FormatArg>,
-        /// Theme of the appearance written with --format citygml.
+        /// Theme of the appearance written with --format citygml/cityjson.
         #[arg(long, default_value = "skylit")]
         light_theme: String,
         #[command(flatten)]
@@ -308,6 +308,8 @@ enum FormatArg {
     Glb,
     /// The CityGML input with the light written back.
     Citygml,
+    /// The CityJSON or CityJSONSeq input with the light written back.
+    Cityjson,
 }
 
 /// Flags of `skylit tiles` and `skylit tiles plan`.
@@ -826,6 +828,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let formats = skylit::bake::Formats {
                 glb: format.contains(&FormatArg::Glb),
                 citygml: format.contains(&FormatArg::Citygml),
+                cityjson: format.contains(&FormatArg::Cityjson),
                 theme: light_theme,
             };
             let progress = bar::Bar::new(quiet);

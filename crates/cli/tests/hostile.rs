@@ -107,6 +107,82 @@ mod outputs {
     }
 
     #[test]
+    fn issue_20_bake_format_cityjson_writes_the_copy_in_the_input_s_own_format() {
+        let dir = scratch("formats_cityjson");
+        let model = dir.join("d.city.json");
+        std::fs::copy(repo().join("examples/district.city.json"), &model).unwrap();
+        let before = std::fs::read(&model).unwrap();
+        let bake = |args: &[&str], input: &Path, output: Option<&Path>| {
+            let mut cmd = skylit();
+            cmd.args(["bake", "--texel-size", "2", "--rays", "16", "-q"])
+                .args(args);
+            if let Some(o) = output {
+                cmd.arg("-o").arg(o);
+            }
+            run(cmd.arg(input))
+        };
+        // both: every output named after -o
+        let out = bake(
+            &["--format", "glb,cityjson"],
+            &model,
+            Some(&dir.join("both/x.glb")),
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+        for f in ["x.glb", "x.city.json", "x_lightmap_0.png"] {
+            assert!(dir.join("both").join(f).is_file(), "{f}");
+        }
+        let copy = std::fs::read_to_string(dir.join("both/x.city.json")).unwrap();
+        assert!(copy.contains("\"skylit\":{\"values\""));
+        assert!(copy.contains("\"image\":\"x_lightmap_0.png\""));
+        assert!(copy.contains("skylit_sky_view"));
+        assert!(
+            stderr(&out).contains("CityJSON 2.0: texture theme 'skylit'"),
+            "{}",
+            stderr(&out)
+        );
+        // the copy alone, without -o: beside the input, never over it, no GLB
+        let out = bake(
+            &["--format", "cityjson", "--light-theme", "light"],
+            &model,
+            None,
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+        let copy = std::fs::read_to_string(dir.join("d_skylit.city.json")).unwrap();
+        assert!(copy.contains("\"light\":{\"values\""));
+        assert!(!dir.join("d.glb").exists() && !dir.join("d_skylit.glb").exists());
+        // a CityJSONSeq stays one: .city.jsonl, one line a feature
+        if let Some(shared) = skylit_testkit::data("cityjsonseq_v2.0_3dbag/3dbag_b2.city.jsonl") {
+            let seq = dir.join("s.city.jsonl");
+            std::fs::copy(&shared, &seq).unwrap();
+            let out = bake(&["--format", "cityjson"], &seq, None);
+            assert!(out.status.success(), "{}", stderr(&out));
+            let copy = std::fs::read_to_string(dir.join("s_skylit.city.jsonl")).unwrap();
+            let input = std::fs::read_to_string(&shared).unwrap();
+            assert_eq!(copy.lines().count(), input.lines().count());
+            assert!(
+                stderr(&out).contains("CityJSONSeq 2.0 (2 features"),
+                "{}",
+                stderr(&out)
+            );
+        }
+        // a copy named like its input, or another format than the input's, is refused
+        let out = bake(&["--format", "cityjson"], &model, Some(&model));
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("is an input"), "{}", stderr(&out));
+        let out = bake(&["--format", "citygml"], &model, None);
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("no CityGML"), "{}", stderr(&out));
+        let out = bake(&["--format", "cityjson"], &district(), None);
+        assert!(!out.status.success());
+        assert!(
+            stderr(&out).contains("no CityJSON file"),
+            "{}",
+            stderr(&out)
+        );
+        assert_eq!(std::fs::read(&model).unwrap(), before);
+    }
+
+    #[test]
     fn issue_14_5_probe_refuses_to_write_over_its_inputs() {
         let dir = scratch("probe_over_input");
         let points = dir.join("p.csv");

@@ -121,6 +121,16 @@ pub fn open_text(path: &Path) -> Result<Box<dyn std::io::BufRead>, ReadError> {
         })
 }
 
+/// The format [`read_path`] would read `path` as (by name, else by its
+/// first bytes), without reading it.
+pub fn format_of(path: &Path) -> Result<Format, ReadError> {
+    Ok(match open::open_input(path)?.kind {
+        open::ModelKind::Gml => Format::CityGml,
+        open::ModelKind::Json => Format::CityJson,
+        open::ModelKind::JsonSeq => Format::CityJsonSeq,
+    })
+}
+
 /// Reads model text held in memory into `sink`, as [`read_path`] reads a
 /// plain file named `name` (its extension, else the first byte, tells the
 /// format). Texture URIs resolve below `texture_dir`.

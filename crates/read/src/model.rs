@@ -260,10 +260,20 @@ pub struct Polygon {
     pub line: u32,
     /// Where the polygon is in its file, for writers that copy the file
     /// and insert into it: in CityGML the byte offset just past the
-    /// polygon's start tag (its `>`) in the decompressed input. `None` for
-    /// CityJSON and polygons made in memory. A polygon an xlink shares
-    /// keeps the offset of its one definition.
+    /// polygon's start tag (its `>`) in the decompressed input; in
+    /// CityJSON [`cityjson_source`] (which geometry of its object, which
+    /// polygon of it). `None` for polygons made in memory and for those of
+    /// CityJSON geometry templates. A polygon an xlink shares keeps the
+    /// offset of its one definition.
     pub source: Option<u64>,
+}
+
+/// [`Polygon::source`] of a CityJSON polygon: the geometry's index in its
+/// object's `geometry` array (high 32 bits) and the polygon's index among
+/// the geometry's exterior-shell polygons in boundary order (low 32 bits;
+/// a MultiSolid's solids one after the other, inner shells not counted).
+pub fn cityjson_source(geometry: u32, polygon: u32) -> u64 {
+    (u64::from(geometry) << 32) | u64::from(polygon)
 }
 
 /// A thematic surface (or a group of untyped polygons of one geometry).

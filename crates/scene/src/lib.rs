@@ -120,7 +120,8 @@ pub struct ScenePolygon {
     /// Its triangles: a contiguous range of [`Scene::triangles`].
     pub triangles: Range<u32>,
     /// Where it is in its input file ([`skylit_read::Polygon::source`]):
-    /// the byte offset past its start tag in CityGML, `None` elsewhere.
+    /// the byte offset past its start tag in CityGML, geometry and polygon
+    /// index in CityJSON, `None` for polygons made in memory.
     pub source: Option<u64>,
 }
 

@@ -40,6 +40,8 @@ pub struct Loaded {
     pub seconds: BTreeMap<String, f64>,
     /// Diagnostics of reading (one line per kind) and atlas warnings.
     pub warnings: Vec<String>,
+    /// Appearance themes the inputs hold, in the order first seen.
+    pub themes: Vec<String>,
 }
 
 /// Light maps baked in memory.
@@ -65,7 +67,13 @@ pub fn load(
 ) -> Result<Loaded, Error> {
     let t = Instant::now();
     progress.stage("reading", 0);
-    let (scene, _reports) = skylit_scene::load(inputs, read)?;
+    let (scene, reports) = skylit_scene::load(inputs, read)?;
+    let mut themes: Vec<String> = Vec::new();
+    for t in reports.into_iter().flat_map(|r| r.themes) {
+        if !themes.contains(&t) {
+            themes.push(t);
+        }
+    }
     let mut seconds = BTreeMap::new();
     seconds.insert("read".into(), t.elapsed().as_secs_f64());
     let baked_triangles = scene.triangles.iter().filter(|t| scene.is_baked(t)).count();
@@ -85,6 +93,7 @@ pub fn load(
         baked_triangles,
         seconds,
         warnings,
+        themes,
     })
 }
 
@@ -104,6 +113,7 @@ impl Loaded {
             baked_triangles,
             seconds,
             warnings,
+            themes: Vec::new(),
         })
     }
 }

@@ -1,6 +1,7 @@
 //! `skylit render`: model files (baked on the fly, in memory, nothing else
-//! written) or a GLB that `skylit bake` wrote (its light maps as they are)
-//! in, a PNG view out.
+//! written), a model whose light `skylit bake --format citygml|cityjson`
+//! wrote into it (its theme's light maps as they are), or a GLB that
+//! `skylit bake` wrote (its light maps as they are) in, a PNG view out.
 //!
 //! Steps: [`prepare`] — for city models the shared pipeline of `skylit
 //! bake` ([`crate::pipeline`]: read, BVH, atlas, light maps), then the looks
@@ -141,7 +142,7 @@ pub struct Prepared {
     /// Base colour, texture and light per triangle.
     pub looks: Looks,
     occluders: Arc<Bvh>,
-    /// "baked in memory" or "read from GLB".
+    /// "baked in memory", "read from the model's appearance" or "read from GLB".
     pub light: &'static str,
     /// Light-map texel size, metres (0 when the GLB does not say).
     pub texel_size_m: f32,
@@ -189,6 +190,25 @@ pub fn prepare(
         return prepare_glb(glb, progress);
     }
     let mut loaded = crate::pipeline::load(inputs, read, progress)?;
+    if let Some(written) = written_light(&loaded.scene) {
+        // the reader takes materials and textures from one theme: the
+        // model's own looks come from a second read with its other theme
+        let other = loaded.themes.iter().find(|t| **t != written.theme);
+        let looks = match other {
+            Some(theme) => {
+                let own = ReadOptions {
+                    theme: Some(theme.clone()),
+                    ..read.clone()
+                };
+                let base = crate::pipeline::load(inputs, &own, progress)?;
+                let same = base.scene.triangles.len() == loaded.scene.triangles.len()
+                    && written_light(&base.scene).is_none();
+                same.then_some(base)
+            }
+            None => None,
+        };
+        return Ok(prepare_written(loaded, written, looks, progress));
+    }
     let baked = crate::pipeline::bake_texels(&mut loaded, atlas_options, *ao, None, progress)?;
     let note = crate::pipeline::texel_note(atlas_options, &baked.atlas);
     let mut prepared = prepare_baked(loaded, baked);
@@ -286,6 +306,145 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
         texel_size_m: atlas.texel_size_m,
         texel_note: None,
         bake_rays,
+        seconds,
+        warnings,
+    }
+}
+
+/// Light that `skylit bake --format citygml|cityjson` wrote into a model,
+/// found in the theme that was read: its light-map pages and which scene
+/// texture is which page.
+struct WrittenLight {
+    maps: Vec<LightMap>,
+    page_of: BTreeMap<u32, u32>,
+    theme: String,
+}
+
+/// The textures of the theme read, as light maps, when every texture a
+/// polygon uses is a one-channel (grey) PNG: skylit writes its light-map
+/// pages so, facade images are colour. `None` otherwise (a missing page
+/// too): the model is then baked as any other.
+fn written_light(scene: &Scene) -> Option<WrittenLight> {
+    let used: std::collections::BTreeSet<u32> =
+        scene.polygons.iter().filter_map(|p| p.texture).collect();
+    let mut maps = Vec::with_capacity(used.len());
+    let mut page_of = BTreeMap::new();
+    let mut theme = String::new();
+    for ti in used {
+        let tex = &scene.textures[ti as usize];
+        let location = tex
+            .location
+            .as_ref()
+            .filter(|_| tex.status == TextureStatus::Found)?;
+        let bytes = skylit_read::input::read_texture_bytes(location).ok()?;
+        if !is_grey_png(&bytes) {
+            return None;
+        }
+        let map = LightMap::from_red(&decode_image(&bytes).ok()?)?;
+        page_of.insert(ti, maps.len() as u32);
+        maps.push(map);
+        theme.clone_from(&tex.theme);
+    }
+    (!maps.is_empty()).then_some(WrittenLight {
+        maps,
+        page_of,
+        theme,
+    })
+}
+
+/// A PNG whose colour type (IHDR byte 9) is greyscale without alpha.
+fn is_grey_png(bytes: &[u8]) -> bool {
+    bytes.len() > 25
+        && bytes.starts_with(b"\x89PNG\r\n\x1a\n")
+        && &bytes[12..16] == b"IHDR"
+        && bytes[25] == 0
+}
+
+/// A model with its light read back from its appearance: no bake; each
+/// textured triangle's light is its texture, the rest open sky (as the
+/// GLB draws surfaces it did not bake). Base colours and facade textures
+/// come from `looks` (the same model read with its default theme) when
+/// given, else from the materials and semantic colours of `loaded`.
+fn prepare_written(
+    mut loaded: Loaded,
+    written: WrittenLight,
+    looks: Option<Loaded>,
+    progress: &dyn Progress,
+) -> Prepared {
+    let bvh = crate::pipeline::occluders(&mut loaded, progress);
+    let Loaded {
+        scene,
+        seconds,
+        mut warnings,
+        ..
+    } = loaded;
+    let look_scene = looks.as_ref().map_or(&scene, |l| &l.scene);
+    let (textures, texture_index) = match &looks {
+        Some(l) => facade_textures(&l.scene, &mut warnings),
+        None => (Vec::new(), BTreeMap::new()),
+    };
+    let mut unlit = 0usize;
+    let triangles = scene
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(ti, t)| {
+            let polygon = &scene.polygons[t.polygon as usize];
+            let surface = scene.surface_of(t);
+            let look_polygon = &look_scene.polygons[look_scene.triangles[ti].polygon as usize];
+            let texture = look_polygon
+                .texture
+                .and_then(|i| texture_index.get(&i).copied())
+                // CityGML and CityJSON put v = 0 at the image's bottom
+                .map(|i| (i, look_scene.uvs[ti].map(|[s, t]| [s, 1.0 - t])));
+            let base = match (texture, look_polygon.material) {
+                (Some(_), _) => [1.0; 3],
+                (None, Some(m)) => look_scene.materials[m as usize].diffuse,
+                (None, None) => {
+                    let [r, g, b, _] = crate::bake::semantic_colour(surface.kind);
+                    [r, g, b]
+                }
+            };
+            let page = polygon
+                .texture
+                .and_then(|i| written.page_of.get(&i).copied());
+            let light = match page {
+                Some(page) => Light::Map {
+                    page,
+                    uv: scene.uvs[ti].map(|[s, t]| [s, 1.0 - t]),
+                },
+                None => {
+                    if scene.surface_is_baked(surface) {
+                        unlit += 1;
+                    }
+                    Light::Open
+                }
+            };
+            TriangleLook {
+                base,
+                texture,
+                light,
+            }
+        })
+        .collect();
+    if unlit > 0 {
+        warnings.push(format!(
+            "{unlit} triangles of baked surfaces have no light in theme '{}' (drawn as open sky)",
+            written.theme
+        ));
+    }
+    Prepared {
+        scene,
+        looks: Looks {
+            triangles,
+            textures,
+            light_maps: written.maps,
+        },
+        occluders: Arc::new(bvh),
+        light: "read from the model's appearance",
+        texel_size_m: 0.0,
+        texel_note: None,
+        bake_rays: 0,
         seconds,
         warnings,
     }

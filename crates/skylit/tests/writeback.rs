@@ -6,9 +6,13 @@
 //! triangle the light-map coordinates of the bake, pages equal to the
 //! light maps, and per surface and object the area-weighted texel mean.
 //! Bad input: duplicate ids, a theme that is already there, the output
-//! on the input.
+//! on the input. CityJSON and CityJSONSeq: [`cityjson`].
 
+#[path = "writeback/cityjson.rs"]
+mod cityjson;
 mod common;
+#[path = "writeback/round_trip.rs"]
+mod round_trip;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -428,6 +432,7 @@ fn output_on_the_input_is_refused_before_the_bake() {
     let formats = skylit::bake::Formats {
         glb: false,
         citygml: true,
+        cityjson: false,
         theme: "skylit".into(),
     };
     let err = skylit::bake::bake_to(&options, &formats, &Quiet).expect_err("output = input");
@@ -450,6 +455,7 @@ fn bake_to_writes_glb_gml_and_shared_pages() {
     let formats = skylit::bake::Formats {
         glb: true,
         citygml: true,
+        cityjson: false,
         theme: "skylit".into(),
     };
     let summary = skylit::bake::bake_to(&options, &formats, &Quiet).expect("bake");

@@ -176,8 +176,8 @@ impl<'r> ObjectReader<'r> {
             return;
         }
         let mut surfaces = Vec::new();
-        for raw_geometry in object.geometry.iter().flatten() {
-            self.add_geometry(&mut surfaces, raw_geometry, &info, scope, sink);
+        for (gi, raw_geometry) in object.geometry.iter().flatten().enumerate() {
+            self.add_geometry(&mut surfaces, raw_geometry, gi as u32, &info, scope, sink);
         }
         let parent = object
             .parents
@@ -197,11 +197,13 @@ impl<'r> ObjectReader<'r> {
         sink.object(city_object);
     }
 
-    /// Parses one geometry and adds its surfaces.
+    /// Parses one geometry (the object's `geometry[index]`) and adds its
+    /// surfaces.
     fn add_geometry(
         &mut self,
         out: &mut Vec<Surface>,
         raw: &RawValue,
+        index: u32,
         info: &ObjectInfo,
         scope: &mut Scope,
         sink: &mut dyn ModelSink,
@@ -210,7 +212,8 @@ impl<'r> ObjectReader<'r> {
         match parse_geometry(raw) {
             Ok(Geometry::Surfaces(g)) => {
                 let lookup = |i: Idx| vertices.get(i.0 as usize).copied();
-                self.add_surfaces(out, &g, &lookup, info, scope.appearance, sink);
+                let at = Some(index);
+                self.add_surfaces(out, &g, at, &lookup, info, scope.appearance, sink);
             }
             Ok(Geometry::Instance {
                 template,
@@ -236,7 +239,8 @@ impl<'r> ObjectReader<'r> {
                             tv.get(i.0 as usize)
                                 .map(|&p| apply_matrix(&matrix, p) + origin)
                         };
-                        self.add_surfaces(out, g, &lookup, info, scope.appearance, sink);
+                        // a template's polygons are not the object's own
+                        self.add_surfaces(out, g, None, &lookup, info, scope.appearance, sink);
                     }
                     Some(Err(why)) => {
                         let msg = format!("geometry template {template}: {why}");
@@ -265,11 +269,15 @@ impl<'r> ObjectReader<'r> {
     }
 
     /// Adds the polygons of one surface geometry, grouped by semantic
-    /// surface, with the chosen theme's material and texture.
+    /// surface, with the chosen theme's material and texture. `geometry`
+    /// is its index in the object's `geometry` (`None` for a template):
+    /// with the polygon's index it becomes [`Polygon::source`].
+    #[allow(clippy::too_many_arguments)] // one geometry's full context; a struct would only rename it
     fn add_surfaces(
         &mut self,
         out: &mut Vec<Surface>,
         g: &SurfaceGeometry,
+        geometry: Option<u32>,
         lookup: &dyn Fn(Idx) -> Option<DVec3>,
         info: &ObjectInfo,
         appearance: &mut Appearance,
@@ -315,6 +323,7 @@ impl<'r> ObjectReader<'r> {
             let Some((mut polygon, kept)) = self.polygon(rings, lookup, info) else {
                 continue;
             };
+            polygon.source = geometry.map(|gi| crate::model::cityjson_source(gi, p as u32));
             if let Some(Some(entries)) = textures.and_then(|t| t.get(p)) {
                 self.apply_texture(
                     &mut polygon,

@@ -1,17 +1,22 @@
 //! Writing the baked light back into the city model it came from
-//! (`skylit bake --format citygml`): the light-map pages as an appearance
-//! theme (texture coordinates per ring) and the area-weighted mean sky
-//! view as a generic attribute per surface and per city object.
+//! (`skylit bake --format citygml` / `cityjson`): the light-map pages as an
+//! appearance theme (texture coordinates per ring) and the area-weighted
+//! mean sky view as an attribute per surface and per city object.
 //!
 //! - [`Light`]: what every writer needs from a bake: per scene polygon its
 //!   chart (so each ring vertex gets its light-map coordinate), per
 //!   surface and per object the mean of its texels.
 //! - `citygml`: a streamed copy of a CityGML file with the appearance,
 //!   the attributes and the missing ring / polygon ids inserted (ADR 0014).
+//! - `cityjson`: a copy of a CityJSON document (member by member) or
+//!   CityJSONSeq (line by line) with textures, texture vertices, texture
+//!   values and attributes inserted.
 
 mod citygml;
+mod cityjson;
 
 pub use citygml::{write_citygml, CityGmlReport};
+pub use cityjson::{write_cityjson, CityJsonReport};
 
 use std::path::PathBuf;
 
