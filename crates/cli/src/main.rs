@@ -910,7 +910,6 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             let options = ProbeOptions {
                 models,
-                points,
                 read: read.options(),
                 ao: sky.settings(false),
                 visibility: visibility.choice(),
@@ -924,7 +923,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                         options
                             .models
                             .iter()
-                            .chain([&options.points])
+                            .chain([&points])
                             .chain(options.sun.weather.as_ref()),
                     )?;
                     outputs.check(path)?;
@@ -934,7 +933,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 None => None,
             };
             let progress = bar::Bar::new(quiet);
-            let result = skylit::probe::probe(&options, &progress)?;
+            let result = skylit::probe::probe(&options, &points, &progress)?;
             match outputs {
                 Some((mut outputs, path)) => {
                     outputs.write(path, result.csv.as_bytes())?;
@@ -942,24 +941,25 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
                 None => print_out(&result.csv)?,
             }
+            let probe = &result.probe;
             if !quiet {
-                for w in &result.warnings {
+                for w in &probe.warnings {
                     say(&format!("skylit: {w}\n"));
                 }
                 say(&format!(
                     "skylit probe: {} points, {} triangles, {} rays in {:.2} s (visibility {})\n  time: {}\n",
-                    result.estimates.len(),
-                    result.triangles,
-                    result.rays,
+                    probe.estimates.len(),
+                    probe.triangles,
+                    probe.rays,
                     result.seconds,
-                    result.visibility,
-                    result.stages.render()
+                    probe.visibility,
+                    probe.stages.render()
                 ));
-                if let Some(sun) = &result.sun {
+                if let Some(sun) = &probe.sun {
                     say(&format!("  {}\n", sun.render()));
                 }
             }
-            Ok(strict_exit(read.strict, &result.warnings))
+            Ok(strict_exit(read.strict, &probe.warnings))
         }
         Command::Check(args) => check::run(args),
         Command::View(args) => view::run(args),

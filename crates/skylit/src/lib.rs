@@ -87,6 +87,9 @@ pub enum Error {
     /// The points file is malformed.
     #[error(transparent)]
     Points(#[from] points::PointsError),
+    /// A point given to [`probe::probe_points`] cannot be probed.
+    #[error(transparent)]
+    Point(#[from] probe::PointError),
     /// Writing a file failed.
     #[error("{file}: {source}")]
     Io {

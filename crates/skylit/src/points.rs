@@ -2,18 +2,18 @@
 //! `id` first; a header of only `x,y,z` (or `id,x,y,z`) means an upward
 //! normal. Coordinates are in the model's own CRS and axis order (latitude,
 //! longitude, height for geographic CRS); normals in east, north, up.
-//! Fields are plain (no quoting); blank lines and lines starting with `#`
-//! are skipped.
+//! Fields may be quoted (`"a,b"`, `"say ""hi"""`) and are written back
+//! quoted where they need it; blank lines and lines starting with `#` are
+//! skipped. The typed call is [`crate::probe::probe_points`]; this file is
+//! the layer that turns text into its points and back.
 
 use std::path::Path;
 
-/// One probe point as read, with its original text for the output.
-#[derive(Debug, Clone, PartialEq)]
+/// One probe point as read.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProbePoint {
     /// 1-based line in the points file.
     pub line: u32,
-    /// The fields as written, repeated in the output.
-    pub fields: Vec<String>,
     /// Position in the source CRS.
     pub p_source: [f64; 3],
     /// Normal in east, north, up (not necessarily unit length).
@@ -23,10 +23,40 @@ pub struct ProbePoint {
 /// The parsed file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointsFile {
-    /// The header fields as written.
+    /// The header fields as written (trimmed, lower case).
     pub header: Vec<String>,
     /// The points.
     pub points: Vec<ProbePoint>,
+    /// Every point's fields as written, one after the other.
+    text: String,
+    /// Where each field ends in `text`: `header.len()` a point.
+    ends: Vec<u32>,
+}
+
+impl PointsFile {
+    /// Point `i`'s fields as written (unquoted, trimmed), repeated in the
+    /// output.
+    pub fn fields(&self, i: usize) -> impl ExactSizeIterator<Item = &str> + '_ {
+        let n = self.header.len();
+        (i * n..(i + 1) * n).map(move |k| {
+            let start = if k == 0 { 0 } else { self.ends[k - 1] as usize };
+            &self.text[start..self.ends[k] as usize]
+        })
+    }
+
+    /// The points as [`crate::probe::probe_points`] takes them: positions
+    /// in the source CRS, normals in east, north, up.
+    pub fn positions_normals(&self) -> Vec<(glam::DVec3, glam::DVec3)> {
+        self.points
+            .iter()
+            .map(|p| {
+                (
+                    glam::DVec3::from_array(p.p_source),
+                    glam::DVec3::from_array(p.n_enu),
+                )
+            })
+            .collect()
+    }
 }
 
 /// What is wrong with a points file.
@@ -43,25 +73,62 @@ pub struct PointsError {
 
 /// Parses a points file's text. `file` names it in errors.
 pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
-    let err = |line: u32, message: String| PointsError {
+    let err = |line: u64, message: String| PointsError {
         file: file.to_string(),
-        line,
+        line: u32::try_from(line).unwrap_or(u32::MAX),
         message,
     };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i as u32 + 1, l.trim_start_matches('\u{feff}').trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((header_line, header)) = lines.next() else {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut record = csv::ByteRecord::new();
+    // the reader's own line count skips comments: a record's line is
+    // counted here from the byte where it ends, forward only
+    let (mut counted_to, mut line) = (0usize, 1u64);
+    let mut line_of_end = |byte: u64| {
+        let end = text.as_bytes()[..(byte as usize).min(text.len())]
+            .trim_ascii_end()
+            .len();
+        if end > counted_to {
+            line += memchr::memchr_iter(b'\n', &text.as_bytes()[counted_to..end]).count() as u64;
+            counted_to = end;
+        }
+        line
+    };
+    // the next record that is not blank (a line of spaces reads as one empty field)
+    let mut next = |record: &mut csv::ByteRecord| -> Result<Option<u64>, PointsError> {
+        loop {
+            let more = reader.read_byte_record(record).map_err(|e| {
+                let line = e.position().map_or(0, |p| line_of_end(p.byte()));
+                err(line, format!("not CSV: {e}"))
+            })?;
+            if !more {
+                return Ok(None);
+            }
+            let line = line_of_end(reader.position().byte());
+            if !(record.len() == 1 && record[0].is_empty()) {
+                return Ok(Some(line));
+            }
+        }
+    };
+    let Some(header_line) = next(&mut record)? else {
         return Err(err(
             1,
             "empty points file; expected a header x,y,z[,nx,ny,nz]".into(),
         ));
     };
-    let header: Vec<String> = header
-        .split(',')
-        .map(|s| s.trim().to_ascii_lowercase())
+    // the text is UTF-8, and the reader cuts it at ASCII bytes only
+    let as_str = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    let header: Vec<String> = record
+        .iter()
+        .map(|f| {
+            as_str(f)
+                .trim_start_matches('\u{feff}')
+                .to_ascii_lowercase()
+        })
         .collect();
     let names: Vec<&str> = header.iter().map(String::as_str).collect();
     let (has_id, has_normal) = match names.as_slice() {
@@ -79,20 +146,19 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
             ))
         }
     };
-    let mut points = Vec::new();
-    for (line, text) in lines {
-        let fields: Vec<String> = text.split(',').map(|s| s.trim().to_string()).collect();
-        if fields.len() != header.len() {
+    let offset = usize::from(has_id);
+    let count = if has_normal { 6 } else { 3 };
+    let (mut points, mut fields, mut ends) = (Vec::new(), String::new(), Vec::new());
+    while let Some(line) = next(&mut record)? {
+        if record.len() != header.len() {
             return Err(err(
                 line,
-                format!("{} fields, the header has {}", fields.len(), header.len()),
+                format!("{} fields, the header has {}", record.len(), header.len()),
             ));
         }
-        let offset = usize::from(has_id);
         let mut numbers = [0.0f64; 6];
-        let count = if has_normal { 6 } else { 3 };
         for (i, value) in numbers.iter_mut().enumerate().take(count) {
-            let field = &fields[offset + i];
+            let field = std::str::from_utf8(&record[offset + i]).unwrap_or("");
             *value = field
                 .parse::<f64>()
                 .ok()
@@ -116,14 +182,24 @@ pub fn parse_points(file: &str, text: &str) -> Result<PointsFile, PointsError> {
         if n_enu.iter().map(|c| c * c).sum::<f64>() < 1e-12 {
             return Err(err(line, "normal has zero length".into()));
         }
+        for field in record.iter() {
+            fields.push_str(std::str::from_utf8(field).unwrap_or(""));
+            let end = u32::try_from(fields.len())
+                .map_err(|_| err(line, "fields longer than 4 GiB in all".into()))?;
+            ends.push(end);
+        }
         points.push(ProbePoint {
-            line,
-            fields,
+            line: u32::try_from(line).unwrap_or(u32::MAX),
             p_source: [numbers[0], numbers[1], numbers[2]],
             n_enu,
         });
     }
-    Ok(PointsFile { header, points })
+    Ok(PointsFile {
+        header,
+        points,
+        text: fields,
+        ends,
+    })
 }
 
 /// Longest line of a points file, bytes (an id and six numbers need far
@@ -218,8 +294,51 @@ mod tests {
         .unwrap();
         assert_eq!(f.points.len(), 2);
         assert_eq!(f.points[1].line, 5);
-        assert_eq!(f.points[1].fields[0], "B");
+        assert_eq!(f.fields(1).next(), Some("B"));
         assert_eq!(f.points[1].n_enu, [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn quoted_fields_are_read_and_written_back_quoted() {
+        let text = "\u{feff}id,x,y,z\n\"Platz, Nord\",1,2,3\n\"say \"\"hi\"\"\",4,5,6\n  \n\"7\",\" 8 \",9,10\n";
+        let f = parse_points("p.csv", text).unwrap();
+        assert_eq!(f.header, ["id", "x", "y", "z"]);
+        let ids: Vec<&str> = (0..3).map(|i| f.fields(i).next().unwrap()).collect();
+        assert_eq!(ids, ["Platz, Nord", "say \"hi\"", "7"]);
+        assert_eq!(f.points[0].p_source, [1.0, 2.0, 3.0]);
+        // a quoted number is a number
+        assert_eq!(f.points[2].p_source, [8.0, 9.0, 10.0]);
+        assert_eq!(f.points[2].line, 5);
+        let estimates = vec![
+            skylit_bake::ao::Estimate {
+                value: 0.5,
+                std_error: 0.01,
+                rays_traced: 1,
+            };
+            3
+        ];
+        let out = crate::probe::render_csv(&f, &estimates);
+        assert_eq!(
+            out,
+            "id,x,y,z,ao,std_error\n\"Platz, Nord\",1,2,3,0.5000,0.0100\n\"say \"\"hi\"\"\",4,5,6,0.5000,0.0100\n7,8,9,10,0.5000,0.0100\n"
+        );
+        // and what was written reads back to the same points and ids
+        let back = parse_points(
+            "out.csv",
+            &out.replace(",ao,std_error", "")
+                .replace(",0.5000,0.0100", ""),
+        )
+        .unwrap();
+        assert_eq!(
+            back.points.iter().map(|p| p.p_source).collect::<Vec<_>>(),
+            f.points.iter().map(|p| p.p_source).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            (0..3)
+                .map(|i| back.fields(i).next().unwrap())
+                .collect::<Vec<_>>(),
+            ids
+        );
     }
 
     #[test]

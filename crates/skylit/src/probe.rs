@@ -1,12 +1,13 @@
 //! `skylit probe`: AO (under the uniform sky: the sky view factor) and its
-//! standard error at points given in a CSV file, in the model's own CRS.
+//! standard error at points in the model's own CRS.
 //!
-//! The output repeats the input columns and adds `ao,std_error`. Points
-//! inside a solid or under the ground get values near 0: their rays hit the
-//! geometry around them.
+//! [`probe_points`] takes the points as numbers and returns typed values;
+//! [`probe`] is the layer over it that reads a CSV file (`crate::points`)
+//! and writes one, repeating the input columns and adding
+//! `ao,std_error`. Points inside a solid or under the ground get values
+//! near 0: their rays hit the geometry around them.
 
-use std::io::Write;
-use std::path::PathBuf;
+use std::path::Path;
 use std::time::Instant;
 
 use glam::{DVec3, Vec3};
@@ -18,13 +19,12 @@ use crate::points::PointsFile;
 use crate::progress::Progress;
 use crate::Error;
 
-/// Everything a probe run needs, typed.
-#[derive(Debug, Clone)]
+/// Everything a probe needs but the points, typed. The default is
+/// `skylit probe` with no options (and no models yet).
+#[derive(Debug, Clone, Default)]
 pub struct ProbeOptions {
     /// Model files that form one scene.
-    pub models: Vec<PathBuf>,
-    /// The points file.
-    pub points: PathBuf,
+    pub models: Vec<std::path::PathBuf>,
     /// What to read.
     pub read: ReadOptions,
     /// Sky, sampling, rays, maximum distance.
@@ -35,18 +35,16 @@ pub struct ProbeOptions {
     pub sun: crate::sun::SunOptions,
 }
 
-/// The result: the CSV text and counts for the summary.
+/// What [`probe_points`] found, in the order of its points.
 #[derive(Debug, Clone)]
-pub struct ProbeResult {
-    /// The output CSV (header and one line per point).
-    pub csv: String,
-    /// The estimates, in input order.
+pub struct ProbeOutput {
+    /// The estimates.
     pub estimates: Vec<Estimate>,
-    /// Sun hours per point, in input order, with `--sun-hours`.
+    /// Sun hours per point, with sun hours asked for.
     pub sun_hours: Option<Vec<f64>>,
-    /// Irradiation per point, in input order, with `--weather`.
+    /// Irradiation per point, with a weather file.
     pub irradiation: Option<Vec<crate::sun::Irradiation>>,
-    /// The sun's run, for the summary (`--sun-hours`, `--weather`).
+    /// The sun's run, for the summary.
     pub sun: Option<SunSummary>,
     /// Triangles in the scene.
     pub triangles: usize,
@@ -54,12 +52,25 @@ pub struct ProbeResult {
     pub rays: u64,
     /// The visibility backend that answered them (`bvh`, `parallel`, …).
     pub visibility: &'static str,
+    /// Why that backend.
+    pub visibility_reason: &'static str,
+    /// Points far outside the model (also a line in `warnings`).
+    pub far_points: Option<FarPoints>,
+    /// Seconds by stage (`points` and `csv` are the CSV layer's, 0 here).
+    pub stages: ProbeSeconds,
+    /// Diagnostics of reading and warnings about the points, one line each.
+    pub warnings: Vec<String>,
+}
+
+/// What [`probe`] did: the output CSV and the typed values under it.
+#[derive(Debug, Clone)]
+pub struct ProbeResult {
+    /// The output CSV (header and one line per point).
+    pub csv: String,
+    /// The values and counts.
+    pub probe: ProbeOutput,
     /// Seconds for reading, BVH, tracing and formatting, all stages.
     pub seconds: f64,
-    /// The same seconds by stage.
-    pub stages: ProbeSeconds,
-    /// Diagnostics of reading, one line per kind.
-    pub warnings: Vec<String>,
 }
 
 /// What the sun part of a probe did.
@@ -127,9 +138,27 @@ impl ProbeSeconds {
     }
 }
 
-/// Runs a probe.
-pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeResult, Error> {
-    let start = Instant::now();
+/// A point that cannot be probed: its index in the slice given to
+/// [`probe_points`] and what is wrong (the CSV layer names its line).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("point {index}: {message}")]
+pub struct PointError {
+    /// 0-based index of the point.
+    pub index: usize,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// AO, and sun hours or irradiation where `options.sun` asks for them, at
+/// `points`: `(position, normal)` with the position in the model's CRS and
+/// axis order and the normal in its east, north, up (any length but 0).
+/// The models are read and the BVH built here; the values come in the
+/// order of `points`.
+pub fn probe_points(
+    options: &ProbeOptions,
+    points: &[(DVec3, DVec3)],
+    progress: &dyn Progress,
+) -> Result<ProbeOutput, Error> {
     let mut stages = ProbeSeconds::default();
     let mut lap = Instant::now();
     let mut took = || {
@@ -140,48 +169,45 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
     };
     options.ao.check()?;
     options.sun.validate()?;
-    let points = crate::points::read_points(&options.points)?;
-    stages.points = took();
+    let (backend, reason) = options
+        .visibility
+        .for_points(&options.ao, points.len() as u64)?;
 
     // the scene and its occluders
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
     stages.model = took();
     let occluders = scene.triangle_corners();
-    let (backend, _) = options
-        .visibility
-        .for_points(&options.ao, points.points.len() as u64)?;
     let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
 
     // points and normals into the local frame; refuse what has no finite place there
-    let mut local: Vec<(Vec3, Vec3)> = Vec::with_capacity(points.points.len());
-    for p in &points.points {
-        let p_local = scene.frame.to_local(DVec3::from_array(p.p_source));
+    let mut local: Vec<(Vec3, Vec3)> = Vec::with_capacity(points.len());
+    for (index, &(p, n)) in points.iter().enumerate() {
+        let refuse = |message: String| Error::Point(PointError { index, message });
+        if !(p.is_finite() && n.is_finite()) {
+            return Err(refuse(format!("({p}, {n}) is not finite")));
+        }
+        let p_local = scene.frame.to_local(p);
         // scaled first: a normal of 1e300 is a direction like any other
-        let n = DVec3::from_array(p.n_enu);
         let n_local = scene.frame.normal_to_local(n / n.abs().max_element());
-        let refuse = |message: String| crate::points::PointsError {
-            file: options.points.display().to_string(),
-            line: p.line,
-            message,
-        };
-        let [x, y, z] = p.p_source;
         if !p_local.is_finite() {
             return Err(refuse(format!(
-                "point ({x}, {y}, {z}) lies too far from the model to be placed in its local frame"
-            ))
-            .into());
+                "point ({:?}, {:?}, {:?}) lies too far from the model to be placed in its local frame",
+                p.x, p.y, p.z
+            )));
         }
         if !(n_local.is_finite() && n_local.length() > 0.5) {
-            let [nx, ny, nz] = p.n_enu;
-            return Err(refuse(format!("normal ({nx}, {ny}, {nz}) has no direction")).into());
+            return Err(refuse(format!(
+                "normal ({:?}, {:?}, {:?}) has no direction",
+                n.x, n.y, n.z
+            )));
         }
         local.push((p_local, n_local));
     }
     let mut warnings = crate::diagnostic_lines(&scene.diagnostics);
     warnings.extend(crate::plausible::scene_warnings(&scene));
-    warnings.extend(far_points_warning(&scene, &points, &local, &options.points));
-
+    let far_points = far_points(&scene, &local);
+    warnings.extend(far_points.map(|f| f.line(&format!("point {}", f.first))));
     stages.setup = took();
 
     // trace
@@ -207,55 +233,116 @@ pub fn probe(options: &ProbeOptions, progress: &dyn Progress) -> Result<ProbeRes
         });
     }
     stages.trace += took();
-    let csv = render_csv_with(
-        &points,
-        &estimates,
-        sun_hours.as_deref(),
-        irradiation.as_deref(),
-    );
-    stages.csv = took();
-    Ok(ProbeResult {
-        visibility: backend.name(),
-        csv,
+    Ok(ProbeOutput {
         estimates,
         sun_hours,
         irradiation,
         sun,
         triangles: scene.triangles.len(),
         rays,
-        seconds: start.elapsed().as_secs_f64(),
+        visibility: backend.name(),
+        visibility_reason: reason,
+        far_points,
         stages,
         warnings,
     })
 }
 
-/// One line when points lie far outside the model: nothing of it can
-/// shade them, which usually means another CRS or axis order.
-fn far_points_warning(
-    scene: &skylit_scene::Scene,
-    points: &PointsFile,
-    local: &[(Vec3, Vec3)],
-    file: &std::path::Path,
-) -> Option<String> {
+/// A probe of the points in the CSV file `points` ([`crate::points`]): the
+/// values of [`probe_points`] and the output CSV. A point that cannot be
+/// probed is named by its line.
+pub fn probe(
+    options: &ProbeOptions,
+    points: &Path,
+    progress: &dyn Progress,
+) -> Result<ProbeResult, Error> {
+    let start = Instant::now();
+    options.ao.check()?;
+    options.sun.validate()?;
+    let file = crate::points::read_points(points)?;
+    let read = start.elapsed().as_secs_f64();
+    let mut probe =
+        probe_points(options, &file.positions_normals(), progress).map_err(|e| match e {
+            Error::Point(PointError { index, message }) => {
+                Error::Points(crate::points::PointsError {
+                    file: points.display().to_string(),
+                    line: file.points[index].line,
+                    message,
+                })
+            }
+            e => e,
+        })?;
+    if let Some(far) = &probe.far_points {
+        // the warning names the first point by its line
+        let first = format!("{}:{}", points.display(), file.points[far.first].line);
+        if let Some(w) = probe.warnings.iter_mut().find(|w| w.contains(FAR_WARNING)) {
+            *w = far.line(&first);
+        }
+    }
+    probe.stages.points = read;
+    let lap = Instant::now();
+    let csv = render_csv_with(
+        &file,
+        &probe.estimates,
+        probe.sun_hours.as_deref(),
+        probe.irradiation.as_deref(),
+    );
+    probe.stages.csv = lap.elapsed().as_secs_f64();
+    Ok(ProbeResult {
+        csv,
+        probe,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The far-points warning's kind.
+const FAR_WARNING: &str = "probe-far-outside";
+
+/// Points that lie far outside the model: nothing of it can shade them,
+/// which usually means another CRS or axis order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarPoints {
+    /// How many.
+    pub count: usize,
+    /// Of how many points.
+    pub of: usize,
+    /// The first one's index.
+    pub first: usize,
+    /// How far outside the model's bounds it lies, metres.
+    pub first_distance_m: f64,
+}
+
+impl FarPoints {
+    /// The warning line, naming the first point as `first`.
+    pub fn line(&self, first: &str) -> String {
+        format!(
+            "warning {FAR_WARNING}: {} of {} points lie more than {:.0} km outside the model \
+             (first: {first}, {:.1} km away), where nothing of it can shade them; are they in \
+             the model's reference system and axis order?",
+            self.count,
+            self.of,
+            crate::plausible::FAR_OUTSIDE_M / 1000.0,
+            self.first_distance_m / 1000.0
+        )
+    }
+}
+
+/// The points more than [`crate::plausible::FAR_OUTSIDE_M`] outside the
+/// scene's bounds, if any.
+fn far_points(scene: &skylit_scene::Scene, local: &[(Vec3, Vec3)]) -> Option<FarPoints> {
     let bounds = scene.bounds();
-    let far: Vec<(usize, f64)> = local
+    let mut far = local
         .iter()
+        .map(|(p, _)| crate::plausible::outside_m(bounds, p.as_dvec3()))
         .enumerate()
-        .map(|(i, (p, _))| (i, crate::plausible::outside_m(bounds, p.as_dvec3())))
-        .filter(|&(_, d)| d > crate::plausible::FAR_OUTSIDE_M)
-        .collect();
-    let &(first, distance) = far.first()?;
-    Some(format!(
-        "warning probe-far-outside: {} of {} points lie more than {:.0} km outside the model \
-         (first: {}:{}, {:.1} km away), where nothing of it can shade them; are they in the \
-         model's reference system and axis order?",
-        far.len(),
-        points.points.len(),
-        crate::plausible::FAR_OUTSIDE_M / 1000.0,
-        file.display(),
-        points.points[first].line,
-        distance / 1000.0
-    ))
+        .filter(|&(_, d)| d > crate::plausible::FAR_OUTSIDE_M);
+    let (first, first_distance_m) = far.next()?;
+    Some(FarPoints {
+        count: 1 + far.count(),
+        of: local.len(),
+        first,
+        first_distance_m,
+    })
 }
 
 /// The output CSV: input columns as written, then `ao,std_error`.
@@ -265,42 +352,51 @@ pub fn render_csv(points: &PointsFile, estimates: &[Estimate]) -> String {
 
 /// The output CSV, with a `sun_hours` column (hours, 4 decimals) where
 /// `sun_hours` is given and `direct_kwh_m2,diffuse_kwh_m2,global_kwh_m2`
-/// (3 decimals) where `irradiation` is.
+/// (3 decimals) where `irradiation` is. Input fields that need quotes
+/// (a comma, a quote, a line break) get them.
 pub fn render_csv_with(
     points: &PointsFile,
     estimates: &[Estimate],
     sun_hours: Option<&[f64]>,
     irradiation: Option<&[crate::sun::Irradiation]>,
 ) -> String {
-    let mut out = Vec::new();
-    let mut extra = String::new();
+    use std::fmt::Write;
+    let mut out = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::with_capacity(points.points.len() * 64));
+    // writing into a Vec cannot fail
+    let mut header: Vec<&str> = points.header.iter().map(String::as_str).collect();
+    header.extend(["ao", "std_error"]);
     if sun_hours.is_some() {
-        extra.push_str(",sun_hours");
+        header.push("sun_hours");
     }
     if irradiation.is_some() {
-        extra.push_str(",direct_kwh_m2,diffuse_kwh_m2,global_kwh_m2");
+        header.extend(["direct_kwh_m2", "diffuse_kwh_m2", "global_kwh_m2"]);
     }
-    let _ = writeln!(out, "{},ao,std_error{extra}", points.header.join(","));
-    for (i, (p, e)) in points.points.iter().zip(estimates).enumerate() {
-        let _ = write!(
-            out,
-            "{},{:.4},{:.4}",
-            p.fields.join(","),
-            e.value,
-            e.std_error
-        );
+    let _ = out.write_record(&header);
+    let mut number = String::new();
+    let mut field = |out: &mut csv::Writer<Vec<u8>>, args: std::fmt::Arguments<'_>| {
+        number.clear();
+        let _ = number.write_fmt(args);
+        let _ = out.write_field(&number);
+    };
+    for (i, e) in estimates.iter().enumerate().take(points.points.len()) {
+        for f in points.fields(i) {
+            let _ = out.write_field(f);
+        }
+        field(&mut out, format_args!("{:.4}", e.value));
+        field(&mut out, format_args!("{:.4}", e.std_error));
         if let Some(h) = sun_hours {
-            let _ = write!(out, ",{:.4}", h[i]);
+            field(&mut out, format_args!("{:.4}", h[i]));
         }
         if let Some(r) = irradiation {
             let r = r[i];
-            let _ = write!(
-                out,
-                ",{:.3},{:.3},{:.3}",
-                r.direct_kwh_m2, r.diffuse_kwh_m2, r.global_kwh_m2
-            );
+            field(&mut out, format_args!("{:.3}", r.direct_kwh_m2));
+            field(&mut out, format_args!("{:.3}", r.diffuse_kwh_m2));
+            field(&mut out, format_args!("{:.3}", r.global_kwh_m2));
         }
-        let _ = writeln!(out);
+        let _ = out.write_record(None::<&[u8]>);
     }
-    String::from_utf8(out).unwrap_or_default()
+    let bytes = out.into_inner().unwrap_or_default();
+    String::from_utf8(bytes).unwrap_or_default()
 }

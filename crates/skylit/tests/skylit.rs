@@ -107,7 +107,6 @@ mod bake {
         let probe = skylit::probe::probe(
             &skylit::probe::ProbeOptions {
                 models: options.inputs.clone(),
-                points,
                 read: options.read.clone(),
                 ao: skylit_bake::ao::AoSettings {
                     sampling: skylit_sky::Sampling::PerPoint { rays: 512 },
@@ -116,6 +115,7 @@ mod bake {
                 visibility: Default::default(),
                 sun: Default::default(),
             },
+            &points,
             &skylit::progress::Quiet,
         )
         .unwrap();
@@ -124,7 +124,7 @@ mod bake {
         let per = options.atlas.samples_per_texel as usize;
         let mut outside = 0;
         for (i, (t, _)) in picked.iter().enumerate() {
-            let e = &probe.estimates[i * per..(i + 1) * per];
+            let e = &probe.probe.estimates[i * per..(i + 1) * per];
             let reference = e.iter().map(|e| e.value).sum::<f32>() / per as f32;
             let texel = page[(t.y * size + t.x) as usize];
             // 64 rays per texel: σ ≈ 0.5/√64 ≈ 0.06 at worst; 4σ plus quantisation
@@ -401,7 +401,6 @@ mod probe {
         let result = skylit::probe::probe(
             &skylit::probe::ProbeOptions {
                 models,
-                points,
                 read: skylit::ReadOptions::default(),
                 ao: skylit_bake::ao::AoSettings {
                     sampling: skylit_sky::Sampling::PerPoint { rays },
@@ -410,11 +409,12 @@ mod probe {
                 visibility: Default::default(),
                 sun: Default::default(),
             },
+            &points,
             &skylit::progress::Quiet,
         )
         .unwrap();
         // the stages' seconds are parts of the whole
-        let s = result.stages;
+        let s = result.probe.stages;
         let parts = [s.points, s.model, s.setup, s.trace, s.csv];
         assert!(parts.iter().all(|t| *t >= 0.0), "{s:?}");
         assert!(parts.iter().sum::<f64>() <= result.seconds + 1e-6, "{s:?}");
@@ -431,11 +431,12 @@ mod probe {
             z(230.0, 38.0) - 1.0,
         );
         let r = probe_csv(vec![example_gml()], &csv, 1024);
-        let v: Vec<f32> = r.estimates.iter().map(|e| e.value).collect();
+        let v: Vec<f32> = r.probe.estimates.iter().map(|e| e.value).collect();
         assert!((v[0] - 1.0).abs() < 0.02, "open ground {}", v[0]);
         assert!(v[1] > 0.2 && v[1] < 0.6, "courtyard {}", v[1]);
         assert!(v[2] < 0.05, "under the ground {}", v[2]);
         assert!(r
+            .probe
             .estimates
             .iter()
             .all(|e| e.std_error.is_finite() && e.std_error < 0.05));
@@ -443,6 +444,50 @@ mod probe {
         assert_eq!(lines[0], "id,x,y,z,ao,std_error");
         assert!(lines[1].starts_with("open,391310,5820005,"), "{}", lines[1]);
         assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn probe_points_is_the_csv_probe_without_the_text() {
+        let csv = "id,x,y,z,nx,ny,nz\n\"court, inner\",391230,5820060,35.3,0,0,1\nwall,391100,5820144.5,40,0,1,0\n";
+        let from_csv = probe_csv(vec![example_gml()], csv, 64);
+        let options = skylit::probe::ProbeOptions {
+            models: vec![example_gml()],
+            ao: skylit_bake::ao::AoSettings {
+                sampling: skylit_sky::Sampling::PerPoint { rays: 64 },
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let points = [
+            (glam::DVec3::new(391230.0, 5820060.0, 35.3), glam::DVec3::Z),
+            (glam::DVec3::new(391100.0, 5820144.5, 40.0), glam::DVec3::Y),
+        ];
+        let typed =
+            skylit::probe::probe_points(&options, &points, &skylit::progress::Quiet).unwrap();
+        assert_eq!(typed.estimates, from_csv.probe.estimates);
+        assert_eq!(typed.rays, from_csv.probe.rays);
+        assert!(from_csv
+            .csv
+            .lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("\"court, inner\",391230,"));
+        // a point that cannot be placed: its index here, its line in the file
+        let far = [points[0], (glam::DVec3::splat(1e300), glam::DVec3::Z)];
+        let e = skylit::probe::probe_points(&options, &far, &skylit::progress::Quiet).unwrap_err();
+        assert!(
+            matches!(&e, skylit::Error::Point(p) if p.index == 1 && p.message.contains("too far")),
+            "{e}"
+        );
+        let dir = temp_dir("probe-far-point");
+        let file = dir.join("p.csv");
+        std::fs::write(&file, "x,y,z\n391230,5820060,35.3\n\n1e300,1e300,1e300\n").unwrap();
+        let e = skylit::probe::probe(&options, &file, &skylit::progress::Quiet).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}:4: point (1e300", file.display())),
+            "{e}"
+        );
     }
 
     #[test]
@@ -476,9 +521,9 @@ mod probe {
         // lat, lon, h: high above the model sees the whole sky
         let r = probe_csv(vec![bldg, dem], "x,y,z\n35.2600,139.7390,300\n", 256);
         assert!(
-            (r.estimates[0].value - 1.0).abs() < 0.01,
+            (r.probe.estimates[0].value - 1.0).abs() < 0.01,
             "{:?}",
-            r.estimates[0]
+            r.probe.estimates[0]
         );
     }
 
@@ -922,7 +967,6 @@ mod plausible {
         let result = skylit::probe::probe(
             &skylit::probe::ProbeOptions {
                 models: vec![m],
-                points: points.clone(),
                 read: skylit::ReadOptions::default(),
                 ao: skylit_bake::ao::AoSettings {
                     sampling: skylit_sky::Sampling::PerPoint { rays: 16 },
@@ -931,15 +975,16 @@ mod plausible {
                 visibility: Default::default(),
                 sun: Default::default(),
             },
+            &points,
             &skylit::progress::Quiet,
         )
         .unwrap();
         let line = format!("first: {}:3, 10.0 km away", points.display());
         assert!(
-            has(&result.warnings, "probe-far-outside", "1 of 3 points")
-                && has(&result.warnings, "probe-far-outside", &line),
+            has(&result.probe.warnings, "probe-far-outside", "1 of 3 points")
+                && has(&result.probe.warnings, "probe-far-outside", &line),
             "{:?}",
-            result.warnings
+            result.probe.warnings
         );
     }
 }

@@ -47,7 +47,6 @@ fn probe_sun(
     skylit::probe::probe(
         &skylit::probe::ProbeOptions {
             models,
-            points: file,
             read: skylit::ReadOptions::default(),
             // global sets, which every backend answers
             ao: skylit_bake::ao::AoSettings {
@@ -60,6 +59,7 @@ fn probe_sun(
             visibility,
             sun,
         },
+        &file,
         &skylit::progress::Quiet,
     )
     .unwrap()
@@ -104,7 +104,7 @@ fn open_horizontal_point_gets_the_day_length_from_pvlib() {
             greensboro(day, "1m"),
             Default::default(),
         );
-        let ours = result.sun_hours.as_ref().unwrap()[0];
+        let ours = result.probe.sun_hours.as_ref().unwrap()[0];
         // pvlib's sunrise is the upper limb at -0.833°, ours the centre's
         // apparent elevation above 0° (ADR 0012): about 2 min apart a side
         assert!(
@@ -112,7 +112,7 @@ fn open_horizontal_point_gets_the_day_length_from_pvlib() {
             "{day}: {ours} h vs pvlib's {} h",
             r[0]
         );
-        let sun = result.sun.as_ref().unwrap();
+        let sun = result.probe.sun.as_ref().unwrap();
         assert!((sun.hours_up - ours).abs() < 1e-9, "{sun:?}");
         assert!(result.csv.lines().next().unwrap().ends_with(",sun_hours"));
     }
@@ -157,8 +157,11 @@ fn east_west_canyon_floor_gets_the_hours_the_sun_clears_the_walls() {
                 greensboro(day, "5m"),
                 visibility,
             );
-            answers.push(r.sun_hours.unwrap()[0]);
-            assert!((r.sun.unwrap().hours_up - up).abs() <= 0.1, "{day}: sun up");
+            answers.push(r.probe.sun_hours.unwrap()[0]);
+            assert!(
+                (r.probe.sun.unwrap().hours_up - up).abs() <= 0.1,
+                "{day}: sun up"
+            );
         }
         assert!(
             (answers[0] - clear).abs() <= 0.1,
@@ -186,7 +189,7 @@ fn the_example_city_is_placed_through_its_crs() {
         ..Default::default()
     };
     let r = probe_sun(&dir, vec![example_gml()], &points, sun, Default::default());
-    let s = r.sun.unwrap();
+    let s = r.probe.sun.unwrap();
     // ETRS89 / UTM 33N at x = 391 km, y = 5820 km: Berlin
     let l = s.placement.location;
     assert!(
@@ -204,7 +207,7 @@ fn the_example_city_is_placed_through_its_crs() {
     // midsummer at 52.5° N: a day of 16.8 h; the low sun hides behind
     // the district's buildings for some of it
     assert!(s.hours_up > 16.6 && s.hours_up < 17.0, "{s:?}");
-    let h = r.sun_hours.unwrap()[0];
+    let h = r.probe.sun_hours.unwrap()[0];
     assert!(h > 12.0 && h <= s.hours_up + 1e-9, "{h}");
 }
 
@@ -219,12 +222,12 @@ fn sun_options_that_cannot_run_are_refused() {
         skylit::probe::probe(
             &skylit::probe::ProbeOptions {
                 models: vec![model.clone()],
-                points: file.clone(),
                 read: skylit::ReadOptions::default(),
                 ao: quick_ao(16),
                 visibility: Default::default(),
                 sun,
             },
+            &file.clone(),
             &skylit::progress::Quiet,
         )
         .map(|_| ())
@@ -300,7 +303,7 @@ fn open_surfaces_get_pvlib_perez_irradiation_of_the_greensboro_year() {
     };
     let points = "id,x,y,z,nx,ny,nz\nflat,0,0,0,0,0,1\nsouth,0,0,0,0,-1,0\neast,0,0,0,1,0,0\n";
     let r = probe_sun(&dir, vec![model.clone()], points, sun, Default::default());
-    let ours = r.irradiation.as_ref().unwrap();
+    let ours = r.probe.irradiation.as_ref().unwrap();
     for ((name, o), p) in ["flat", "south", "east"].iter().zip(ours).zip(&reference) {
         let (direct, global) = (p[0], p[2]);
         eprintln!(
@@ -340,7 +343,7 @@ fn open_surfaces_get_pvlib_perez_irradiation_of_the_greensboro_year() {
         },
         Default::default(),
     );
-    let g = with_ground.irradiation.unwrap();
+    let g = with_ground.probe.irradiation.unwrap();
     assert_eq!(g[0].ground_kwh_m2, 0.0);
     assert!(
         (g[1].ground_kwh_m2 - 0.2 * 1566.2 / 2.0).abs() < 0.5,
@@ -382,7 +385,7 @@ fn canyon_floor_gets_the_direct_light_of_the_hours_the_sun_clears_the_walls() {
         sun,
         Default::default(),
     );
-    let ours = r.irradiation.unwrap()[0].direct_kwh_m2;
+    let ours = r.probe.irradiation.unwrap()[0].direct_kwh_m2;
     let clear = reference[0][0];
     eprintln!("canyon floor, May and June: direct {ours:.2} vs the rule's {clear:.2} kWh/m²");
     assert!((ours / clear - 1.0).abs() <= 0.03, "{ours} vs {clear}");
@@ -407,7 +410,6 @@ fn weather_files_that_do_not_read_name_their_line() {
     let e = skylit::probe::probe(
         &skylit::probe::ProbeOptions {
             models: vec![model],
-            points: file,
             read: skylit::ReadOptions::default(),
             ao: quick_ao(16),
             visibility: Default::default(),
@@ -416,6 +418,7 @@ fn weather_files_that_do_not_read_name_their_line() {
                 ..Default::default()
             },
         },
+        &file,
         &skylit::progress::Quiet,
     )
     .map(|_| ())
@@ -466,9 +469,9 @@ fn bake_writes_sun_hours_and_irradiation_maps_beside_the_glb() {
         sun,
         Default::default(),
     );
-    let day = probe.sun.as_ref().unwrap().hours_up;
-    let roof_global = probe.irradiation.as_ref().unwrap()[0].global_kwh_m2;
-    assert!((probe.sun_hours.unwrap()[0] - day).abs() < 1e-9);
+    let day = probe.probe.sun.as_ref().unwrap().hours_up;
+    let roof_global = probe.probe.irradiation.as_ref().unwrap()[0].global_kwh_m2;
+    assert!((probe.probe.sun_hours.unwrap()[0] - day).abs() < 1e-9);
     // 16-bit pages: the roof's texels (the most common largest value) read
     // back as the open roof's sun hours and global irradiation
     for (png, scale, expected) in [
