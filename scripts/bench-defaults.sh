@@ -22,8 +22,7 @@ trap 'rm -rf "$out"' EXIT
 city=../shared/bench/city.gml
 nrw=../shared/data/nrw_lod2_tile_citygml10/LoD2_32_334_5730_1_NW.gml
 
-# 1 M probe points over the bench city (fixed seed); the points file has
-# plain fields (no quoting, crates/skylit/src/points.rs)
+# 1 M probe points over the bench city (fixed seed)
 python3 - "$out/points.csv" <<'EOF'
 import random, sys
 random.seed(1)
