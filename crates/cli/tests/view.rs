@@ -358,6 +358,50 @@ fn view_in_headless_chromium_draws_splits_and_picks() {
     assert!(out.contains("viewer-test: all checks passed"), "{out}");
 }
 
+/// The textured PLATEAU model in the viewer: fewer draw calls on the
+/// facade atlas than with every source image as its own material, as the
+/// viewer counts them.
+#[test]
+fn view_draws_the_textured_model_in_fewer_calls_with_the_facade_atlas() {
+    let Some(chromium) = chromium() else {
+        return;
+    };
+    let Some(model) = skylit_testkit::data(
+        "plateau_yokosuka_textured_dem_citygml20/udx/bldg/52397519_bldg_6697_op.gml",
+    ) else {
+        return;
+    };
+    let dir = skylit_testkit::temp_dir("view-facade");
+    let draw_calls = |extra: &[&str]| {
+        let glb = dir.join(format!("plateau{}.glb", extra.len()));
+        let baked = Command::new(env!("CARGO_BIN_EXE_skylit"))
+            .arg("bake")
+            .arg(&model)
+            .arg("-o")
+            .arg(&glb)
+            .args(["--texel-size", "2", "--rays", "8", "-q"])
+            .args(extra)
+            .output()
+            .expect("run skylit bake");
+        assert!(baked.status.success(), "{baked:?}");
+        let view = View::start(&[glb.to_str().unwrap()]);
+        let out = node(&chromium, &["scripts/viewer-stats.mjs", &view.url]);
+        let line = out.lines().rfind(|l| l.starts_with('{')).unwrap_or("");
+        let doc: serde_json::Value =
+            serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {out}"));
+        assert_eq!(doc["problems"], serde_json::json!([]), "{out}");
+        doc["stats"]["drawCalls"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{out}"))
+    };
+    let with = draw_calls(&[]);
+    let without = draw_calls(&["--no-facade-atlas"]);
+    eprintln!(
+        "PLATEAU in the viewer: {without} draw calls without the facade atlas, {with} with it"
+    );
+    assert!(with < without, "{with} with the atlas, {without} without");
+}
+
 #[test]
 fn view_of_a_tileset_in_headless_chromium_streams_draws_and_picks() {
     let Some(chromium) = chromium() else {

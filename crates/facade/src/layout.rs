@@ -2,7 +2,7 @@
 //! aligned; repeating polygons unrolled or kept whole; overlapping crops
 //! of one image merged into regions; regions packed onto pages (skyline,
 //! tallest first, first page that fits; the last page repacked at the
-//! power-of-two width that, cut to its used height, wastes least).
+//! width that, cut to its used height, wastes least).
 
 use skylit_atlas::Skyline;
 use skylit_read::{TextureLocation, TextureStatus};
@@ -111,7 +111,11 @@ struct Crop {
     polygons: Vec<u32>,
 }
 
-pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtlas, FacadeError> {
+pub(crate) fn build(
+    scene: &Scene,
+    options: &FacadeOptions,
+    rank: Option<&[(u32, u32)]>,
+) -> Result<FacadeAtlas, FacadeError> {
     check_options(options)?;
     let mut problems = Vec::new();
     let mut stats = FacadeStats::default();
@@ -172,17 +176,31 @@ pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtla
             || foot[1] < -0.5
             || foot[2] > f64::from(w) + 0.5
             || foot[3] > f64::from(h) + 0.5;
-        let mut rect = align(foot, levels, shrink);
         let foot_area = (foot[2] - foot[0]) * (foot[3] - foot[1]);
-        if repeats && foot_area > f64::from(options.unroll_limit) * image_area {
-            looks[pi] = PolygonLook::Repeating(t);
-            stats.repeating_polygons += 1;
-            continue;
+        // a repeating footprint beyond the unroll limit is unrolled
+        // averaged down (each level a quarter of the texels) to within it,
+        // so repeating images add no draw call of their own
+        let budget = f64::from(options.unroll_limit) * image_area;
+        if repeats {
+            while foot_area / 4f64.powi(shrink as i32) > budget && shrink < 8 {
+                shrink += 1;
+            }
         }
+        let mut rect = align(foot, levels, shrink);
         // a crop larger than a page is averaged down until it fits
         while fits(&rect, shrink, options.page_side).is_none() && shrink < 8 {
             shrink += 1;
             rect = align(foot, levels, shrink);
+        }
+        // kept whole only when even 256-fold averaging does not bring it
+        // within the limit and a page
+        if repeats
+            && (foot_area / 4f64.powi(shrink as i32) > budget
+                || fits(&rect, shrink, options.page_side).is_none())
+        {
+            looks[pi] = PolygonLook::Repeating(t);
+            stats.repeating_polygons += 1;
+            continue;
         }
         crops[t as usize].push(Crop {
             texture: t,
@@ -206,58 +224,62 @@ pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtla
         }
     }
 
-    // pack: tallest first, first page that fits
+    // pack: without a rank, tallest first, first page that fits; with one,
+    // in rank order page after page (see `pack_in_order`)
     let block = 1u32 << levels;
     let page_blocks = options.page_side / block;
-    let mut order: Vec<usize> = (0..regions_todo.len()).collect();
     let blocks_of = |c: &Crop| {
         let [w, h] = fits(&c.rect, c.shrink, options.page_side).unwrap_or([block, block]);
         (w / block, h / block)
     };
-    order.sort_by_key(|&i| {
-        let (w, h) = blocks_of(&regions_todo[i]);
-        (std::cmp::Reverse(h), std::cmp::Reverse(w), i)
-    });
-    let mut skylines: Vec<Skyline> = Vec::new();
-    let mut placed: Vec<(u32, [u32; 2])> = vec![(0, [0, 0]); regions_todo.len()];
-    for &i in &order {
-        let (w, h) = blocks_of(&regions_todo[i]);
-        let spot = skylines
-            .iter()
-            .enumerate()
-            .find_map(|(p, s)| s.find(w, h).map(|xy| (p, xy)));
-        let (p, (x, y)) = match spot {
-            Some(s) => s,
-            None => {
-                skylines.push(Skyline::new(page_blocks, page_blocks));
-                let p = skylines.len() - 1;
-                // fits a page by construction
-                let xy = skylines[p].find(w, h).unwrap_or((0, 0));
-                (p, xy)
-            }
-        };
-        skylines[p].place(x, y, w, h);
-        placed[i] = (p as u32, [x, y]);
-    }
-    let mut pages: Vec<PageSize> = (0..skylines.len())
+    let sizes_blocks: Vec<(u32, u32)> = regions_todo.iter().map(blocks_of).collect();
+    let (order, mut placed, page_count) = match rank {
+        None => pack_first_fit(&sizes_blocks, page_blocks),
+        Some(rank) => {
+            let last = (u32::MAX, u32::MAX);
+            let keys: Vec<(u32, u32)> = regions_todo
+                .iter()
+                .map(|c| {
+                    c.polygons
+                        .iter()
+                        .map(|&p| rank.get(p as usize).copied().unwrap_or(last))
+                        .min()
+                        .unwrap_or(last)
+                })
+                .collect();
+            pack_in_order(&sizes_blocks, &keys, page_blocks)
+        }
+    };
+    let mut pages: Vec<PageSize> = (0..page_count)
         .map(|_| PageSize {
             width: options.page_side,
             height: options.page_side,
         })
         .collect();
 
-    // the last page: the power-of-two width whose packing, cut to its used
-    // height, has the smallest area
+    // the last page: the width whose packing (tallest first), cut to its
+    // used height, has the smallest area
     if let Some(last) = pages.len().checked_sub(1) {
-        let members: Vec<usize> = order
+        let mut members: Vec<usize> = order
             .iter()
             .copied()
             .filter(|&i| placed[i].0 as usize == last)
             .collect();
+        members.sort_by_key(|&i| {
+            let (w, h) = sizes_blocks[i];
+            (std::cmp::Reverse(h), std::cmp::Reverse(w), i)
+        });
         // (area, width, height, spots)
         let mut best: Option<(u64, u32, u32, Spots)> = None;
-        let mut width = block;
-        while width <= options.page_side {
+        // powers of two, and for a last page of few regions (PLATEAU: one
+        // per building image) every 1/128 of the page side as well: a width
+        // that fits two images side by side wastes less than the next power
+        let step = (page_blocks / 128).max(1);
+        let widths: Vec<u32> = (1..=page_blocks)
+            .filter(|&w| w.is_power_of_two() || (members.len() <= 200 && w % step == 0))
+            .map(|w| w * block)
+            .collect();
+        for width in widths {
             let mut sky = Skyline::new(width / block, page_blocks);
             let mut spots = Vec::with_capacity(members.len());
             let mut used = 0;
@@ -277,7 +299,6 @@ pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtla
             if all && best.as_ref().is_none_or(|b| area < b.0) {
                 best = Some((area, width, used.max(1) * block, spots));
             }
-            width *= 2;
         }
         if let Some((_, width, height, spots)) = best {
             for (i, xy) in spots {
@@ -325,6 +346,123 @@ pub(crate) fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtla
         stats,
     })
 }
+
+/// First-fit packing: regions tallest first, each on the first page with
+/// room (a new page when none has). Sizes in blocks; returns the packing
+/// order, (page, block corner) per region and the page count.
+fn pack_first_fit(sizes: &[(u32, u32)], page_blocks: u32) -> (Vec<usize>, Placed, usize) {
+    let mut order: Vec<usize> = (0..sizes.len()).collect();
+    order.sort_by_key(|&i| {
+        let (w, h) = sizes[i];
+        (std::cmp::Reverse(h), std::cmp::Reverse(w), i)
+    });
+    let mut skylines: Vec<Skyline> = Vec::new();
+    let mut placed: Placed = vec![(0, [0, 0]); sizes.len()];
+    for &i in &order {
+        let (w, h) = sizes[i];
+        let spot = skylines
+            .iter()
+            .enumerate()
+            .find_map(|(p, s)| s.find(w, h).map(|xy| (p, xy)));
+        let (p, (x, y)) = match spot {
+            Some(s) => s,
+            None => {
+                skylines.push(Skyline::new(page_blocks, page_blocks));
+                let p = skylines.len() - 1;
+                // fits a page by construction
+                let xy = skylines[p].find(w, h).unwrap_or((0, 0));
+                (p, xy)
+            }
+        };
+        skylines[p].place(x, y, w, h);
+        placed[i] = (p as u32, [x, y]);
+    }
+    (order, placed, skylines.len())
+}
+
+/// Packing in rank order, as the light atlas packs its charts (ADR 0015):
+/// regions by their polygons' lowest `(group, rank)`, in clusters of
+/// about half a page that never span two groups, each cluster tallest
+/// first onto the current page; what does not fit opens the next page
+/// after the cluster. A region's page and group then never go down
+/// together: with light pages as groups the (colour page, light page)
+/// pairs form a monotone staircase, at most their sum minus one.
+fn pack_in_order(
+    sizes: &[(u32, u32)],
+    keys: &[(u32, u32)],
+    page_blocks: u32,
+) -> (Vec<usize>, Placed, usize) {
+    let mut by_rank: Vec<usize> = (0..sizes.len()).collect();
+    by_rank.sort_by_key(|&i| (keys[i], i));
+    let limit = u64::from(page_blocks) * u64::from(page_blocks) / 2;
+    let mut clusters: Vec<Vec<usize>> = Vec::new();
+    let mut acc = 0u64;
+    let mut group = None;
+    for i in by_rank {
+        if group != Some(keys[i].0) {
+            group = Some(keys[i].0);
+            acc = 0;
+        }
+        if acc == 0 {
+            clusters.push(Vec::new());
+        }
+        let (w, h) = sizes[i];
+        acc += u64::from(w) * u64::from(h);
+        if let Some(c) = clusters.last_mut() {
+            c.push(i);
+        }
+        if acc >= limit {
+            acc = 0;
+        }
+    }
+    let mut placed: Placed = vec![(0, [0, 0]); sizes.len()];
+    let mut order = Vec::with_capacity(sizes.len());
+    let mut page = 0u32;
+    let mut sky = Skyline::new(page_blocks, page_blocks);
+    let mut page_empty = true;
+    for mut todo in clusters {
+        todo.sort_by_key(|&i| {
+            let (w, h) = sizes[i];
+            (std::cmp::Reverse(h), std::cmp::Reverse(w), i)
+        });
+        loop {
+            let mut deferred = Vec::new();
+            for &i in &todo {
+                let (w, h) = sizes[i];
+                match sky.find(w, h) {
+                    Some((x, y)) => {
+                        sky.place(x, y, w, h);
+                        placed[i] = (page, [x, y]);
+                        order.push(i);
+                        page_empty = false;
+                    }
+                    // fits an empty page by construction
+                    None if page_empty => {
+                        placed[i] = (page, [0, 0]);
+                        order.push(i);
+                    }
+                    None => deferred.push(i),
+                }
+            }
+            if deferred.is_empty() {
+                break;
+            }
+            page += 1;
+            sky = Skyline::new(page_blocks, page_blocks);
+            page_empty = true;
+            todo = deferred;
+        }
+    }
+    let pages = if order.is_empty() {
+        0
+    } else {
+        page as usize + 1
+    };
+    (order, placed, pages)
+}
+
+/// (page, block corner) per region.
+type Placed = Vec<(u32, [u32; 2])>;
 
 /// The polygon's footprint in source pixels (x right, y down from the top
 /// row) and its texture-space area in pixels²; `None` when a coordinate is

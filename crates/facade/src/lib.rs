@@ -28,11 +28,13 @@
 //! ([`check::compare_page`] measures it).
 //!
 //! Repeating textures: a polygon whose coordinates leave 0..1 is unrolled
-//! (its crop copies the repeated image) while its footprint stays within
-//! [`FacadeOptions::unroll_limit`] times the image's area and fits a page;
-//! beyond that its texture is kept whole as a repeating material
-//! ([`PolygonLook::Repeating`]): unrolling a brick texture tiled 50 times
-//! would cost 50 times its texels, one draw call costs less.
+//! (its crop copies the repeated image); a footprint beyond
+//! [`FacadeOptions::unroll_limit`] times the image's area is averaged down
+//! by powers of two until it is within it (a brick texture tiled 50 times
+//! costs at most twice its texels, at a quarter of its resolution), so
+//! repeating images add no draw calls of their own. Only a footprint that
+//! 256-fold averaging cannot bring within the limit and a page keeps its
+//! texture whole as a repeating material ([`PolygonLook::Repeating`]).
 //!
 //! Memory: the layout reads each image once to learn its size (one decoded
 //! image at a time); painting holds one page (`width × height × 3` bytes,
@@ -191,7 +193,24 @@ impl FacadeAtlas {
     /// Lays out the atlas: reads every image the scene uses once (one at a
     /// time) for its size, crops and packs. Fails only on invalid options.
     pub fn build(scene: &Scene, options: &FacadeOptions) -> Result<FacadeAtlas, FacadeError> {
-        layout::build(scene, options)
+        layout::build(scene, options, None)
+    }
+
+    /// [`FacadeAtlas::build`], with the pages filled in the order of
+    /// `rank` (per scene polygon `(group, rank)`, lower first, `u32::MAX`
+    /// last; a packing cluster never spans two groups) instead of tallest
+    /// first. Given each polygon's light page and light chart, colour
+    /// pages follow light pages: the (colour page, light page) pairs of
+    /// the polygons form a staircase, at most colour pages + light pages −
+    /// 1 of them (but for regions whose polygons lie on several light
+    /// pages), so a GLB needs that many textured materials per surface
+    /// type rather than the product.
+    pub fn build_in_order(
+        scene: &Scene,
+        options: &FacadeOptions,
+        rank: &[(u32, u32)],
+    ) -> Result<FacadeAtlas, FacadeError> {
+        layout::build(scene, options, Some(rank))
     }
 
     /// Whether any polygon is in the atlas.

@@ -86,8 +86,15 @@ mod real {
         assert!(atlas.problems.is_empty(), "{:?}", atlas.problems);
         assert_eq!(atlas.stats.images, 3);
         assert!(atlas.stats.polygons > 100, "{:?}", atlas.stats);
-        // three images of 1024², 512 × 1024 and 128²: one page
+        // three images of 1024², 512 × 1024 and 128²: one page, cut to a
+        // width that holds two side by side
         assert_eq!(atlas.pages.len(), 1);
+        assert!(
+            atlas.stats.occupancy() >= 0.85,
+            "{:.1} % occupied, {:?}",
+            100.0 * atlas.stats.occupancy(),
+            atlas.pages
+        );
         assert_faithful("PLATEAU", &atlas, &scene, 3.0);
     }
 
@@ -129,7 +136,14 @@ mod generated {
         );
         assert_eq!(atlas.stats.images, city.images);
         assert!(city.images >= 300, "{}", city.images);
-        assert_eq!(atlas.stats.repeating_polygons, city.repeating_walls);
+        // walls repeating beyond the unroll limit are unrolled averaged down
+        assert_eq!(atlas.stats.repeating_polygons, 0);
+        assert!(city.repeating_walls > 0);
+        assert!(
+            atlas.stats.shrunk_regions >= city.repeating_walls,
+            "{:?}",
+            atlas.stats
+        );
         // every wall with a good image is in the atlas or repeating
         let walls = scene
             .polygons
@@ -178,6 +192,54 @@ mod generated {
         assert!(shrunk.stats.shrunk_regions > 0, "{:?}", shrunk.stats);
         assert!(shrunk.stats.region_texels < atlas.stats.region_texels);
         assert_faithful("generated 40, 0.5 m texels", &shrunk, &scene, 3.0);
+    }
+
+    #[test]
+    fn pages_filled_in_rank_order_follow_the_rank() {
+        let dir = skylit_testkit::temp_dir("facade-city-ranked");
+        let city = textured_city(&dir, 100, 19);
+        let scene = load(&city.path);
+        let options = FacadeOptions {
+            page_side: 256,
+            ..FacadeOptions::default()
+        };
+        // rank: the polygon's building, in reverse
+        let rank: Vec<u32> = scene
+            .polygons
+            .iter()
+            .map(|p| u32::MAX - 1 - scene.surfaces[p.surface as usize].object)
+            .collect();
+        let ranked: Vec<(u32, u32)> = rank.iter().map(|&r| (0, r)).collect();
+        let atlas = FacadeAtlas::build_in_order(&scene, &options, &ranked).unwrap();
+        let first_fit = FacadeAtlas::build(&scene, &options).unwrap();
+        assert!(atlas.pages.len() > 3, "{:?}", atlas.pages);
+        assert_faithful("generated 100, ranked, 256² pages", &atlas, &scene, 3.0);
+        // light pages stand-in: ten runs of consecutive ranks; the pairs
+        // (colour page, run) are about colour pages + runs when pages follow
+        // the rank, near their product when they do not
+        let pairs = |atlas: &FacadeAtlas| {
+            let mut ranks: Vec<u32> = rank.clone();
+            ranks.sort_unstable();
+            ranks.dedup();
+            let run = |r: u32| ranks.binary_search(&r).unwrap_or(0) * 10 / ranks.len();
+            let set: std::collections::BTreeSet<(u32, usize)> = (0..scene.polygons.len())
+                .filter_map(|p| match atlas.look(p as u32) {
+                    PolygonLook::Atlas(r) => Some((atlas.regions[r as usize].page, run(rank[p]))),
+                    _ => None,
+                })
+                .collect();
+            set.len()
+        };
+        let (ranked, unranked) = (pairs(&atlas), pairs(&first_fit));
+        eprintln!(
+            "ranked: {} pages, {:.1} % occupied, {ranked} (page, run) pairs; first fit: {} pages, {:.1} %, {unranked} pairs",
+            atlas.pages.len(),
+            100.0 * atlas.stats.occupancy(),
+            first_fit.pages.len(),
+            100.0 * first_fit.stats.occupancy()
+        );
+        assert!(ranked <= atlas.pages.len() + 10, "{ranked} pairs");
+        assert!(unranked > 2 * ranked, "{unranked} pairs first fit");
     }
 
     #[test]

@@ -88,8 +88,14 @@ pub(super) fn texel_model(
             uri_beside: beside.map(|stem| format!("{stem}_lightmap_{i}.png")),
         });
     }
-    let light = (options.look == LookChoice::Baked).then_some((atlas, maps));
-    let facades = Facades::new(scene, options, beside, light, &mut images, summary)?;
+    let facades = Facades::new(
+        scene,
+        options,
+        beside,
+        Some((atlas, maps)),
+        &mut images,
+        summary,
+    )?;
     let colour_pages = match options.look {
         LookChoice::Occlusion => Vec::new(),
         LookChoice::Baked => colour_atlas(scene, atlas, maps, &facades, beside, &mut images)?,
@@ -375,10 +381,12 @@ struct Facades {
 impl Facades {
     /// Lays out the facade atlas and paints its pages one at a time (each
     /// encoded as PNG before the next is painted), or copies the source
-    /// images; problems become warnings. With `light` (`--look baked`)
-    /// every polygon gets texels of its own, repeating textures are
-    /// unrolled (a repeated texel is lit differently at each repetition),
-    /// and each page is multiplied by the light maps' light.
+    /// images; problems become warnings. With `light` (a texel bake) the
+    /// pages fill in the light atlas's chart order, so that colour pages
+    /// follow light pages (ADR 0015); with `--look baked` besides, every
+    /// polygon gets texels of its own, repeating textures are unrolled (a
+    /// repeated texel is lit differently at each repetition), and each
+    /// page is multiplied by the light maps' light.
     fn new(
         scene: &Scene,
         options: &BakeOptions,
@@ -395,18 +403,38 @@ impl Facades {
                 texture_image,
             });
         };
-        if light.is_some() {
+        let baked = light.filter(|_| options.look == LookChoice::Baked);
+        if baked.is_some() {
             facade_options.unique_texels = true;
             facade_options.unroll_limit = f32::INFINITY;
         }
         let start = std::time::Instant::now();
-        let atlas = FacadeAtlas::build(scene, &facade_options)?;
+        let atlas = match light {
+            Some((light_atlas, _)) => {
+                // each polygon's rank: the light page and chart of its
+                // first baked triangle
+                let rank: Vec<(u32, u32)> = scene
+                    .polygons
+                    .iter()
+                    .map(|p| {
+                        p.triangles
+                            .clone()
+                            .find_map(|t| light_atlas.chart_of(t))
+                            .map_or((u32::MAX, u32::MAX), |c| {
+                                (light_atlas.charts[c as usize].page, c)
+                            })
+                    })
+                    .collect();
+                FacadeAtlas::build_in_order(scene, &facade_options, &rank)?
+            }
+            None => FacadeAtlas::build(scene, &facade_options)?,
+        };
         summary.warnings.extend(atlas.problems.iter().cloned());
         let mut page_image = Vec::with_capacity(atlas.pages.len());
         for page in 0..atlas.pages.len() as u32 {
             let (mut pixels, problems) = atlas.paint_page(scene, page);
             summary.warnings.extend(problems);
-            if let Some((light_atlas, maps)) = light {
+            if let Some((light_atlas, maps)) = baked {
                 let at = |t: u32, w: [f64; 3]| light_at(light_atlas, maps, t, w);
                 atlas.bake_light(scene, page, &mut pixels, &at);
             }

@@ -103,9 +103,10 @@ fn hundreds_of_facade_images_bake_in_a_few_draw_calls() {
         summary.pages
     );
     assert!(before.2 >= city.images, "{before:?}");
-    // (colour pages + repeating images) × light pages × surface types (roof, wall)
-    let bound = (facade.pages.len() + facade.repeating_images) * summary.pages * 2;
-    assert!(after.1 <= bound, "{after:?} > {bound}");
+    assert_eq!(facade.repeating_images, 0, "repeating walls are unrolled");
+    // (colour pages + light pages) × surface types (roof, wall)
+    let bound = (facade.pages.len() + summary.pages) * 2;
+    assert!(after.0 <= bound, "{after:?} > {bound}");
     assert!(after.0 * 10 < before.0, "{before:?} -> {after:?}");
     // the broken image is named, the rest goes on
     assert!(
@@ -116,6 +117,74 @@ fn hundreds_of_facade_images_bake_in_a_few_draw_calls() {
     // the summary tells the atlas
     let text = skylit::bake::render_summary(&summary);
     assert!(text.contains("facades "), "{text}");
+}
+
+/// Draw calls of a GLB's primitives by material: (primitives with a
+/// colour texture, distinct surface types among them, the distinct
+/// colour images and the distinct light images they use).
+fn textured_draws(doc: &serde_json::Value) -> (usize, usize, usize, usize) {
+    let mut kinds = std::collections::BTreeSet::new();
+    let (mut colour, mut light) = (
+        std::collections::BTreeSet::new(),
+        std::collections::BTreeSet::new(),
+    );
+    let mut n = 0;
+    for prim in doc["meshes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|m| m["primitives"].as_array().unwrap().iter())
+    {
+        let m = &doc["materials"][prim["material"].as_u64().unwrap() as usize];
+        let Some(c) = m["pbrMetallicRoughness"].get("baseColorTexture") else {
+            continue;
+        };
+        n += 1;
+        kinds.insert(prim["extras"]["skylit"]["surface"].to_string());
+        colour.insert(c["index"].as_u64().unwrap());
+        if let Some(o) = m.get("occlusionTexture") {
+            light.insert(o["index"].as_u64().unwrap());
+        }
+    }
+    (n, kinds.len(), colour.len(), light.len())
+}
+
+/// Several hundred facade images on several colour pages and several
+/// light pages: the textured draw calls stay within (colour pages + light
+/// pages) × surface types, as the colour pages are filled in the light
+/// atlas's chart order; a product of the two would not.
+#[test]
+fn draw_calls_are_bounded_by_the_sum_of_colour_and_light_pages() {
+    let dir = temp_dir("facade-city-bound");
+    let city = textured_city(&dir, 100, 23);
+    assert!(city.images >= 300, "{}", city.images);
+    let out = dir.join("bound.glb");
+    let mut options = quick_bake(vec![city.path.clone()], out.clone(), 0.5, 4);
+    options.atlas.page_size = 256;
+    if let Some(f) = options.facade.as_mut() {
+        f.page_side = 256;
+    }
+    let summary = run_bake(&options);
+    let facade = summary.facade.clone().expect("a facade atlas");
+    let (prims, kinds, colour, light) = textured_draws(&glb_json(&out));
+    eprintln!(
+        "generated 100, 256² pages: {prims} textured draw calls over {kinds} surface types; {} colour pages ({colour} used), {} light pages ({light} used); product would allow {}",
+        facade.pages.len(),
+        summary.pages,
+        facade.pages.len() * summary.pages * kinds
+    );
+    assert!(
+        facade.pages.len() >= 4 && summary.pages >= 4,
+        "{} / {}",
+        facade.pages.len(),
+        summary.pages
+    );
+    assert_eq!(facade.repeating_images, 0);
+    let bound = (facade.pages.len() + summary.pages) * kinds;
+    assert!(prims <= bound, "{prims} textured draw calls > {bound}");
+    if let Some(errors) = gltf_errors(&out) {
+        assert_eq!(errors, 0);
+    }
 }
 
 #[test]
@@ -294,6 +363,11 @@ mod baked {
                 8,
             );
             options.look = look;
+            // repeating walls unrolled at full density in both looks (the
+            // baked look always unrolls them so)
+            if let Some(f) = options.facade.as_mut() {
+                f.unroll_limit = f32::INFINITY;
+            }
             bake_in_memory(&options, &Quiet).expect("bake")
         };
         let occlusion = bake(LookChoice::Occlusion);
@@ -306,10 +380,8 @@ mod baked {
         let (mut sum, mut max, mut n) = (0.0f64, 0.0f64, 0u64);
         let lit = textured_triangles(&baked.model, "baked_facade_");
         let matched = lit.keys().filter(|k| reference.contains_key(*k)).count();
-        // all but the repeating walls, which the occlusion look keeps whole
-        // (the facade crate's tests compare those unrolled)
         assert!(
-            matched > 0 && matched * 10 >= lit.len() * 9,
+            matched > 0 && matched == lit.len(),
             "{} baked facade triangles, {matched} of them among {} occlusion-look ones",
             lit.len(),
             reference.len()
