@@ -61,7 +61,7 @@ fn facade_image(rng: &mut Rng, w: u32, h: u32) -> Vec<u8> {
 /// wall its own image except that every fifth building's first two
 /// walls share one with overlapping regions; every seventh building's
 /// first wall repeats 1.5 times (unrolled), every eleventh's 6 times
-/// (kept repeating); one image is broken and one is missing. `n` ≥ 2.
+/// (beyond the unroll limit: unrolled averaged down); one image is broken and one is missing. `n` ≥ 2.
 pub fn textured_city(dir: &Path, n: usize, seed: u64) -> City {
     let mut rng = Rng(seed);
     std::fs::create_dir_all(dir.join("appearances")).unwrap();
