@@ -1,5 +1,6 @@
 //! The CityJSON and CityJSONSeq readers on arbitrary bytes (the first byte
-//! chooses which): an error or a well-formed model, never a panic.
+//! chooses which): an error or a model that keeps the readers' contract
+//! (`skylit_testkit::fuzz`), never a panic.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -12,14 +13,7 @@ fuzz_target!(|data: &[u8]| {
     let name = if first & 1 == 0 { "fuzz.json" } else { "fuzz.jsonl" };
     let mut model = CollectedModel::default();
     let textures = std::path::Path::new("/nonexistent/skylit-fuzz");
-    if read_bytes(name, text, textures, &ReadOptions::default(), &mut model).is_ok() {
-        for o in &model.objects {
-            for s in &o.surfaces {
-                for p in &s.polygons {
-                    assert!(p.exterior.points.len() >= 3);
-                    assert!(p.exterior.points.iter().all(|q| q.is_finite()));
-                }
-            }
-        }
+    if let Ok(report) = read_bytes(name, text, textures, &ReadOptions::default(), &mut model) {
+        skylit_testkit::fuzz::assert_read_contract(&model, &report);
     }
 });

@@ -731,23 +731,12 @@ mod fuzz_replay {
         out
     }
 
-    fn well_formed(model: &skylit_read::CollectedModel) {
-        for o in &model.objects {
-            for s in &o.surfaces {
-                for p in &s.polygons {
-                    assert!(p.exterior.points.len() >= 3);
-                    assert!(p.exterior.points.iter().all(|q| q.is_finite()));
-                }
-            }
-        }
-    }
-
     fn read(name: &str, bytes: &[u8]) {
         let mut model = skylit_read::CollectedModel::default();
         let textures = Path::new("/nonexistent/skylit-fuzz");
         let options = skylit_read::ReadOptions::default();
-        if skylit_read::read_bytes(name, bytes, textures, &options, &mut model).is_ok() {
-            well_formed(&model);
+        if let Ok(report) = skylit_read::read_bytes(name, bytes, textures, &options, &mut model) {
+            skylit_testkit::fuzz::assert_read_contract(&model, &report);
         }
     }
 

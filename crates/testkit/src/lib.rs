@@ -14,10 +14,12 @@
 //! - [`tree`]: folders compared file by file (same files, same bytes).
 //! - [`world`]: triangle soups in f64 world coordinates (quads, closed
 //!   boxes, ground squares).
+//! - [`fuzz`]: the readers' contract that the fuzz targets check.
 //! - [`bench`](mod@bench): the benches' command-line arguments and their bench-city
 //!   setup (scene, atlas, a run of charts in the bake's order).
 
 pub mod bench;
+pub mod fuzz;
 pub mod synthetic;
 pub mod textured;
 pub mod tree;
