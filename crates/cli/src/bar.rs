@@ -95,7 +95,14 @@ fn finished(stage: &Stage) {
     }
 }
 
+/// Set by Ctrl-C (SIGINT, SIGTERM) during bake, probe, render and tiles:
+/// the library stops at its next stage and writes nothing.
+pub static CANCELLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 impl skylit::progress::Progress for Bar {
+    fn cancelled(&self) -> bool {
+        CANCELLED.load(std::sync::atomic::Ordering::Relaxed)
+    }
     fn stage(&self, name: &str, total: u64) {
         if self.lines {
             return self.line_stage(name, total);

@@ -760,6 +760,12 @@ fn main() -> ExitCode {
             if is_broken_pipe(&e) {
                 return ExitCode::SUCCESS;
             }
+            if e.chain()
+                .any(|c| matches!(c.downcast_ref(), Some(skylit::Error::Cancelled)))
+            {
+                say("skylit: cancelled (Ctrl-C); no output written\n");
+                return ExitCode::from(130);
+            }
             say(&format!("skylit: {}\n", error_text(&e)));
             ExitCode::FAILURE
         }
@@ -809,6 +815,15 @@ pub(crate) fn say(text: &str) {
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
+    if !matches!(
+        cli.command,
+        Command::View(_) | Command::Check(_) | Command::Info { .. }
+    ) {
+        // Ctrl-C: the library stops at its next stage, writes nothing, and
+        // the run ends with "cancelled" (view has its own handler)
+        ctrlc::set_handler(|| bar::CANCELLED.store(true, std::sync::atomic::Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
     match cli.command {
         Command::Info { files, json, read } => info(&files, json, &read.options(), read.strict),
         Command::Bake {

@@ -104,6 +104,9 @@ pub enum Error {
         /// The output asked for.
         path: std::path::PathBuf,
     },
+    /// The caller's [`progress::Progress::cancelled`] asked to stop.
+    #[error("cancelled")]
+    Cancelled,
     /// No input file was given.
     #[error("no input files")]
     NoInputs,

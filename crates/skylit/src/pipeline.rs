@@ -165,6 +165,7 @@ pub fn bake_texels_with(
 
     // the atlas
     let t = Instant::now();
+    crate::progress::check(progress)?;
     progress.stage("atlas", 0);
     let atlas = Atlas::build(&loaded.scene, atlas_options)?;
     loaded
@@ -179,6 +180,7 @@ pub fn bake_texels_with(
     let (backend, reason) = visibility.for_texels(&ao, samples)?;
     let bvh = Arc::new(bvh);
     let t = Instant::now();
+    crate::progress::check(progress)?;
     progress.stage("baking texels", atlas.stats().covered_texels);
     let maps = bake_lightmaps_with(
         backend,
@@ -190,6 +192,7 @@ pub fn bake_texels_with(
         &|done| progress.set(done),
     )?;
     progress.done();
+    crate::progress::check(progress)?;
     loaded
         .seconds
         .insert("bake".into(), t.elapsed().as_secs_f64());

@@ -177,6 +177,7 @@ pub fn probe_points(
     progress.stage("reading", 0);
     let (scene, _) = skylit_scene::load(&options.models, &options.read)?;
     stages.model = took();
+    crate::progress::check(progress)?;
     let occluders = scene.triangle_corners();
     let engine = AoEngine::new(Bvh::build(&occluders), options.ao)?;
 
@@ -214,6 +215,7 @@ pub fn probe_points(
     progress.stage("probing", 0);
     let estimates = crate::visibility::estimate_many_with(backend, &engine, &local)?;
     progress.done();
+    crate::progress::check(progress)?;
     stages.trace = took();
     let rays = estimates.iter().map(|e| u64::from(e.rays_traced)).sum();
 

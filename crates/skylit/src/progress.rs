@@ -9,6 +9,21 @@ pub trait Progress: Sync {
     fn set(&self, done: u64);
     /// The current stage is finished.
     fn done(&self);
+    /// Whether the caller wants the work stopped: checked between stages
+    /// (before the BVH, the atlas, the bake and the writing), which then
+    /// end with [`crate::Error::Cancelled`] and write nothing.
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+/// [`crate::Error::Cancelled`] if `progress` says so.
+pub fn check(progress: &dyn Progress) -> Result<(), crate::Error> {
+    if progress.cancelled() {
+        Err(crate::Error::Cancelled)
+    } else {
+        Ok(())
+    }
 }
 
 /// Progress that shows nothing (tests, `--quiet`).

@@ -14,6 +14,58 @@ mod bake {
 
     use super::common::*;
 
+    /// Cancels once it has seen `after` stages start.
+    struct CancelAfter {
+        after: usize,
+        stages: std::sync::atomic::AtomicUsize,
+    }
+
+    impl skylit::progress::Progress for CancelAfter {
+        fn stage(&self, _name: &str, _total: u64) {
+            self.stages
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        fn set(&self, _done: u64) {}
+        fn done(&self) {}
+        fn cancelled(&self) -> bool {
+            self.stages.load(std::sync::atomic::Ordering::Relaxed) >= self.after
+        }
+    }
+
+    #[test]
+    fn a_cancelled_bake_is_error_cancelled_and_writes_nothing() {
+        // after reading, after the BVH, after the atlas, after the bake
+        for after in 1..=4 {
+            let dir = temp_dir(&format!("cancel-{after}"));
+            let out = dir.join("district.glb");
+            let progress = CancelAfter {
+                after,
+                stages: Default::default(),
+            };
+            let e = skylit::bake::bake(
+                &quick_bake(vec![example_gml()], out.clone(), 2.0, 8),
+                &progress,
+            )
+            .unwrap_err();
+            assert!(matches!(e, skylit::Error::Cancelled), "{after}: {e}");
+            let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+            assert!(left.is_empty(), "{after}: {left:?}");
+        }
+        // the same bake not cancelled writes its GLB
+        let dir = temp_dir("cancel-never");
+        let out = dir.join("district.glb");
+        let progress = CancelAfter {
+            after: usize::MAX,
+            stages: Default::default(),
+        };
+        skylit::bake::bake(
+            &quick_bake(vec![example_gml()], out.clone(), 2.0, 8),
+            &progress,
+        )
+        .unwrap();
+        assert!(out.is_file());
+    }
+
     #[test]
     fn example_city_bake_is_valid_gltf_and_writes_its_pages() {
         let dir = temp_dir("example");

@@ -183,6 +183,7 @@ pub fn bake_in_memory(options: &BakeOptions, progress: &dyn Progress) -> Result<
     options.ao.check()?;
     let output = output_path(options)?;
     let loaded = crate::pipeline::load(&options.inputs, &options.read, progress)?;
+    crate::progress::check(progress)?;
     let stem = file_stem(&output);
     let mut out = bake_scene(loaded, options, Some(&stem), progress)?;
     out.summary.warnings.extend(ignored_options(options));
@@ -414,6 +415,7 @@ pub fn bake(options: &BakeOptions, progress: &dyn Progress) -> Result<BakeSummar
         summary,
         beside,
     } = bake_in_memory(options, progress)?;
+    crate::progress::check(progress)?;
 
     // write: the images beside, then the GLB, all appearing together
     let t = Instant::now();
