@@ -115,40 +115,72 @@ impl Atlas {
     /// `width × height` of the page.
     pub fn dilate_page(&self, scene: &Scene, page: u32, values: &mut [f32]) {
         let p = self.pages[page as usize];
-        let (w, h) = (p.width as usize, p.height as usize);
         assert_eq!(
             values.len(),
             p.texels(),
             "dilate_page: values must be width × height"
         );
-        let mut covered = vec![false; p.texels()];
-        let mut in_slot = vec![false; p.texels()];
-        for c in self.charts_on_page(page) {
-            let [sx, sy, sw, sh] = self.charts[c as usize].slot.map(|v| v as usize);
-            let mut sub = vec![0.0f32; sw * sh];
-            let mut mask = vec![false; sw * sh];
-            self.for_each_covered_texel(scene, c, |t| {
-                let (x, y) = (t.x as usize, t.y as usize);
-                mask[(y - sy) * sw + (x - sx)] = true;
-                covered[y * w + x] = true;
-            });
-            for y in 0..sh {
-                for x in 0..sw {
-                    sub[y * sw + x] = values[(sy + y) * w + sx + x];
-                }
-            }
-            let filled = dilate_rect(&mut sub, &mask, sw, sh, u32::MAX);
-            fill_rest(&mut sub, &mask, &filled);
-            for y in 0..sh {
-                for x in 0..sw {
-                    values[(sy + y) * w + sx + x] = sub[y * sw + x];
-                    in_slot[(sy + y) * w + sx + x] = true;
-                }
+        dilate_page_with(
+            values,
+            &self.coverage(scene, page),
+            &self.page_slots(page),
+            [p.width, p.height],
+            self.options.gutter_texels,
+        );
+    }
+
+    /// The chart slots of a page, `[x, y, width, height]` in texels, for
+    /// [`dilate_page_with`].
+    pub fn page_slots(&self, page: u32) -> Vec<[u32; 4]> {
+        self.charts_on_page(page)
+            .map(|c| self.charts[c as usize].slot)
+            .collect()
+    }
+}
+
+/// [`Atlas::dilate_page`] without the scene: the page's coverage
+/// ([`Atlas::coverage`]), its chart slots ([`Atlas::page_slots`]) and the
+/// atlas's gutter, as kept beside a bake (relighting).
+pub fn dilate_page_with(
+    values: &mut [f32],
+    covered: &[bool],
+    slots: &[[u32; 4]],
+    [width, height]: [u32; 2],
+    gutter_texels: u32,
+) {
+    let (w, h) = (width as usize, height as usize);
+    assert_eq!(
+        values.len(),
+        w * h,
+        "dilate_page_with: values must be width × height"
+    );
+    assert_eq!(
+        covered.len(),
+        w * h,
+        "dilate_page_with: coverage must be width × height"
+    );
+    let mut in_slot = vec![false; w * h];
+    for &[sx, sy, sw, sh] in slots {
+        let [sx, sy, sw, sh] = [sx, sy, sw, sh].map(|v| v as usize);
+        let mut sub = vec![0.0f32; sw * sh];
+        let mut mask = vec![false; sw * sh];
+        for y in 0..sh {
+            for x in 0..sw {
+                sub[y * sw + x] = values[(sy + y) * w + sx + x];
+                mask[y * sw + x] = covered[(sy + y) * w + sx + x];
             }
         }
-        let filled = dilate_rect(values, &in_slot, w, h, self.options.gutter_texels);
-        fill_rest(values, &covered, &filled);
+        let filled = dilate_rect(&mut sub, &mask, sw, sh, u32::MAX);
+        fill_rest(&mut sub, &mask, &filled);
+        for y in 0..sh {
+            for x in 0..sw {
+                values[(sy + y) * w + sx + x] = sub[y * sw + x];
+                in_slot[(sy + y) * w + sx + x] = true;
+            }
+        }
     }
+    let filled = dilate_rect(values, &in_slot, w, h, gutter_texels);
+    fill_rest(values, covered, &filled);
 }
 
 #[cfg(test)]

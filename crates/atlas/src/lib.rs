@@ -47,7 +47,7 @@ mod texel_size;
 mod validate;
 
 pub use chart::{Chart, Piece};
-pub use dilate::dilate;
+pub use dilate::{dilate, dilate_page_with};
 pub use pack::Skyline;
 pub use samples::{Sample, TexelRef};
 pub use validate::AtlasStats;

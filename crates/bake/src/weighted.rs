@@ -6,7 +6,7 @@
 
 use glam::Vec3;
 use skylit_visibility::directional::{
-    DirectionalBackend, DirectionalJob, DirectionalStats, JobError, PointSums,
+    bit_words, DirectionalBackend, DirectionalJob, DirectionalStats, JobError, PointSums,
 };
 use skylit_visibility::offset_ray_origin;
 
@@ -44,4 +44,46 @@ pub fn weighted_sums(
         slot.into_iter().map(|s| s.map(|k| sums[k])).collect(),
         stats,
     ))
+}
+
+/// Each point's visibility bits over `dirs` (unit, above the horizon)
+/// against `occluders` through `backend`, kept rather than added up:
+/// [`bit_words`]`(dirs.len())` words a point, point after point, bit `j %
+/// 64` of word `j / 64` set where direction `j` faces the point and is
+/// free ([`DirectionalBackend::lit_bits`]); a point without a finite place
+/// or normal gets no bits. Points `(p, n)` lie on their surface; the
+/// origins are moved off it here.
+pub fn visibility_bits(
+    backend: &dyn DirectionalBackend,
+    occluders: &[[Vec3; 3]],
+    points: &[(Vec3, Vec3)],
+    dirs: &[Vec3],
+) -> Result<(Vec<u64>, DirectionalStats), JobError> {
+    let words = bit_words(dirs.len());
+    let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
+    for &(p, n) in points {
+        let n = n.normalize_or_zero();
+        if !p.is_finite() || n == Vec3::ZERO {
+            slot.push(None);
+            continue;
+        }
+        slot.push(Some(origins.len()));
+        origins.push(offset_ray_origin(p, n));
+        normals.push(n);
+    }
+    let weights = vec![1.0f32; dirs.len()];
+    let job = DirectionalJob::new(occluders, &origins, &normals, dirs, &weights, f32::INFINITY)?;
+    let mut bits = vec![0u64; origins.len() * words];
+    let stats = if dirs.is_empty() || origins.is_empty() {
+        DirectionalStats::default()
+    } else {
+        backend.lit_bits(&job, &mut bits)
+    };
+    let mut out = vec![0u64; points.len() * words];
+    for (i, s) in slot.into_iter().enumerate() {
+        if let Some(k) = s {
+            out[i * words..(i + 1) * words].copy_from_slice(&bits[k * words..(k + 1) * words]);
+        }
+    }
+    Ok((out, stats))
 }

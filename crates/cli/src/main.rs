@@ -91,6 +91,31 @@ enum Command {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// Irradiation maps of a bake under another weather file, period or
+    /// albedo, from the visibility `bake --sky-patches` kept beside its GLB
+    /// (`<stem>_sky_visibility.bin`), without tracing.
+    Relight {
+        /// The GLB that `skylit bake --sky-patches ...` wrote.
+        baked: PathBuf,
+        /// EnergyPlus weather file (EPW).
+        #[arg(long, value_name = "FILE.epw")]
+        weather: PathBuf,
+        /// The weather hours to use: START/END (by month, day and time);
+        /// default: the whole file.
+        #[arg(long, value_name = "PERIOD", value_parser = parse_period)]
+        period: Option<skylit::sun::Period>,
+        /// Offset of local standard time from UTC (±HH:MM); default: the
+        /// weather file's.
+        #[arg(long, value_name = "±HH:MM", value_parser = parse_offset, allow_hyphen_values = true)]
+        utc_offset: Option<skylit::sun::UtcOffset>,
+        /// Ground albedo of the ground-reflected term (0 turns it off).
+        #[arg(long, default_value_t = skylit::sun::DEFAULT_ALBEDO)]
+        albedo: f64,
+        /// Where the maps go: `<stem>_irradiation_<page>.png` after this
+        /// name; default: beside BAKED, replacing its maps.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Check buildings against the terrain: floating, sunk, off the terrain,
     /// overlapping, duplicated or far away; a summary, a JSON report, GeoJSON.
     Check(check::CheckArgs),
@@ -563,9 +588,18 @@ struct SunArgs {
     /// typical year mixes years); default: the whole file.
     #[arg(long, value_name = "PERIOD", value_parser = parse_period)]
     period: Option<skylit::sun::Period>,
-    /// Sky patches of the diffuse sky: tregenza (145) or reinhart (577).
-    #[arg(long, value_enum, default_value_t = SkyPatchesArg::Tregenza)]
-    sky_patches: SkyPatchesArg,
+    /// Sky patches of the diffuse sky: tregenza (145, the default) or
+    /// reinhart (577). Given to `bake`, each texel's visibility to every
+    /// patch and to the cells of the year's sun is kept beside the GLB
+    /// (`<stem>_sky_visibility.bin`) for `skylit relight`.
+    #[arg(long, value_enum)]
+    sky_patches: Option<SkyPatchesArg>,
+    /// Sun positions binned into sky cells of about DEG degrees, each
+    /// traced once along its centre (the hours' DNI × direction summed, so
+    /// only shadows move, by at most 0.71 DEG); 0 traces every position.
+    /// Default: 1 for bake, 0 for probe.
+    #[arg(long, value_name = "DEG")]
+    sun_bin: Option<f64>,
     /// Ground albedo of the ground-reflected term (isotropic, unshaded; 0
     /// turns it off).
     #[arg(long, default_value_t = skylit::sun::DEFAULT_ALBEDO)]
@@ -579,6 +613,18 @@ enum SkyPatchesArg {
 }
 
 impl SunArgs {
+    /// The options of `bake`: sun cells by default, visibility kept with
+    /// `--sky-patches`.
+    fn bake_options(&self) -> skylit::sun::SunOptions {
+        skylit::sun::SunOptions {
+            sun_bin_deg: self
+                .sun_bin
+                .unwrap_or(skylit::sun::DEFAULT_BAKE_SUN_BIN_DEG),
+            relightable: self.sky_patches.is_some(),
+            ..self.options()
+        }
+    }
+
     fn options(&self) -> skylit::sun::SunOptions {
         skylit::sun::SunOptions {
             location: self.location,
@@ -588,10 +634,12 @@ impl SunArgs {
             weather: self.weather.clone(),
             period: self.period,
             sky_patches: match self.sky_patches {
-                SkyPatchesArg::Tregenza => skylit::sun::SkyPatches::Tregenza,
-                SkyPatchesArg::Reinhart => skylit::sun::SkyPatches::Reinhart,
+                None | Some(SkyPatchesArg::Tregenza) => skylit::sun::SkyPatches::Tregenza,
+                Some(SkyPatchesArg::Reinhart) => skylit::sun::SkyPatches::Reinhart,
             },
             albedo: self.albedo,
+            sun_bin_deg: self.sun_bin.unwrap_or(0.0),
+            relightable: false,
         }
     }
 }
@@ -837,7 +885,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             let strict = bake.read.strict;
             let options = BakeOptions {
-                sun: sun.options(),
+                sun: sun.bake_options(),
                 ..bake.options(files, output)
             };
             let formats = skylit::bake::Formats {
@@ -975,6 +1023,46 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
             }
             Ok(strict_exit(read.strict, &probe.warnings))
+        }
+        Command::Relight {
+            baked,
+            weather,
+            period,
+            utc_offset,
+            albedo,
+            output,
+        } => {
+            let s = skylit::relight::relight(&skylit::relight::RelightOptions {
+                baked,
+                weather,
+                period,
+                utc_offset,
+                albedo,
+                output,
+            })?;
+            let mut text = format!(
+                "skylit relight: {} texels, {} weather hours (GHI {:.1} kWh/m²){}, bake {}\n  time: read {:.2} s, relight {:.2} s, write {:.2} s\n",
+                s.texels,
+                s.hours,
+                s.ghi_kwh,
+                if s.strays > 0 {
+                    format!(
+                        "; {} hours of direct sun outside the kept sun cells, the nearest cell's shadow used",
+                        s.strays
+                    )
+                } else {
+                    String::new()
+                },
+                s.fingerprint,
+                s.seconds[0],
+                s.seconds[1],
+                s.seconds[2]
+            );
+            for o in &s.outputs {
+                text.push_str(&format!("  wrote {}\n", o.display()));
+            }
+            say(&text);
+            Ok(ExitCode::SUCCESS)
         }
         Command::Check(args) => check::run(args),
         Command::View(args) => view::run(args),

@@ -14,6 +14,8 @@
 //! - [`bake`]: light maps and GLB (`skylit bake`).
 //! - [`sun`]: sun hours at points: the model's place, the sun's path, a
 //!   per-direction backend.
+//! - [`relight`]: sun cells, each texel's kept sky visibility and `skylit
+//!   relight`.
 //! - [`render`]: PNG views with and without the light (`skylit render`).
 //! - [`points`]: the probe points file.
 //! - [`plausible`]: warnings about input that reads but is probably not
@@ -30,6 +32,7 @@ pub mod plausible;
 pub mod points;
 pub mod probe;
 pub mod progress;
+pub mod relight;
 pub mod render;
 pub mod sun;
 pub mod tiles;

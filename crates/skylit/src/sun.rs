@@ -84,6 +84,14 @@ pub struct SunOptions {
     pub sky_patches: SkyPatches,
     /// Ground albedo of the reflected term, 0..=1 (0: none).
     pub albedo: f64,
+    /// Sun directions binned into sky cells of about this many degrees
+    /// (`--sun-bin`; 0: every step and hour traced on its own). A bin's
+    /// weight is the vector sum of its hours (DNI × direction), so only
+    /// the shadows move, by at most the cell's half diagonal.
+    pub sun_bin_deg: f64,
+    /// Keep each texel's visibility to every sky patch and to the cells of
+    /// the year's sun (`bake --sky-patches`), for `skylit relight`.
+    pub relightable: bool,
 }
 
 impl Default for SunOptions {
@@ -97,14 +105,20 @@ impl Default for SunOptions {
             period: None,
             sky_patches: SkyPatches::default(),
             albedo: DEFAULT_ALBEDO,
+            sun_bin_deg: 0.0,
+            relightable: false,
         }
     }
 }
 
+/// The bake's sun cells unless `--sun-bin` says otherwise: 1°, at most
+/// 0.71° between a step's sun and the direction traced for it.
+pub const DEFAULT_BAKE_SUN_BIN_DEG: f64 = 1.0;
+
 impl SunOptions {
     /// Whether any sun work is asked for.
     pub fn any(&self) -> bool {
-        self.sun_hours.is_some() || self.weather.is_some()
+        self.sun_hours.is_some() || self.weather.is_some() || self.relightable
     }
 
     /// Checks what the types cannot: a period that its step can cover
@@ -114,6 +128,14 @@ impl SunOptions {
         if !(0.0..=1.0).contains(&self.albedo) {
             return Err(Error::BadOption {
                 what: format!("--albedo {} must lie between 0 and 1", self.albedo),
+            });
+        }
+        if !(0.0..=10.0).contains(&self.sun_bin_deg) {
+            return Err(Error::BadOption {
+                what: format!(
+                    "--sun-bin {} must lie between 0 (every sun position traced) and 10 degrees",
+                    self.sun_bin_deg
+                ),
             });
         }
         if self.period.is_some() && self.weather.is_none() {
@@ -337,6 +359,9 @@ pub struct WeatherSky {
     pub hours: usize,
     /// The patches' name.
     pub patches: &'static str,
+    /// The sun of every hour of the file with the sun up (any DNI, any
+    /// period): the directions a relightable bake keeps.
+    pub year_dirs: Vec<Vec3>,
 }
 
 impl WeatherSky {
@@ -353,7 +378,16 @@ impl WeatherSky {
         let mut sky = PatchSky::new(patches.patches());
         let (mut sun_dirs, mut sun_kwh) = (Vec::new(), Vec::new());
         let (mut ghi, mut dni, mut dhi, mut hours) = (0.0, 0.0, 0.0, 0);
+        let mut year_dirs = Vec::new();
         for h in &weather.hours {
+            let sun = skylit_sun::sun_position(&placement.location, offset, h.middle_s())?;
+            let enu = sun.enu();
+            if sun.is_up() {
+                let d = placement.to_local(enu).as_vec3().normalize();
+                if d.z > 0.0 {
+                    year_dirs.push(d);
+                }
+            }
             if !period.is_none_or(|p| in_season(p, h.start)) {
                 continue;
             }
@@ -361,8 +395,6 @@ impl WeatherSky {
             ghi += h.ghi / 1000.0;
             dni += h.dni / 1000.0;
             dhi += h.dhi / 1000.0;
-            let sun = skylit_sun::sun_position(&placement.location, offset, h.middle_s())?;
-            let enu = sun.enu();
             sky.add_hour(&SkyHour {
                 sun: enu,
                 dni: h.dni,
@@ -393,6 +425,7 @@ impl WeatherSky {
             dhi_kwh: dhi,
             hours,
             patches: sky.patches.name,
+            year_dirs,
         })
     }
 }
@@ -401,7 +434,7 @@ impl WeatherSky {
 /// time of day (a typical year's rows come from different years): all
 /// hours for a period of 365 days or more; a period that runs into the
 /// next year wraps.
-fn in_season(period: &Period, t: skylit_sun::LocalTime) -> bool {
+pub(crate) fn in_season(period: &Period, t: skylit_sun::LocalTime) -> bool {
     if period.hours() >= 365.0 * 24.0 {
         return true;
     }
@@ -485,6 +518,13 @@ pub struct SunJob {
     pub weather_file: Option<String>,
     /// Ground albedo.
     pub albedo: f64,
+    /// Sun cells' size, degrees (0: every direction traced).
+    pub sun_bin_deg: f64,
+    /// The sky patches.
+    pub sky_patches: SkyPatches,
+    /// With `relightable`: the sun of every hour of a year (the weather
+    /// file's, else 2026 at the hours' middles), local, above the horizon.
+    pub relight_year: Option<Vec<Vec3>>,
 }
 
 impl SunJob {
@@ -522,12 +562,30 @@ impl SunJob {
             )?),
             None => None,
         };
+        let relight_year = match (&sky, options.relightable) {
+            (_, false) => None,
+            (Some(sky), true) => Some(sky.year_dirs.clone()),
+            (None, true) => {
+                let year = Period::parse("2026-01-01/2026-12-31")?;
+                let path = SunPath::new(&placement.location, offset, &year, Step::parse("1h")?)?;
+                Some(
+                    path.samples
+                        .iter()
+                        .map(|s| placement.to_local(s.enu).as_vec3().normalize())
+                        .filter(|d| d.z > 0.0)
+                        .collect(),
+                )
+            }
+        };
         Ok(Some(SunJob {
             placement,
             sun_hours,
             sky,
             weather_file: weather.map(|w| w.file),
             albedo: options.albedo,
+            sun_bin_deg: options.sun_bin_deg,
+            sky_patches: options.sky_patches,
+            relight_year,
         }))
     }
 
@@ -586,16 +644,103 @@ pub struct SunMaps {
     pub global_kwh_m2: Option<Vec<Vec<f32>>>,
     /// Page sizes, `[width, height]`.
     pub sizes: Vec<[u32; 2]>,
-    /// Sample points traced.
+    /// Sample points traced (one a texel).
     pub samples: u64,
+    /// Directions traced for each.
+    pub directions: usize,
+    /// The kept visibility (`SunOptions::relightable`).
+    pub visibility: Option<crate::relight::SkyVisibility>,
 }
 
-/// Sample points per batch of the texel sun bake (about 50 MB of points
-/// and sums).
-const SUN_BATCH_POINTS: usize = 1 << 20;
+/// Texels per batch of the texel sun bake (their bits, a few hundred
+/// bytes each, and their points).
+const SUN_BATCH_TEXELS: usize = 1 << 18;
 
-/// Bakes `job` per texel of `atlas`: every sample of a texel through
-/// `backend`, the texel the mean of its samples.
+/// What the texel sun bake traces: the sky patches (with weather or kept
+/// visibility), the irradiation cells (the weather's sun, or the year's
+/// cells when kept), the sun-hours cells; and the weights of each.
+struct Traced {
+    dirs: Vec<Vec3>,
+    weights: crate::relight::Weights,
+    /// The kept part: patches and irradiation cells.
+    keep: Option<crate::relight::SunCells>,
+    irradiation: bool,
+    hours: bool,
+}
+
+impl Traced {
+    fn new(job: &SunJob) -> Traced {
+        use crate::relight::{SunCells, Weights};
+        let deg = job.sun_bin_deg;
+        let mut w = Weights::default();
+        let mut dirs = Vec::new();
+        let patch_dirs: Vec<Vec3> = match &job.sky {
+            Some(sky) => sky.patch_dirs.clone(),
+            None if job.relight_year.is_some() => job
+                .sky_patches
+                .patches()
+                .dirs()
+                .iter()
+                .map(|&d| job.placement.to_local(d).as_vec3().normalize())
+                .collect(),
+            None => Vec::new(),
+        };
+        for (k, d) in patch_dirs.iter().enumerate() {
+            let weight = job.sky.as_ref().map_or(0.0, |s| f64::from(s.patch_kwh[k]));
+            w.patches.push((d.as_dvec3(), weight));
+        }
+        dirs.extend(&patch_dirs);
+        let cells = match (&job.relight_year, &job.sky) {
+            (Some(year), _) => Some(SunCells::new(year, deg)),
+            (None, Some(sky)) => Some(SunCells::new(&sky.sun_dirs, deg)),
+            (None, None) => None,
+        };
+        if let Some(cells) = &cells {
+            w.cells = match &job.sky {
+                Some(sky) => {
+                    cells
+                        .sums(
+                            sky.sun_dirs
+                                .iter()
+                                .zip(&sky.sun_kwh)
+                                .map(|(&d, &k)| (d, f64::from(k))),
+                        )
+                        .0
+                }
+                None => vec![DVec3::ZERO; cells.len()],
+            };
+            dirs.extend(&cells.dirs);
+        }
+        if let Some(sky) = &job.sky {
+            w.ground_kwh = job.albedo * sky.ghi_kwh;
+        }
+        if let Some(sun) = &job.sun_hours {
+            let all: Vec<(Vec3, f64)> = sun
+                .groups
+                .iter()
+                .flat_map(|(h, d)| d.iter().map(move |&d| (d, *h)))
+                .collect();
+            let hour_dirs: Vec<Vec3> = all.iter().map(|a| a.0).collect();
+            let hour_cells = SunCells::new(&hour_dirs, deg);
+            w.hours = hour_cells.totals(all);
+            dirs.extend(&hour_cells.dirs);
+        }
+        Traced {
+            dirs,
+            weights: w,
+            keep: job.relight_year.as_ref().and(cells),
+            irradiation: job.sky.is_some(),
+            hours: job.sun_hours.is_some(),
+        }
+    }
+}
+
+/// Bakes `job` per texel of `atlas`: each texel's centre through
+/// `backend` (one sample: the sun's maps are sharp enough at the texel's
+/// size, and a texel's visibility bits are those of one point), the bits
+/// weighted into sun hours and global irradiation; with
+/// `SunOptions::relightable` the bits of the patches and the year's sun
+/// cells are kept for [`crate::relight`].
 pub fn bake_sun_maps(
     scene: &Scene,
     atlas: &skylit_atlas::Atlas,
@@ -603,6 +748,11 @@ pub fn bake_sun_maps(
     occluders: &[[Vec3; 3]],
     job: &SunJob,
 ) -> Result<SunMaps, Error> {
+    use rayon::prelude::*;
+    use skylit_visibility::directional::bit_words;
+
+    let traced = Traced::new(job);
+    let words = bit_words(traced.dirs.len());
     let sizes: Vec<[u32; 2]> = atlas.pages.iter().map(|p| [p.width, p.height]).collect();
     let blank = || -> Vec<Vec<f32>> {
         sizes
@@ -610,53 +760,78 @@ pub fn bake_sun_maps(
             .map(|s| vec![0.0; (s[0] * s[1]) as usize])
             .collect()
     };
-    let mut hours_pages = job.sun_hours.as_ref().map(|_| blank());
-    let mut global_pages = job.sky.as_ref().map(|_| blank());
-    let mut texels: Vec<(skylit_atlas::TexelRef, usize)> = Vec::new();
+    let mut hours_pages = traced.hours.then(blank);
+    let mut global_pages = traced.irradiation.then(blank);
+    let mut kept: Option<Vec<crate::relight::PageBits>> = traced.keep.as_ref().map(|_| {
+        (0..atlas.pages.len() as u32)
+            .map(|p| crate::relight::PageBits {
+                size: sizes[p as usize],
+                slots: atlas.page_slots(p),
+                covered: atlas.coverage(scene, p),
+                ..Default::default()
+            })
+            .collect()
+    });
+    let keep_words = traced
+        .keep
+        .as_ref()
+        .map_or(0, |c| bit_words(traced.weights.patches.len() + c.len()));
+    let keep_count = traced.weights.patches.len() + traced.keep.as_ref().map_or(0, |c| c.len());
+    // the texel centres: the atlas with one sample a texel
+    let mut centres = atlas.clone();
+    centres.options.samples_per_texel = 1;
+    let mut texels: Vec<skylit_atlas::TexelRef> = Vec::new();
     let mut points: Vec<(Vec3, Vec3)> = Vec::new();
-    let mut samples = 0u64;
-    let mut flush = |texels: &mut Vec<(skylit_atlas::TexelRef, usize)>,
+    let mut flush = |texels: &mut Vec<skylit_atlas::TexelRef>,
                      points: &mut Vec<(Vec3, Vec3)>|
      -> Result<(), Error> {
-        let (hours, irr) = job.values(backend, occluders, points)?;
-        for (k, &(t, first)) in texels.iter().enumerate() {
-            let end = texels.get(k + 1).map_or(points.len(), |n| n.1);
-            let n = (end - first).max(1) as f64;
-            let width = sizes[t.page as usize][0];
-            let i = (t.y * width + t.x) as usize;
-            if let (Some(pages), Some(h)) = (hours_pages.as_mut(), hours.as_ref()) {
-                let mean = h[first..end]
-                    .iter()
-                    .map(|v| if v.is_finite() { *v } else { 0.0 })
-                    .sum::<f64>()
-                    / n;
-                pages[t.page as usize][i] = mean as f32;
+        let (bits, _) =
+            skylit_bake::weighted::visibility_bits(backend, occluders, points, &traced.dirs)?;
+        let values: Vec<(f64, f64)> = points
+            .par_iter()
+            .enumerate()
+            .map(|(k, &(_, n))| {
+                let b = &bits[k * words..(k + 1) * words];
+                let n = n.normalize_or_zero();
+                (traced.weights.sun_hours(b), traced.weights.global(b, n))
+            })
+            .collect();
+        for (k, (t, (h, g))) in texels.iter().zip(values).enumerate() {
+            let i = (t.y * sizes[t.page as usize][0] + t.x) as usize;
+            if let Some(pages) = hours_pages.as_mut() {
+                pages[t.page as usize][i] = h as f32;
             }
-            if let (Some(pages), Some(r)) = (global_pages.as_mut(), irr.as_ref()) {
-                let mean = r[first..end]
-                    .iter()
-                    .map(|v| {
-                        if v.global_kwh_m2.is_finite() {
-                            v.global_kwh_m2
-                        } else {
-                            0.0
-                        }
-                    })
-                    .sum::<f64>()
-                    / n;
-                pages[t.page as usize][i] = mean as f32;
+            if let Some(pages) = global_pages.as_mut() {
+                pages[t.page as usize][i] = g as f32;
+            }
+            if let Some(pages) = kept.as_mut() {
+                let page = &mut pages[t.page as usize];
+                page.texels.push(i as u32);
+                page.normals.push(points[k].1.normalize_or_zero());
+                let b = &bits[k * words..(k + 1) * words];
+                // the kept directions come first: their words, the bits
+                // past them cleared
+                for (w, &word) in b.iter().enumerate().take(keep_words) {
+                    let mut word = word;
+                    let past = keep_count.saturating_sub(64 * w);
+                    if past < 64 {
+                        word &= (1u64 << past) - 1;
+                    }
+                    page.bits.push(word);
+                }
             }
         }
         texels.clear();
         points.clear();
         Ok(())
     };
+    let mut samples = 0u64;
     for chart in 0..atlas.charts.len() as u32 {
-        atlas.for_each_texel(scene, chart, |t, s| {
-            texels.push((t, points.len()));
-            points.extend(s.iter().map(|s| (s.p, s.n)));
+        centres.for_each_texel(scene, chart, |t, s| {
+            texels.push(t);
+            points.push((s[0].p, s[0].n));
         });
-        if points.len() >= SUN_BATCH_POINTS {
+        if points.len() >= SUN_BATCH_TEXELS {
             samples += points.len() as u64;
             flush(&mut texels, &mut points)?;
         }
@@ -671,11 +846,24 @@ pub fn bake_sun_maps(
             atlas.dilate_page(scene, i as u32, page);
         }
     }
+    let visibility = match (kept, traced.keep) {
+        (Some(pages), Some(cells)) => Some(crate::relight::SkyVisibility {
+            fingerprint: String::new(),
+            placement: job.placement,
+            patches: job.sky_patches,
+            cells,
+            gutter: atlas.options.gutter_texels,
+            pages,
+        }),
+        _ => None,
+    };
     Ok(SunMaps {
         sun_hours: hours_pages,
         global_kwh_m2: global_pages,
         sizes,
         samples,
+        directions: traced.dirs.len(),
+        visibility,
     })
 }
 

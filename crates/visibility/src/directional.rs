@@ -212,6 +212,44 @@ pub trait DirectionalBackend: Sync {
     /// `out.len() == job.origins().len()`). Deterministic: the same job gives
     /// the same sums whatever the thread count.
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats;
+
+    /// Each point's visibility bit per direction, kept rather than added
+    /// up (relightable visibility): `out` holds [`bit_words`]`(dirs)`
+    /// words per point, point after point, and bit `j % 64` of word `j /
+    /// 64` is set exactly where direction `j` faces the point (`d · n > 0`)
+    /// and is free; the rest of `out` is cleared. The default asks
+    /// [`DirectionalBackend::accumulate`] one direction at a time;
+    /// the per-direction backends keep their bits directly.
+    fn lit_bits(&self, job: &DirectionalJob<'_>, out: &mut [u64]) -> DirectionalStats {
+        let words = bit_words(job.dirs().len());
+        out.fill(0);
+        let mut stats = DirectionalStats::default();
+        let n = job.origins().len();
+        let mut sums = vec![PointSums::default(); n];
+        for j in 0..job.dirs().len() {
+            let one = DirectionalJob {
+                dirs: &job.dirs()[j..=j],
+                weights: &job.weights()[j..=j],
+                ..*job
+            };
+            sums.fill(PointSums::default());
+            let s = self.accumulate(&one, &mut sums);
+            stats.pairs += s.pairs;
+            stats.trace.merge(s.trace);
+            for (i, p) in sums.iter().enumerate() {
+                if p.visible > 0 {
+                    out[i * words + j / 64] |= 1 << (j % 64);
+                }
+            }
+        }
+        stats
+    }
+}
+
+/// Words of visibility bits per point for `dirs` directions
+/// ([`DirectionalBackend::lit_bits`]).
+pub fn bit_words(dirs: usize) -> usize {
+    dirs.div_ceil(64)
 }
 
 /// The reference backend: every pair traced as a ray through a [`Bvh`]
@@ -245,9 +283,70 @@ impl DirectionalBackend for BvhDirectional<'_> {
                 a
             })
     }
+
+    fn lit_bits(&self, job: &DirectionalJob<'_>, out: &mut [u64]) -> DirectionalStats {
+        use rayon::prelude::*;
+
+        let words = bit_words(job.dirs().len());
+        if words == 0 {
+            return DirectionalStats::default();
+        }
+        out.par_chunks_mut(MERGE_BLOCK * words)
+            .enumerate()
+            .map(|(block, bits)| self.bits_block(job, block * MERGE_BLOCK, bits))
+            .reduce(DirectionalStats::default, |mut a, b| {
+                a.pairs += b.pairs;
+                a.trace.merge(b.trace);
+                a
+            })
+    }
 }
 
 impl BvhDirectional<'_> {
+    /// [`DirectionalBackend::lit_bits`] for the points `first ..` whose
+    /// words are `out`, on one thread.
+    fn bits_block(
+        &self,
+        job: &DirectionalJob<'_>,
+        first: usize,
+        out: &mut [u64],
+    ) -> DirectionalStats {
+        let words = bit_words(job.dirs().len());
+        let mut stats = DirectionalStats::default();
+        let mut dirs = [Vec3::ZERO; BUNDLE];
+        let mut index = [0usize; BUNDLE];
+        let mut occluded = [false; BUNDLE];
+        for (k, point) in out.chunks_mut(words).enumerate() {
+            point.fill(0);
+            let i = first + k;
+            let (origin, n) = (job.origins()[i], job.normals()[i]);
+            for start in (0..job.dirs().len()).step_by(BUNDLE) {
+                let mut m = 0;
+                for j in start..job.dirs().len().min(start + BUNDLE) {
+                    if job.dirs()[j].dot(n) > 0.0 {
+                        dirs[m] = job.dirs()[j];
+                        index[m] = j;
+                        m += 1;
+                    }
+                }
+                self.bvh.occluded_bundle(
+                    origin,
+                    &dirs[..m],
+                    job.t_max(),
+                    &mut occluded[..m],
+                    &mut stats.trace,
+                );
+                stats.pairs += m as u64;
+                for (&j, &o) in index[..m].iter().zip(&occluded[..m]) {
+                    if !o {
+                        point[j / 64] |= 1 << (j % 64);
+                    }
+                }
+            }
+        }
+        stats
+    }
+
     /// [`DirectionalBackend::accumulate`] for the points `first ..` of the
     /// job whose sums are `out`, on one thread.
     fn accumulate_block(
@@ -322,9 +421,42 @@ pub(crate) fn accumulate_by_direction<S: Send>(
     init: impl Fn() -> S + Sync + Send,
     lit: impl Fn(&mut S, usize, &mut [u64]) -> TraceStats + Sync + Send,
 ) -> DirectionalStats {
+    by_direction(job, Out::Sums(out), init, lit)
+}
+
+/// [`accumulate_by_direction`] keeping the bits: `out` as
+/// [`DirectionalBackend::lit_bits`] fills it.
+pub(crate) fn bits_by_direction<S: Send>(
+    job: &DirectionalJob<'_>,
+    out: &mut [u64],
+    init: impl Fn() -> S + Sync + Send,
+    lit: impl Fn(&mut S, usize, &mut [u64]) -> TraceStats + Sync + Send,
+) -> DirectionalStats {
+    out.fill(0);
+    by_direction(job, Out::Bits(out), init, lit)
+}
+
+/// Where [`by_direction`] puts a chunk's bits.
+enum Out<'a> {
+    /// Added up per point.
+    Sums(&'a mut [PointSums]),
+    /// Kept, point-major, one word per point and chunk.
+    Bits(&'a mut [u64]),
+}
+
+fn by_direction<S: Send>(
+    job: &DirectionalJob<'_>,
+    mut out: Out<'_>,
+    init: impl Fn() -> S + Sync + Send,
+    lit: impl Fn(&mut S, usize, &mut [u64]) -> TraceStats + Sync + Send,
+) -> DirectionalStats {
     use rayon::prelude::*;
 
-    let n = job.origins().len().min(out.len());
+    let words_per_point = bit_words(job.dirs().len());
+    let n = match &out {
+        Out::Sums(s) => job.origins().len().min(s.len()),
+        Out::Bits(b) => job.origins().len().min(b.len() / words_per_point.max(1)),
+    };
     let words = n.div_ceil(64);
     let mut stats = DirectionalStats::default();
     let chunk = DIRECTION_CHUNK.min(job.dirs().len());
@@ -351,17 +483,74 @@ pub(crate) fn accumulate_by_direction<S: Send>(
         for w in &work[..end - start] {
             stats.trace.merge(*w);
         }
-        // added up per point, in direction order
         let bits = &*bits;
-        let lanes = MergeLanes::new(job, start, end);
-        let pairs: u64 = out[..n]
-            .par_chunks_mut(MERGE_BLOCK)
-            .enumerate()
-            .map(|(block, sums)| lanes.add(job, bits, block * MERGE_BLOCK, sums))
-            .sum();
+        let pairs: u64 = match &mut out {
+            // added up per point, in direction order
+            Out::Sums(out) => {
+                let lanes = MergeLanes::new(job, start, end);
+                out[..n]
+                    .par_chunks_mut(MERGE_BLOCK)
+                    .enumerate()
+                    .map(|(block, sums)| lanes.add(job, bits, block * MERGE_BLOCK, sums))
+                    .sum()
+            }
+            // kept: a point's word of this chunk, facing directions only
+            Out::Bits(out) => out[..n * words_per_point]
+                .par_chunks_mut(MERGE_BLOCK * words_per_point)
+                .enumerate()
+                .map(|(block, words)| {
+                    keep_bits(
+                        job,
+                        bits,
+                        start,
+                        end,
+                        block * MERGE_BLOCK,
+                        words,
+                        words_per_point,
+                    )
+                })
+                .sum(),
+        };
         stats.pairs += pairs;
     }
     stats
+}
+
+/// Writes the chunk `start..end`'s bits of the points `first ..` into their
+/// words (`words` of them a point in `out`), masked to the directions that
+/// face each point; returns the facing pairs.
+fn keep_bits(
+    job: &DirectionalJob<'_>,
+    bits: &[Vec<u64>],
+    start: usize,
+    end: usize,
+    first: usize,
+    out: &mut [u64],
+    words: usize,
+) -> u64 {
+    let mut pairs = 0u64;
+    let mut lit64 = [0u64; 64];
+    let dirs = &job.dirs()[start..end];
+    for (k, point) in out.chunks_mut(words).enumerate() {
+        if k % 64 == 0 {
+            let word = (first + k) / 64;
+            for (to, b) in lit64.iter_mut().zip(bits) {
+                *to = b[word];
+            }
+            lit64[end - start..].fill(0);
+            transpose_bits(&mut lit64);
+        }
+        let n = job.normals()[first + k];
+        let mut facing = 0u64;
+        for (j, d) in dirs.iter().enumerate() {
+            if d.dot(n) > 0.0 {
+                facing |= 1 << j;
+            }
+        }
+        pairs += u64::from(facing.count_ones());
+        point[start / 64] = lit64[k % 64] & facing;
+    }
+    pairs
 }
 
 // the merge adds 4 directions at a time into half of a point's subsets,

@@ -542,6 +542,95 @@ mod directional_backends {
         fraction
     }
 
+    /// A backend that only adds up, so that `lit_bits` is the trait's
+    /// default (one direction at a time).
+    struct SumsOnly<'a>(BvhDirectional<'a>);
+
+    impl DirectionalBackend for SumsOnly<'_> {
+        fn name(&self) -> &'static str {
+            "sums-only"
+        }
+        fn accumulate(
+            &self,
+            job: &DirectionalJob<'_>,
+            out: &mut [PointSums],
+        ) -> skylit_visibility::directional::DirectionalStats {
+            self.0.accumulate(job, out)
+        }
+    }
+
+    #[test]
+    fn kept_bits_are_the_added_up_visibility_on_the_example_district() {
+        use skylit_visibility::directional::bit_words;
+        // 150 directions: three words a point, the last one partly used
+        let s = sampled(&skylit_testkit::example_gml(), 3_000, 4);
+        let (dirs, weights) = directions(150);
+        let words = bit_words(dirs.len());
+        assert_eq!(words, 3);
+        let job = DirectionalJob::new(
+            &s.triangles,
+            &s.origins,
+            &s.normals,
+            &dirs,
+            &weights,
+            f32::INFINITY,
+        )
+        .expect("a valid job");
+        let bvh = Bvh::build(&s.triangles);
+        let backends: [&dyn DirectionalBackend; 3] = [
+            &BvhDirectional { bvh: &bvh },
+            &ParallelProjection,
+            &SumsOnly(BvhDirectional { bvh: &bvh }),
+        ];
+        let mut kept = Vec::new();
+        for b in backends {
+            // stale words are cleared
+            let mut bits = vec![u64::MAX; s.origins.len() * words];
+            b.lit_bits(&job, &mut bits);
+            let sums = run(&s, &dirs, &weights, b);
+            let mut lit = 0u64;
+            for (i, p) in sums.iter().enumerate() {
+                let point = &bits[i * words..(i + 1) * words];
+                let ones: u32 = point.iter().map(|w| w.count_ones()).sum();
+                assert_eq!(ones, p.visible, "{}: point {i}", b.name());
+                for (j, d) in dirs.iter().enumerate() {
+                    if point[j / 64] >> (j % 64) & 1 == 1 {
+                        assert!(
+                            d.dot(s.normals[i]) > 0.0,
+                            "{}: a bit behind the surface",
+                            b.name()
+                        );
+                    }
+                }
+                assert_eq!(
+                    point[2] >> (150 - 128),
+                    0,
+                    "{}: bits past the last direction",
+                    b.name()
+                );
+                lit += u64::from(ones);
+            }
+            assert!(lit > 0);
+            kept.push(bits);
+        }
+        // the default is the BVH's own answer; the projection ties at most
+        assert_eq!(kept[0], kept[2]);
+        let differing: u32 = kept[0]
+            .iter()
+            .zip(&kept[1])
+            .map(|(a, b)| (a ^ b).count_ones())
+            .sum();
+        let pairs: usize = s
+            .normals
+            .iter()
+            .map(|n| dirs.iter().filter(|d| d.dot(*n) > 0.0).count())
+            .sum();
+        assert!(
+            f64::from(differing) <= TIE_FRACTION * pairs as f64 + 1.0,
+            "{differing} of {pairs}"
+        );
+    }
+
     #[test]
     fn parallel_matches_bvh_on_the_example_district() {
         let s = sampled(&skylit_testkit::example_gml(), 20_000, 1);

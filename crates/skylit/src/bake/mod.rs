@@ -279,17 +279,28 @@ pub(crate) fn bake_scene_keeping(
                 let occluders = baked.bvh.triangles();
                 let samples = summary.samples as usize;
                 let backend = crate::sun::sun_backend(options.visibility, &baked.bvh, samples);
-                let maps =
+                let mut maps =
                     crate::sun::bake_sun_maps(&loaded.scene, atlas, &*backend, occluders, &job)?;
                 progress.done();
                 let l = job.placement.location;
                 summary.sun = Some(format!(
-                    "at {:.5}, {:.5} ({}); {} sample points, visibility {}{}{}",
+                    "at {:.5}, {:.5} ({}); {} texel centres × {} directions ({}), visibility {}{}{}{}",
                     l.lat_deg(),
                     l.lon_deg(),
                     job.placement.source,
                     maps.samples,
+                    maps.directions,
+                    if job.sun_bin_deg > 0.0 {
+                        format!("sun in cells of {}°", job.sun_bin_deg)
+                    } else {
+                        "every sun position".into()
+                    },
                     backend.name(),
+                    maps.visibility.as_ref().map_or(String::new(), |v| format!(
+                        "; visibility kept for relighting: {} patches + {} sun cells a texel",
+                        v.patches.patches().len(),
+                        v.cells.len()
+                    )),
                     job.sun_hours.as_ref().map_or(String::new(), |d| format!(
                         "; sun hours: {} steps, {} with the sun up ({:.2} h), maps of {} h per level",
                         d.steps,
@@ -304,6 +315,21 @@ pub(crate) fn bake_scene_keeping(
                 ));
                 if let Some(stem) = beside {
                     beside_files = maps.pngs(stem)?;
+                    if let Some(mut vis) = maps.visibility.take() {
+                        vis.fingerprint = format!(
+                            "skylit {} bake {:016x}",
+                            env!("CARGO_PKG_VERSION"),
+                            crate::tiles::fnv1a(
+                                format!(
+                                    "{:?}|{}",
+                                    options.inputs,
+                                    crate::tiles::bake_fingerprint(options)
+                                )
+                                .as_bytes()
+                            )
+                        );
+                        beside_files.push((crate::relight::file_name(stem), vis.to_bytes()));
+                    }
                 }
                 loaded
                     .seconds

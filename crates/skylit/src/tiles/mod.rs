@@ -470,7 +470,7 @@ fn object_ids(
 /// Every bake option that can change a byte of a tile, as text: shared by
 /// the tile records' hashes and the plan's options fingerprint, so that an
 /// option added to one is never missing from the other.
-pub(super) fn bake_fingerprint(bake: &BakeOptions) -> String {
+pub(crate) fn bake_fingerprint(bake: &BakeOptions) -> String {
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|facade {:?}|sun {:?}",
         bake.read,
@@ -917,7 +917,7 @@ impl Fnv {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h = Fnv::default();
     h.write(bytes);
     h.0

@@ -500,3 +500,170 @@ fn bake_writes_sun_hours_and_irradiation_maps_beside_the_glb() {
             .any(|&l| f64::from(l) * scale < expected * 0.8));
     }
 }
+
+/// A 16-bit grey PNG's values, `scale` a level.
+fn png_values(path: &std::path::Path, scale: f64) -> Vec<f64> {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    assert_eq!(reader.info().bit_depth, png::BitDepth::Sixteen);
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf[..info.buffer_size()]
+        .chunks(2)
+        .map(|c| f64::from(u16::from_be_bytes([c[0], c[1]])) * scale)
+        .collect()
+}
+
+/// The example district's irradiation at 4 m texels with `sun`, its map
+/// (kWh/m²) and the summary.
+fn district_irradiation(
+    dir: &std::path::Path,
+    name: &str,
+    sun: SunOptions,
+) -> (Vec<f64>, skylit::bake::BakeSummary) {
+    let output = dir.join(format!("{name}.glb"));
+    let options = skylit::bake::BakeOptions {
+        sun,
+        ..quick_bake(vec![skylit_testkit::example_gml()], output, 4.0, 8)
+    };
+    let summary = run_bake(&options);
+    let map = png_values(
+        &dir.join(format!("{name}_irradiation_0.png")),
+        skylit::sun::IRRADIATION_SCALE,
+    );
+    (map, summary)
+}
+
+#[test]
+fn relit_maps_equal_a_direct_bake_of_the_same_weather_and_period() {
+    let Some(epw) = greensboro_epw() else {
+        return;
+    };
+    let dir = temp_dir("sun-relight");
+    let may_june = Period::parse("2026-05-01/2026-06-30").unwrap();
+    let base = SunOptions {
+        weather: Some(epw.clone()),
+        sun_bin_deg: skylit::sun::DEFAULT_BAKE_SUN_BIN_DEG,
+        ..Default::default()
+    };
+    // the direct bake: May and June, nothing kept
+    let (direct, summary) = district_irradiation(
+        &dir,
+        "direct",
+        SunOptions {
+            period: Some(may_june),
+            ..base.clone()
+        },
+    );
+    assert!(!summary
+        .outputs
+        .iter()
+        .any(|o| o.ends_with("_sky_visibility.bin")));
+    // the relightable bake: the whole year, visibility kept
+    let (year, summary) = district_irradiation(
+        &dir,
+        "kept",
+        SunOptions {
+            relightable: true,
+            ..base.clone()
+        },
+    );
+    assert!(
+        summary
+            .outputs
+            .iter()
+            .any(|o| o.ends_with("kept_sky_visibility.bin")),
+        "{:?}",
+        summary.outputs
+    );
+    let relight = |period: Option<Period>, albedo: f64, name: &str| {
+        let s = skylit::relight::relight(&skylit::relight::RelightOptions {
+            baked: dir.join("kept.glb"),
+            weather: epw.clone(),
+            period,
+            utc_offset: None,
+            albedo,
+            output: Some(dir.join(format!("{name}.glb"))),
+        })
+        .expect("relight");
+        assert_eq!(s.strays, 0, "every hour's sun has its kept cell");
+        assert!(s.fingerprint.starts_with("skylit "), "{}", s.fingerprint);
+        png_values(
+            &dir.join(format!("{name}_irradiation_0.png")),
+            skylit::sun::IRRADIATION_SCALE,
+        )
+    };
+    // another period than the bake's: the direct bake's maps within 0.5 %
+    // (and one 16-bit level)
+    let relit = relight(Some(may_june), skylit::sun::DEFAULT_ALBEDO, "relit");
+    assert_eq!(relit.len(), direct.len());
+    let mut worst = 0.0f64;
+    for (i, (r, d)) in relit.iter().zip(&direct).enumerate() {
+        let off = (r - d).abs();
+        assert!(
+            off <= 0.005 * d + skylit::sun::IRRADIATION_SCALE,
+            "texel {i}: relit {r} vs direct {d} kWh/m²"
+        );
+        worst = worst.max(off / d.max(1.0));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "relight vs direct bake, May-June: mean {:.2} vs {:.2} kWh/m², worst texel {:.3} %",
+        mean(&relit),
+        mean(&direct),
+        100.0 * worst
+    );
+    assert!(mean(&direct) > 100.0, "{}", mean(&direct));
+    // the bake's own weather: its own maps
+    let same = relight(None, skylit::sun::DEFAULT_ALBEDO, "same");
+    for (r, y) in same.iter().zip(&year) {
+        // one 16-bit level, and f32 against f64 rounding at its edge
+        assert!(
+            (r - y).abs() <= 1.01 * skylit::sun::IRRADIATION_SCALE,
+            "{r} vs {y}"
+        );
+    }
+    // albedo 0: the ground term, albedo × GHI × (1 − n_z) / 2, is gone
+    // (roofs keep their light, walls lose 0.2 × 1566 / 2 ≈ 157 kWh/m²)
+    let dark = relight(None, 0.0, "dark");
+    let lost: Vec<f64> = same.iter().zip(&dark).map(|(a, b)| a - b).collect();
+    assert!(lost.iter().all(|&l| l >= -skylit::sun::IRRADIATION_SCALE));
+    let most = lost.iter().cloned().fold(0.0, f64::max);
+    assert!((most - 0.2 * 1566.2 / 2.0).abs() < 2.0, "{most}");
+}
+
+#[test]
+fn binned_sun_stays_close_to_every_hour_traced() {
+    let Some(epw) = greensboro_epw() else {
+        return;
+    };
+    let dir = temp_dir("sun-bins");
+    let base = SunOptions {
+        weather: Some(epw),
+        period: Some(Period::parse("2026-05-01/2026-06-30").unwrap()),
+        ..Default::default()
+    };
+    let (exact, s0) = district_irradiation(&dir, "exact", base.clone());
+    let (binned, s1) = district_irradiation(
+        &dir,
+        "binned",
+        SunOptions {
+            sun_bin_deg: skylit::sun::DEFAULT_BAKE_SUN_BIN_DEG,
+            ..base
+        },
+    );
+    let (mut sum_off, mut sum, mut worst) = (0.0, 0.0, 0.0f64);
+    for (e, b) in exact.iter().zip(&binned) {
+        sum_off += (e - b).abs();
+        sum += e;
+        worst = worst.max((e - b).abs());
+    }
+    let mean_off = sum_off / sum;
+    eprintln!(
+        "1° sun cells vs every hour, May-June: mean |Δ| {:.3} % of the mean, worst texel {worst:.1} kWh/m²\n  {}\n  {}",
+        100.0 * mean_off,
+        s0.sun.unwrap_or_default(),
+        s1.sun.unwrap_or_default()
+    );
+    assert!(mean_off < 0.01, "{mean_off}");
+}

@@ -57,7 +57,8 @@ use triangles::Triangles;
 use crate::TraceStats;
 
 use crate::directional::{
-    accumulate_by_direction, DirectionalBackend, DirectionalJob, DirectionalStats, PointSums,
+    accumulate_by_direction, bits_by_direction, DirectionalBackend, DirectionalJob,
+    DirectionalStats, PointSums,
 };
 
 /// The CPU depth-map backend.
@@ -91,6 +92,15 @@ impl DirectionalBackend for DepthMaps {
         let points = Points::new(job.origins(), job.normals());
         let triangles = Triangles::new(job.triangles());
         accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
+            self.lit(job, &points, &triangles, j, scratch, bits);
+            TraceStats::default()
+        })
+    }
+
+    fn lit_bits(&self, job: &DirectionalJob<'_>, out: &mut [u64]) -> DirectionalStats {
+        let points = Points::new(job.origins(), job.normals());
+        let triangles = Triangles::new(job.triangles());
+        bits_by_direction(job, out, Scratch::default, |scratch, j, bits| {
             self.lit(job, &points, &triangles, j, scratch, bits);
             TraceStats::default()
         })

@@ -73,7 +73,8 @@ use wide::f32x4;
 
 use crate::depthmap::image_basis;
 use crate::directional::{
-    accumulate_by_direction, DirectionalBackend, DirectionalJob, DirectionalStats, PointSums,
+    accumulate_by_direction, bits_by_direction, DirectionalBackend, DirectionalJob,
+    DirectionalStats, PointSums,
 };
 use crate::TraceStats;
 
@@ -142,6 +143,28 @@ impl DirectionalBackend for ParallelProjection {
     }
 
     fn accumulate(&self, job: &DirectionalJob<'_>, out: &mut [PointSums]) -> DirectionalStats {
+        self.run(job, |lit| {
+            accumulate_by_direction(job, out, Scratch::default, lit)
+        })
+    }
+
+    fn lit_bits(&self, job: &DirectionalJob<'_>, out: &mut [u64]) -> DirectionalStats {
+        self.run(job, |lit| {
+            bits_by_direction(job, out, Scratch::default, lit)
+        })
+    }
+}
+
+impl ParallelProjection {
+    /// Prepares `job`'s triangles and points once and hands `go` the
+    /// per-direction function that sets a direction's lit bits.
+    fn run(
+        &self,
+        job: &DirectionalJob<'_>,
+        go: impl FnOnce(
+            &(dyn Fn(&mut Scratch, usize, &mut [u64]) -> TraceStats + Sync + Send),
+        ) -> DirectionalStats,
+    ) -> DirectionalStats {
         // the triangles once for all directions; the rounding margin
         let mut magnitude = 0.0f32;
         let mut size = 0.0f32;
@@ -194,7 +217,7 @@ impl DirectionalBackend for ParallelProjection {
         let margin = margin_m(magnitude, size);
         let runs: Vec<Run> = tris.chunks(RUN).map(Run::new).collect();
         let points = Points::new(job);
-        accumulate_by_direction(job, out, Scratch::default, |scratch, j, bits| {
+        go(&|scratch: &mut Scratch, j: usize, bits: &mut [u64]| {
             lit(
                 job,
                 &points,
