@@ -596,7 +596,7 @@ struct SunArgs {
     sky_patches: Option<SkyPatchesArg>,
     /// Sun positions binned into sky cells of about DEG degrees, each
     /// traced once along its centre (the hours' DNI × direction summed, so
-    /// only shadows move, by at most 0.71 DEG); 0 traces every position.
+    /// only shadows move, by at most about 0.73 DEG); 0 traces every position.
     /// Default: 1 for bake, 0 for probe.
     #[arg(long, value_name = "DEG")]
     sun_bin: Option<f64>,

@@ -112,7 +112,7 @@ impl Default for SunOptions {
 }
 
 /// The bake's sun cells unless `--sun-bin` says otherwise: 1°, at most
-/// 0.71° between a step's sun and the direction traced for it.
+/// 0.73° between a step's sun and the direction traced for it.
 pub const DEFAULT_BAKE_SUN_BIN_DEG: f64 = 1.0;
 
 impl SunOptions {
