@@ -190,7 +190,13 @@ pub fn prepare(
         return prepare_glb(glb, progress);
     }
     let mut loaded = crate::pipeline::load(inputs, read, progress)?;
-    if let Some(written) = written_light(&loaded.scene) {
+    // only a theme the user names is taken as light: a model's own grey
+    // facade images (or a test's huge grey texture) stay textures
+    let written = read
+        .theme
+        .as_ref()
+        .and_then(|_| written_light(&loaded.scene));
+    if let Some(written) = written {
         // the reader takes materials and textures from one theme: the
         // model's own looks come from a second read with its other theme
         let other = loaded.themes.iter().find(|t| **t != written.theme);
@@ -322,7 +328,8 @@ struct WrittenLight {
 
 /// The textures of the theme read, as light maps, when every texture a
 /// polygon uses is a one-channel (grey) PNG: skylit writes its light-map
-/// pages so, facade images are colour. `None` otherwise (a missing page
+/// pages so, facade images are colour. Asked only for a theme named by
+/// `--theme`. `None` otherwise (a missing page
 /// too): the model is then baked as any other.
 fn written_light(scene: &Scene) -> Option<WrittenLight> {
     let used: std::collections::BTreeSet<u32> =

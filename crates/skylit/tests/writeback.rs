@@ -36,8 +36,18 @@ struct Written {
     object_mean: Vec<Option<f64>>,
 }
 
-/// Bakes `input` coarsely and writes the copy and its 16-bit pages into `dir`.
-fn write(input: &Path, dir: &Path, texel_m: f32) -> Written {
+/// A coarse bake of `input`, its 16-bit pages written into `dir` as
+/// `copy_lightmap_<i>.png`: what the CityGML and the CityJSON write-backs
+/// start from. Returns the load, the bake and the pages' URIs.
+fn bake_with_pages(
+    input: &Path,
+    dir: &Path,
+    texel_m: f32,
+) -> (
+    skylit::pipeline::Loaded,
+    skylit::pipeline::TexelBake,
+    Vec<String>,
+) {
     let mut loaded =
         skylit::pipeline::load(&[input.to_path_buf()], &ReadOptions::default(), &Quiet)
             .expect("load");
@@ -62,6 +72,12 @@ fn write(input: &Path, dir: &Path, texel_m: f32) -> Written {
         let png = skylit_export::encode_grey_png(image, PngDepth::Sixteen).expect("png");
         std::fs::write(dir.join(uri), png).expect("write page");
     }
+    (loaded, bake, uris)
+}
+
+/// Bakes `input` coarsely and writes the copy and its 16-bit pages into `dir`.
+fn write(input: &Path, dir: &Path, texel_m: f32) -> Written {
+    let (loaded, bake, uris) = bake_with_pages(input, dir, texel_m);
     let light = Light::new(&loaded.scene, &bake.atlas, &bake.maps);
     let mut bytes = Vec::new();
     let report =

@@ -14,7 +14,6 @@ use serde_json::Value;
 use skylit::progress::Quiet;
 use skylit::visibility::VisibilityChoice;
 use skylit::writeback::{write_cityjson, CityJsonReport, Light, ATTRIBUTE};
-use skylit_export::{GreyImage, PngDepth};
 use skylit_read::ReadOptions;
 
 use super::common::{self, quick_ao, quick_atlas, read_page, temp_dir};
@@ -34,30 +33,7 @@ struct Written {
 /// Bakes `input` coarsely and writes the copy (named like the input) and
 /// its 16-bit pages into `dir`.
 fn write(input: &Path, dir: &Path, texel_m: f32, theme: &str) -> Written {
-    let mut loaded =
-        skylit::pipeline::load(&[input.to_path_buf()], &ReadOptions::default(), &Quiet)
-            .expect("load");
-    let bake = skylit::pipeline::bake_texels_with(
-        &mut loaded,
-        &quick_atlas(texel_m),
-        quick_ao(8),
-        VisibilityChoice::Auto,
-        None,
-        &Quiet,
-    )
-    .expect("bake");
-    let uris: Vec<String> = (0..bake.maps.pages.len())
-        .map(|i| format!("copy_lightmap_{i}.png"))
-        .collect();
-    for (page, uri) in bake.maps.pages.iter().zip(&uris) {
-        let image = GreyImage {
-            width: page.width,
-            height: page.height,
-            values: &page.values,
-        };
-        let png = skylit_export::encode_grey_png(image, PngDepth::Sixteen).expect("png");
-        std::fs::write(dir.join(uri), png).expect("write page");
-    }
+    let (loaded, bake, uris) = super::bake_with_pages(input, dir, texel_m);
     let light = Light::new(&loaded.scene, &bake.atlas, &bake.maps);
     let mut bytes = Vec::new();
     let report = write_cityjson(input, 0, &light, &uris, theme, &mut bytes).expect("write");
