@@ -268,30 +268,13 @@ fn prepare_baked(loaded: Loaded, baked: TexelBake) -> Prepared {
         .iter()
         .enumerate()
         .map(|(ti, t)| {
-            let polygon = &scene.polygons[t.polygon as usize];
-            let texture = polygon
-                .texture
-                .and_then(|i| texture_index.get(&i).copied())
-                // CityGML and CityJSON put v = 0 at the image's bottom
-                .map(|i| (i, scene.uvs[ti].map(|[s, t]| [s, 1.0 - t])));
-            let base = match (texture, polygon.material) {
-                (Some(_), _) => [1.0; 3],
-                (None, Some(m)) => scene.materials[m as usize].diffuse,
-                (None, None) => {
-                    let [r, g, b, _] = crate::bake::semantic_colour(scene.surface_of(t).kind);
-                    [r, g, b]
-                }
-            };
+            let look = unlit_look(&scene, ti, scene.surface_of(t).kind, &texture_index);
             let light = match atlas.triangle_uv(ti as u32) {
                 Some((page, uv)) => Light::Map { page, uv },
                 // not baked (GroundSurface): open sky
                 None => Light::Open,
             };
-            TriangleLook {
-                base,
-                texture,
-                light,
-            }
+            TriangleLook { light, ..look }
         })
         .collect();
     let bake_rays = maps.stats.rays;
@@ -398,20 +381,7 @@ fn prepare_written(
         .map(|(ti, t)| {
             let polygon = &scene.polygons[t.polygon as usize];
             let surface = scene.surface_of(t);
-            let look_polygon = &look_scene.polygons[look_scene.triangles[ti].polygon as usize];
-            let texture = look_polygon
-                .texture
-                .and_then(|i| texture_index.get(&i).copied())
-                // CityGML and CityJSON put v = 0 at the image's bottom
-                .map(|i| (i, look_scene.uvs[ti].map(|[s, t]| [s, 1.0 - t])));
-            let base = match (texture, look_polygon.material) {
-                (Some(_), _) => [1.0; 3],
-                (None, Some(m)) => look_scene.materials[m as usize].diffuse,
-                (None, None) => {
-                    let [r, g, b, _] = crate::bake::semantic_colour(surface.kind);
-                    [r, g, b]
-                }
-            };
+            let look = unlit_look(look_scene, ti, surface.kind, &texture_index);
             let page = polygon
                 .texture
                 .and_then(|i| written.page_of.get(&i).copied());
@@ -427,11 +397,7 @@ fn prepare_written(
                     Light::Open
                 }
             };
-            TriangleLook {
-                base,
-                texture,
-                light,
-            }
+            TriangleLook { light, ..look }
         })
         .collect();
     if unlit > 0 {
@@ -461,6 +427,36 @@ fn prepare_written(
 /// texture index → index among them. A texture that is missing, refused
 /// or does not decode leaves its surfaces to their material or semantic
 /// colour, with a warning.
+/// Triangle `ti`'s look in `scene` without its light (open sky): its facade
+/// texture (index into the render's textures, v flipped: CityGML and
+/// CityJSON put v = 0 at the image's bottom) and base colour, white under a
+/// texture, else its material's colour, else its surface kind's.
+fn unlit_look(
+    scene: &Scene,
+    ti: usize,
+    kind: skylit_read::SurfaceType,
+    texture_index: &BTreeMap<u32, u32>,
+) -> TriangleLook {
+    let polygon = &scene.polygons[scene.triangles[ti].polygon as usize];
+    let texture = polygon
+        .texture
+        .and_then(|i| texture_index.get(&i).copied())
+        .map(|i| (i, scene.uvs[ti].map(|[s, t]| [s, 1.0 - t])));
+    let base = match (texture, polygon.material) {
+        (Some(_), _) => [1.0; 3],
+        (None, Some(m)) => scene.materials[m as usize].diffuse,
+        (None, None) => {
+            let [r, g, b, _] = crate::bake::semantic_colour(kind);
+            [r, g, b]
+        }
+    };
+    TriangleLook {
+        base,
+        texture,
+        light: Light::Open,
+    }
+}
+
 fn facade_textures(
     scene: &Scene,
     warnings: &mut Vec<String>,
