@@ -22,17 +22,11 @@ pub fn weighted_sums(
     dirs: &[Vec3],
     weights: &[f32],
 ) -> Result<(Vec<Option<PointSums>>, DirectionalStats), JobError> {
-    let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
-    for &(p, n) in points {
-        let n = n.normalize_or_zero();
-        if !p.is_finite() || n == Vec3::ZERO {
-            slot.push(None);
-            continue;
-        }
-        slot.push(Some(origins.len()));
-        origins.push(offset_ray_origin(p, n));
-        normals.push(n);
-    }
+    let Placed {
+        origins,
+        normals,
+        slot,
+    } = placed(points);
     let job = DirectionalJob::new(occluders, &origins, &normals, dirs, weights, f32::INFINITY)?;
     let mut sums = vec![PointSums::default(); origins.len()];
     let stats = if dirs.is_empty() || origins.is_empty() {
@@ -60,17 +54,11 @@ pub fn visibility_bits(
     dirs: &[Vec3],
 ) -> Result<(Vec<u64>, DirectionalStats), JobError> {
     let words = bit_words(dirs.len());
-    let (mut origins, mut normals, mut slot) = (Vec::new(), Vec::new(), Vec::new());
-    for &(p, n) in points {
-        let n = n.normalize_or_zero();
-        if !p.is_finite() || n == Vec3::ZERO {
-            slot.push(None);
-            continue;
-        }
-        slot.push(Some(origins.len()));
-        origins.push(offset_ray_origin(p, n));
-        normals.push(n);
-    }
+    let Placed {
+        origins,
+        normals,
+        slot,
+    } = placed(points);
     let weights = vec![1.0f32; dirs.len()];
     let job = DirectionalJob::new(occluders, &origins, &normals, dirs, &weights, f32::INFINITY)?;
     let mut bits = vec![0u64; origins.len() * words];
@@ -86,4 +74,32 @@ pub fn visibility_bits(
         }
     }
     Ok((out, stats))
+}
+
+/// The ray origins and unit normals of the points that have a finite place
+/// and a normal, and per point its index among them (`None`: skipped).
+struct Placed {
+    origins: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    slot: Vec<Option<usize>>,
+}
+
+/// Points `(p, n)` on their surface, their origins moved off it.
+fn placed(points: &[(Vec3, Vec3)]) -> Placed {
+    let mut placed = Placed {
+        origins: Vec::new(),
+        normals: Vec::new(),
+        slot: Vec::with_capacity(points.len()),
+    };
+    for &(p, n) in points {
+        let n = n.normalize_or_zero();
+        if !p.is_finite() || n == Vec3::ZERO {
+            placed.slot.push(None);
+            continue;
+        }
+        placed.slot.push(Some(placed.origins.len()));
+        placed.origins.push(offset_ray_origin(p, n));
+        placed.normals.push(n);
+    }
+    placed
 }
